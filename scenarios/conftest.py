@@ -1,7 +1,8 @@
 """pytest collects every scenario file here as a test item.
 
 A scenario with one start and one seed is one run; one with several start locations or
-seeds is one sweep item. A failure prints the metric table the terminal shows for
+seeds is one sweep item. A scenario that compares stacks (`compare:`) is one item too: all
+its stacks run, and it fails when any of them misses its expectations. A failure prints the metric table the terminal shows for
 `twin run` / `twin sweep`. Scenarios tagged `long` carry the `slow` marker and stay out of
 the default suite (`pytest -m slow scenarios/` runs them).
 """
@@ -54,16 +55,16 @@ class ScenarioItem(pytest.Item):
 
     def runtest(self):
         if self.is_sweep():
-            from twin.scenario.sweep import format_sweep, run_sweep
-            result = run_sweep(self.scenario, jobs=2)
-            text = format_sweep(result)
+            from twin.scenario.sweep import format_comparison, run_comparison
+            results = run_comparison(self.scenario, jobs=2)
+            text = format_comparison(results)
         else:
             from twin.scenario.report import format_run
             from twin.scenario.runner import run_scenario
-            result = run_scenario(self.scenario, seed=0)
-            text = format_run(result)
+            results = [run_scenario(row, seed=0) for row in self.scenario.expand()]
+            text = "\n\n".join(format_run(r) for r in results)
         self.add_report_section("call", "metrics", text)
-        if not result.verdict:
+        if not all(r.verdict for r in results):
             raise ScenarioFailed(text)
 
     def repr_failure(self, excinfo, style=None):

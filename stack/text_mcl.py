@@ -1,7 +1,9 @@
 """Text-MCL (paper 001, Algorithm 2): coarse localization from doorplates, fine tracking by AMCL.
 
 Until a plate is read the robot does not know where it is (no particles, no estimate
-worth the name: `hypotheses` 0). Each door visit of the moving strategy delivers three
+worth the name: `hypotheses` 0, answered at AMCL's own motion gate, update_min_d /
+update_min_a, so an iteration means the same for both methods: paper 001 counts Text-MCL's
+iterations from start-up, Table 3's 16 to 47). Each door visit of the moving strategy delivers three
 captures; their best-two-of-three reading, looked up in the text landmark map, re-seeds
 the particle filter in the ellipse at the observation point (stack/text/seeding.py). In
 between, AMCL tracks with the laser. A new plate re-seeds again, which is also how a
@@ -18,12 +20,13 @@ from pathlib import Path
 import numpy as np
 
 from stack.amcl.filter import Amcl
+from stack.amcl.motion_model import odometry_delta
 from stack.amcl.params import resolve_params
 from stack.localizer import PoseEstimate, StackConfigError, register
 from stack.maps import OccupancyGrid
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance
 from stack.text.doorplate_reader import DoorplateReader, vote
-from stack.text.landmark_map import LandmarkMapError, TextLandmarkMap, front_range
+from stack.text.landmark_map import LandmarkMapError, TextLandmarkMap, front_wall
 from stack.text.room_numbers import decode
 from stack.text.seeding import SeedingParams, seed_particles
 
@@ -48,7 +51,11 @@ def _create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> "Tex
         raise StackConfigError(f"stack.params.landmarks: {err}") from None
     seeding = SeedingParams(**{k: params[k] for k in params if k in {f.name for f in fields(SeedingParams)}})
     amcl_params = {"min_particles": seeding.particles, "max_particles": seeding.particles, **params.get("amcl", {})}
-    tm = TextMcl(grid, landmarks, seeding, resolve_params(amcl_params), rng,
+    try:
+        resolved = resolve_params(amcl_params)
+    except StackConfigError as err:
+        raise StackConfigError(str(err).replace("stack.params.", "stack.params.amcl.", 1)) from None
+    tm = TextMcl(grid, landmarks, seeding, resolved, rng,
                  visit_gap=float(params.get("visit_gap", VISIT_GAP)),
                  captures_per_visit=int(params.get("captures_per_visit", CAPTURES_PER_VISIT)))
     tm.amcl.mount_from_params = "base_to_laser" in amcl_params
@@ -67,7 +74,8 @@ class TextMcl:
         self.localized = False
         self.floor: int | None = None
         self.visit: list[tuple[float, str | None]] = []
-        self.last_front_range: float | None = None
+        self.last_front_wall: tuple[float, float] | None = None  # (distance, foot direction) in the laser frame
+        self._gate_pose = None  # odometry pose of the last 'don't know' answer
         self.reseeds: list[tuple[float, str]] = []  # (time, text) of every re-seeding, for the trace
         self.ignored: list[tuple[float, str]] = []  # readings that could not be used, and why
 
@@ -95,16 +103,29 @@ class TextMcl:
             self._close_visit()
 
     def on_scan(self, msg: LaserScan) -> PoseEstimate | None:
-        r = front_range(msg)
-        if r is not None:
-            self.last_front_range = r
+        wall = front_wall(msg)
+        if wall is not None:
+            self.last_front_wall = wall
         if not self.localized:
-            cov = np.diag([UNKNOWN_VARIANCE, UNKNOWN_VARIANCE, 1e6, 1e6, 1e6, math.pi ** 2]).ravel()
-            return PoseEstimate(msg.header.stamp, PoseWithCovariance(Pose(), cov), hypotheses=0)
+            return self._unlocalized(msg)
         est = self.amcl.on_scan(msg)
         if est is None:
             return None
         return PoseEstimate(est.stamp, est.pose, est.hypotheses, est.particles, est.weights, floor=self.floor)
+
+    def _unlocalized(self, msg: LaserScan) -> PoseEstimate | None:
+        """The 'don't know' estimate, at the cadence AMCL would update."""
+        odometry, p = self.amcl.odometry, self.amcl.params
+        if not odometry:
+            return None
+        pose = odometry.pose_at(msg.header.stamp.to_seconds())
+        if self._gate_pose is not None:
+            dx, dy, dyaw = odometry_delta(self._gate_pose, pose)
+            if not (abs(dx) > p.update_min_d or abs(dy) > p.update_min_d or abs(dyaw) > p.update_min_a):
+                return None
+        self._gate_pose = pose
+        cov = np.diag([UNKNOWN_VARIANCE, UNKNOWN_VARIANCE, 1e6, 1e6, 1e6, math.pi ** 2]).ravel()
+        return PoseEstimate(msg.header.stamp, PoseWithCovariance(Pose(), cov), hypotheses=0)
 
     def _close_visit(self) -> None:
         t = self.visit[-1][0]
@@ -118,11 +139,14 @@ class TextMcl:
         if meaning is None or landmark is None:
             self.ignored.append((t, f"{text!r} is not in the text map"))
             return
-        if self.last_front_range is None:
+        if self.last_front_wall is None:
             self.ignored.append((t, "no laser range to the plate"))
             return
-        laser_x = self.amcl.params.base_to_laser[0]
-        poses, weights = seed_particles(landmark, self.last_front_range + laser_x, self.seeding, self.rng)
+        distance, foot = self.last_front_wall
+        laser_x, _, laser_yaw = self.amcl.params.base_to_laser
+        # the foot of the perpendicular lies straight ahead when the robot faces the wall square on
+        turned = -(foot + laser_yaw)
+        poses, weights = seed_particles(landmark, distance + laser_x, self.seeding, self.rng, turned_from_wall=turned)
         self._reseed(poses, weights)
         self.floor = landmark.floor
         self.localized = True

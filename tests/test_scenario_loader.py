@@ -104,8 +104,9 @@ def test_example_scenarios_load(path):
     assert isinstance(scenario.world.build(), WorldSpec)
     profile, calibration = scenario.robot.build()
     assert profile.name == scenario.robot.name and isinstance(calibration, Calibration)
-    assert scenario.script and scenario.expect.run
-    assert all(e.source for e in scenario.expect.run + scenario.expect.sweep)
+    for row in scenario.expand():  # each compared stack states what must hold, with its source
+        assert row.script and (row.expect.run or row.expect.sweep)
+        assert all(e.source for e in row.expect.run + row.expect.sweep)
 
 
 def test_the_named_examples_exist_with_their_thresholds():
@@ -417,3 +418,51 @@ def test_scenario_error_is_a_value_error():
 def test_indentation_of_base_is_what_the_tests_assume():
     # guards the line arithmetic above
     assert textwrap.dedent(BASE) == BASE and BASE_LINES[line_no("overrides:") - 1].startswith("  overrides")
+
+
+# ---------------------------------------------------------------------------- compare
+COMPARE = """
+compare:
+  - label: dead reckoning
+    stack: {method: dead_reckoning}
+  - label: amcl
+    stack: {method: amcl, params: {params_file: params/x.yaml, amcl: {params_file: params/y.yaml}}}
+    script:
+      - wait: {duration: 1.0}
+    expect:
+      sweep:
+        - {metric: success_rate, "<=": 0.5, source: "paper 001 Table 3"}
+"""
+
+
+def test_compare_expands_to_one_scenario_per_stack_sharing_the_rest(tmp_path):
+    path = write(tmp_path, BASE.replace("stack: {method: dead_reckoning, params: {variance_per_metre: 0.01}}\n", "")
+                 + COMPARE, name="cmp.yaml")
+    scenario = load_scenario(path)
+    first, second = scenario.expand()
+    assert (first.label, first.stack.method, second.label, second.stack.method) == \
+        ("dead reckoning", "dead_reckoning", "amcl", "amcl")
+    assert first.script == scenario.script and first.expect == scenario.expect  # inherited
+    assert len(second.script) == 1 and second.expect.sweep[0].value == 0.5 and not second.expect.run
+    assert first.start == second.start and first.events == second.events and first.seeds == second.seeds
+    # file parameters at any depth are relative to the scenario file
+    assert second.stack.params["params_file"] == str(tmp_path / "params" / "x.yaml")
+    assert second.stack.params["amcl"]["params_file"] == str(tmp_path / "params" / "y.yaml")
+    assert scenario.variant("amcl") == second
+    with pytest.raises(ScenarioError, match="no compared stack labelled 'amlc'; labels: dead reckoning, amcl"):
+        scenario.variant("amlc")
+
+
+@pytest.mark.parametrize("edit, field, fragment", [
+    (lambda t: t + COMPARE, "stack", "remove the top-level stack"),
+    (lambda t: t.replace("stack: {method: dead_reckoning, params: {variance_per_metre: 0.01}}\n", "")
+     + COMPARE.replace("label: amcl", "label: dead reckoning"), "compare[1].label", "duplicate label"),
+    (lambda t: t.replace("stack: {method: dead_reckoning, params: {variance_per_metre: 0.01}}\n", "")
+     + "compare:\n  - {label: a, stack: {method: amcl}}\n", "compare", "at least two entries"),
+    (lambda t: t.replace("stack: {method: dead_reckoning, params: {variance_per_metre: 0.01}}\n", "")
+     + COMPARE.replace("    stack: {method: dead_reckoning}", "    stack: {method: dead_reckoning}\n    seeds: 3"),
+     "compare[0].seeds", "unknown key"),
+])
+def test_compare_mistakes_name_the_field(tmp_path, edit, field, fragment):
+    err = refused(tmp_path, edit(BASE))
+    assert err.field == field and fragment in str(err), str(err)

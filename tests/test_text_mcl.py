@@ -26,10 +26,14 @@ def make(grid, **params):
     return create_localizer("text_mcl", grid, {"landmarks": str(LANDMARKS), **params}, np.random.default_rng(0))
 
 
-def scan(t, front=1.07):
+def scan(t, front=1.07, turned_deg=0.0):
+    """A door leaf `front` m ahead, the robot turned `turned_deg` from facing it square on."""
     n = 800
-    ranges = np.full(n, np.inf, np.float32)
-    ranges[400] = ranges[399] = ranges[401] = front
+    angles = -math.pi + 2 * math.pi / n * np.arange(n)
+    foot = -math.radians(turned_deg)  # where the wall's normal points, in the laser frame
+    c = np.cos(angles - foot)
+    ranges = np.where((np.abs(angles) < math.radians(20)) & (c > 0.5), front / np.maximum(c, 1e-9), np.inf)
+    ranges = ranges.astype(np.float32)
     return LaserScan(Header(Time.from_seconds(t), "laser_link"), -math.pi, math.pi - 2 * math.pi / n, 2 * math.pi / n,
                      0.1 / n, 0.1, 0.15, 8.0, ranges)
 
@@ -39,8 +43,9 @@ def odom(t):
                     TwistWithCovariance())
 
 
-def visit(tm, texts, t0=10.0):
-    tm.on_scan(scan(t0))
+def visit(tm, texts, t0=10.0, turned_deg=0.0):
+    tm.on_odometry(odom(t0))
+    tm.on_scan(scan(t0, turned_deg=turned_deg))
     for k, text in enumerate(texts):
         tm.visit.append((t0 + 0.5 * k, text))
     tm._close_visit()
@@ -49,7 +54,9 @@ def visit(tm, texts, t0=10.0):
 def test_an_agreed_reading_reseeds_at_its_door_and_floor(grid):
     tm = make(grid)
     tm.initialize(None)
+    tm.on_odometry(odom(1.0))
     assert tm.on_scan(scan(1.0)).hypotheses == 0  # not localized before a plate
+    assert tm.on_scan(scan(1.1)) is None  # standing still: no iteration (AMCL's update_min_d / _a)
     visit(tm, ["607", "607", "601"])
     assert tm.localized and tm.floor == 6 and tm.reseeds[-1][1] == "607"
     xy = tm.amcl.particles[:, :2]
@@ -78,3 +85,16 @@ def test_configuration_errors_name_the_parameter(grid, tmp_path):
         make(grid, landmarks=str(tmp_path / "missing.yaml"))
     with pytest.raises(StackConfigError, match="stack.params.partcles"):
         make(grid, partcles=100)
+
+
+@pytest.mark.parametrize("turned_deg", [-3.0, 0.0, 3.0])
+def test_seeded_headings_follow_the_laser_measured_angle_to_the_wall(grid, turned_deg):
+    tm = make(grid)
+    tm.initialize(None)
+    visit(tm, ["505", "505", "505"], turned_deg=turned_deg)
+    door = tm.landmarks.get("505")
+    facing = door.yaw + math.pi
+    yaw = tm.amcl.particles[:, 2]
+    mean_turn = math.degrees(math.atan2(np.mean(np.sin(yaw - facing)), np.mean(np.cos(yaw - facing))))
+    assert abs(mean_turn - turned_deg) < 0.3
+    assert np.degrees(np.ptp(np.unwrap(yaw))) <= 2 * tm.seeding.measured_heading_spread_deg + 1e-6

@@ -62,6 +62,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--start", help="the named start location to use (default: the first)")
     run.add_argument("--record", type=Path, metavar="FILE.mcap", help="write an MCAP trace (ROS 2 cdr)")
     run.add_argument("--report", type=Path, metavar="FILE.png", help="write the report picture")
+    run.add_argument("--variant", metavar="LABEL", help="in a scenario that compares stacks: run only this one")
     run.add_argument("--json", action="store_true", help="print one JSON object and nothing else on stdout")
 
     sweep = sub.add_parser("sweep", help="run a scenario over every start location x seed in parallel")
@@ -157,27 +158,46 @@ def _run(args) -> int:
     from twin.scenario.runner import run_scenario
 
     scenario = load_scenario(args.scenario)
-    try:
-        result = run_scenario(scenario, seed=args.seed, start=args.start, record=args.record,
-                              progress=not args.json)
-    except ValueError as err:  # e.g. an unknown --start name
-        raise BadInput(str(err)) from None
-    if args.report is not None:
-        write_report_png(result, args.report)
-    if args.json:
-        print(json.dumps(run_json(result)))
+    if args.variant is not None:
+        rows = [scenario.variant(args.variant)]
     else:
-        print(format_run(result))
-        for extra, what in ((args.record, "trace"), (args.report, "report")):
-            if extra is not None:
-                print(f"wrote {what} {extra}")
-    return EXIT_OK if result.verdict else EXIT_FAILED
+        rows = scenario.expand()
+    results, records = [], []
+    for row in rows:
+        record = _per_row(args.record, row.label) if args.record is not None and len(rows) > 1 else args.record
+        try:
+            results.append(run_scenario(row, seed=args.seed, start=args.start, record=record,
+                                        progress=not args.json))
+        except ValueError as err:  # e.g. an unknown --start name
+            raise BadInput(str(err)) from None
+        if record is not None:
+            records.append(record)
+    if args.report is not None:
+        write_report_png(results, args.report)
+    if args.json:
+        rows_json = [run_json(r) for r in results]
+        print(json.dumps(rows_json[0] if len(rows_json) == 1 else
+                         {"scenario": scenario.name, "rows": rows_json,
+                          "verdict": "pass" if all(r.verdict for r in results) else "fail"}))
+    else:
+        print("\n\n".join(format_run(r) for r in results))
+        for record in records:
+            print(f"wrote trace {record}")
+        if args.report is not None:
+            print(f"wrote report {args.report}")
+    return EXIT_OK if all(r.verdict for r in results) else EXIT_FAILED
+
+
+def _per_row(path: Path, label: str) -> Path:
+    """FILE.mcap -> FILE-<label>.mcap: one trace per compared stack."""
+    slug = "".join(c if c.isalnum() else "_" for c in label).strip("_").lower()
+    return path.with_name(f"{path.stem}-{slug}{path.suffix}")
 
 
 def _sweep(args) -> int:
     import json
 
-    from twin.scenario.sweep import format_sweep, run_sweep, sweep_json
+    from twin.scenario.sweep import comparison_json, format_comparison, run_comparison, sweep_json
 
     scenario = load_scenario(args.scenario)
     if args.seeds is not None and args.seeds < 1:
@@ -191,9 +211,12 @@ def _sweep(args) -> int:
             print(f"\r{scenario.name}: {done}/{total} runs", end="" if done < total else "\n",
                   file=sys.stderr, flush=True)
 
-    result = run_sweep(scenario, seeds=args.seeds, jobs=args.jobs, on_done=progress)
-    print(json.dumps(sweep_json(result)) if args.json else format_sweep(result))
-    return EXIT_OK if result.verdict else EXIT_FAILED
+    results = run_comparison(scenario, seeds=args.seeds, jobs=args.jobs, on_done=progress)
+    if args.json:
+        print(json.dumps(sweep_json(results[0]) if len(results) == 1 else comparison_json(results)))
+    else:
+        print(format_comparison(results))
+    return EXIT_OK if all(r.verdict for r in results) else EXIT_FAILED
 
 
 def _replay(args) -> int:

@@ -22,6 +22,9 @@ from stack.text.doorplate_reader import vote
 from stack.text.room_numbers import decode
 
 FRONT_WINDOW = math.radians(2.0)  # beams this close to straight ahead measure the door leaf
+WALL_FIT_WINDOW = math.radians(15.0)  # beams fitted to the door leaf ahead (0.9 m wide at ~1 m: +-24 deg)
+WALL_FIT_BAND = 0.05  # m: beams this close to the front range lie on the leaf, not on a jamb
+WALL_FIT_MIN_BEAMS = 8
 
 
 class LandmarkMapError(ValueError):
@@ -105,3 +108,25 @@ def front_range(scan: LaserScan) -> float | None:
     a = scan.angle_min + scan.angle_increment * np.arange(len(r))
     sel = (np.abs(np.arctan2(np.sin(a), np.cos(a))) <= FRONT_WINDOW) & np.isfinite(r)
     return float(np.median(r[sel])) if sel.any() else None
+
+
+def front_wall(scan: LaserScan) -> tuple[float, float] | None:
+    """The surface straight ahead (the door leaf the robot faces) as (perpendicular
+    distance [m], direction of its foot point in the laser frame [rad]): a line fitted to
+    the beams near straight ahead. The direction says how far the robot is turned from
+    facing the plate square on, to a fraction of a degree."""
+    ahead = front_range(scan)
+    if ahead is None:
+        return None
+    r = np.asarray(scan.ranges, dtype=float)
+    a = scan.angle_min + scan.angle_increment * np.arange(len(r))
+    a = np.arctan2(np.sin(a), np.cos(a))
+    sel = (np.abs(a) <= WALL_FIT_WINDOW) & np.isfinite(r)
+    sel &= np.abs(r * np.cos(a) - ahead) <= WALL_FIT_BAND
+    if sel.sum() < WALL_FIT_MIN_BEAMS:
+        return None
+    pts = np.column_stack([r[sel] * np.cos(a[sel]), r[sel] * np.sin(a[sel])])
+    centre = pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(pts - centre, full_matrices=False)
+    normal = vt[1] if np.dot(vt[1], centre) > 0 else -vt[1]  # pointing away from the laser
+    return float(np.dot(normal, centre)), float(math.atan2(normal[1], normal[0]))

@@ -92,6 +92,7 @@ class MovingStrategy:
                 s.mode, s.settle = "capture", p.settle_scans
             elif s.mode == "back":
                 s.mode = "cruise"
+                self.doors_visited += 1  # a visit ends facing the way on again
             else:
                 s.direction, s.mode = _wrap(s.direction + math.pi), "cruise"
         if s.mode == "capture":
@@ -106,7 +107,6 @@ class MovingStrategy:
                 s.mode = "face"
             else:
                 s.last_capture_xy = (x, y)
-                self.doors_visited += 1
                 s.target_yaw, s.mode = s.direction, "back"
             return Command(0.0, 0.0, capture=True, note="capture")
         # cruise / centre: keep parallel and in the middle, watch for doors and the end

@@ -6,7 +6,12 @@ mu, the long axis (about the door width) along the corridor and the short axis (
 quarter of the corridor width) across it, and weighted by the 2-D Gaussian
 P(x, y) = exp(-(along^2 / 2 sigma_along^2 + across^2 / 2 sigma_across^2)) / (2 pi sigma sigma), with
 sigma_along > sigma_across because the error along the corridor is the larger (the paper's
-sigma_y > sigma_x). Headings face the plate, spread uniformly by +-heading_spread.
+sigma_y > sigma_x). Headings face the plate, spread uniformly by +-heading_spread_deg; when
+the laser measured how far the robot is turned from the plate's wall (the paper computes the
+observation point "based on the LiDar measured distance from the wall and the camera's
+relative orientation"), headings are that measurement +-measured_heading_spread_deg. Without
+it, 100 particles spread over x, y and +-5 degrees leave too few near the truth, and the
+first laser update collapses them onto a pose a heading error away (measured: 0.2 m off).
 """
 
 from __future__ import annotations
@@ -26,7 +31,8 @@ class SeedingParams:
     short_axis: float = 0.46  # m, full length across: about a quarter of the 1.85 m corridor
     sigma_along: float = 0.20  # m
     sigma_across: float = 0.10  # m (< sigma_along, as the paper has sigma_x < sigma_y)
-    heading_spread_deg: float = 5.0
+    heading_spread_deg: float = 5.0  # facing the plate, when the laser did not measure the angle
+    measured_heading_spread_deg: float = 1.0  # around the laser-measured heading
 
 
 def observation_point(landmark: TextLandmark, distance: float) -> tuple[float, float, float]:
@@ -38,9 +44,14 @@ def observation_point(landmark: TextLandmark, distance: float) -> tuple[float, f
 
 
 def seed_particles(landmark: TextLandmark, distance: float, params: SeedingParams,
-                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """(N, 3) poses uniform in the ellipse and their normalised Gaussian weights."""
+                   rng: np.random.Generator, turned_from_wall: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 3) poses uniform in the ellipse and their normalised Gaussian weights.
+    `turned_from_wall`: the robot's heading minus the heading that faces the plate's wall
+    square on [rad], when the laser measured it."""
     mx, my, facing = observation_point(landmark, distance)
+    spread = params.heading_spread_deg
+    if turned_from_wall is not None:
+        facing, spread = facing + turned_from_wall, params.measured_heading_spread_deg
     n = params.particles
     radius = np.sqrt(rng.random(n))  # uniform over the disc, then stretched to the ellipse
     angle = rng.uniform(0.0, 2 * math.pi, n)
@@ -50,7 +61,7 @@ def seed_particles(landmark: TextLandmark, distance: float, params: SeedingParam
     nx, ny = math.cos(landmark.yaw), math.sin(landmark.yaw)
     x = mx + along * ax + across * nx
     y = my + along * ay + across * ny
-    yaw = facing + np.radians(rng.uniform(-params.heading_spread_deg, params.heading_spread_deg, n))
+    yaw = facing + np.radians(rng.uniform(-spread, spread, n))
     weights = np.exp(-(along ** 2 / (2 * params.sigma_along ** 2) + across ** 2 / (2 * params.sigma_across ** 2)))
     weights /= weights.sum()
     return np.column_stack([x, y, np.arctan2(np.sin(yaw), np.cos(yaw))]), weights

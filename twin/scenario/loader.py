@@ -28,14 +28,15 @@ from twin.scenario.model import (
     DEFAULT_DURATION_LIMIT, DEFAULT_INITIAL_STD, DEFAULT_METHOD, DEFAULT_SEEDS, EVENT_KINDS, OPERATORS, RUN_METRICS, STEP_KINDS, SWEEP_METRICS,
     CameraOff, DriveStep, Event, Expectation, Expectations, GotoStep, Kidnap, LidarDropout, LidarNoiseBurst,
     NamedPose, OdometrySlip, Region, RobotRef, RotateStep, Scenario, ScenarioError, StackRef, StartSpec,
-    Step, StrategyStep, SuccessCriterion, Trigger, WaitStep, WorldRef, located_error, Metric,
+    Step, StrategyStep, SuccessCriterion, Trigger, Variant, WaitStep, WorldRef, located_error, Metric,
 )
 
 __all__ = ["load_scenario", "ScenarioError"]
 
-TOP_KEYS = ("name", "description", "tags", "world", "robot", "stack", "start", "script", "events", "seeds",
-            "success", "expect", "duration_limit")
+TOP_KEYS = ("name", "description", "tags", "world", "robot", "stack", "compare", "start", "script", "events",
+            "seeds", "success", "expect", "duration_limit")
 TOP_REQUIRED = ("name", "world", "robot", "start", "script")
+VARIANT_KEYS = ("label", "stack", "script", "expect")
 POSE_KEYS = ("x", "y", "yaw_deg", "floor")
 CALIBRATION_KEYS = tuple(f.name for f in _fields(Calibration))
 TRIGGER_KEYS = ("at_time", "after_distance")
@@ -243,10 +244,7 @@ class _Parser:
         stack = self.stack(f["stack"]) if "stack" in f else StackRef()
         start = self.start(f["start"])
         drive = PROFILES[robot.name]().drive
-        script_items = f["script"].sequence("a list of steps")
-        if not script_items:
-            f["script"].fail(f"needs at least one step ({', '.join(STEP_KINDS)})")
-        script = tuple(self.step(item, robot.name, drive) for item in script_items)
+        script = self.script(f["script"], robot.name, drive)
         seeds = f["seeds"].integer(1, "a positive integer") if "seeds" in f else DEFAULT_SEEDS
         duration_limit = f["duration_limit"].number("positive") if "duration_limit" in f else DEFAULT_DURATION_LIMIT
         events = tuple(self.event(item, robot, duration_limit)
@@ -254,9 +252,35 @@ class _Parser:
                                     and not f["events"].is_null else []))
         success = self.success(f["success"]) if "success" in f else SuccessCriterion()
         expect = self.expect(f["expect"], events) if "expect" in f else Expectations()
+        variants = self.compare(f["compare"], robot.name, drive, events) if "compare" in f else ()
+        if variants and "stack" in f:
+            f["stack"].fail("with compare, each compared entry names its own stack; remove the top-level stack")
         return Scenario(name=name, path=self.path, description=description, world=world, robot=robot,
                         stack=stack, start=start, script=script, events=events, seeds=seeds, expect=expect,
-                        success=success, duration_limit=duration_limit, tags=tags, lines=dict(self.lines))
+                        success=success, duration_limit=duration_limit, tags=tags, variants=variants,
+                        lines=dict(self.lines))
+
+    def script(self, node: _Field, robot: str, drive) -> tuple[Step, ...]:
+        items = node.sequence("a list of steps")
+        if not items:
+            node.fail(f"needs at least one step ({', '.join(STEP_KINDS)})")
+        return tuple(self.step(item, robot, drive) for item in items)
+
+    def compare(self, node: _Field, robot: str, drive, events) -> tuple[Variant, ...]:
+        items = node.sequence("a list of compared stacks, each {label, stack, script?, expect?}")
+        if len(items) < 2:
+            node.fail(f"compare needs at least two entries (one row each), got {len(items)}")
+        out: list[Variant] = []
+        for item in items:
+            f = item.mapping(VARIANT_KEYS, ("label", "stack"))
+            label = f["label"].text()
+            if any(v.label == label for v in out):
+                f["label"].fail(f"duplicate label {label!r}; each compared stack needs its own")
+            out.append(Variant(label=label, stack=self.stack(f["stack"]),
+                               script=self.script(f["script"], robot, drive) if "script" in f else None,
+                               expect=self.expect(f["expect"], events) if "expect" in f else None,
+                               field_path=item.path))
+        return tuple(out)
 
     # world / robot / stack
     def world(self, node: _Field) -> WorldRef:
@@ -305,11 +329,19 @@ class _Parser:
         f = node.mapping(("method", "params"))
         method = f["method"].text() if "method" in f else DEFAULT_METHOD
         params = f["params"].free_mapping() if "params" in f else {}
-        for key in FILE_PARAMS:  # paths in a method's parameters are relative to this scenario
-            file = params.get(key)
-            if isinstance(file, str) and file and not Path(file).is_absolute():
-                params = {**params, key: str(self.path.parent / file)}
-        return StackRef(method=method, params=params)
+        return StackRef(method=method, params=self._files_relative_to_scenario(params))
+
+    def _files_relative_to_scenario(self, params: dict) -> dict:
+        """Paths in a method's parameters (at any depth: text_mcl's amcl.params_file) are
+        relative to this scenario."""
+        out = {}
+        for key, value in params.items():
+            if isinstance(value, dict):
+                value = self._files_relative_to_scenario(value)
+            elif key in FILE_PARAMS and isinstance(value, str) and value and not Path(value).is_absolute():
+                value = str(self.path.parent / value)
+            out[key] = value
+        return out
 
     # start
     def start(self, node: _Field) -> StartSpec:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import operator
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, ClassVar, Literal, Mapping
 
@@ -342,6 +342,20 @@ class SuccessCriterion:
     max_heading_error: float = PAPER001_MAX_HEADING_ERROR  # rad (files: max_heading_error_deg)
 
 
+# --- compared stacks -----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Variant:
+    """One row of a comparison (`compare:`): a stack, and the script and expectations it
+    runs with when they differ from the scenario's. Everything else (world, robot, starts,
+    seeds, events, success criterion) is shared, so the rows are measured alike."""
+
+    label: str
+    stack: StackRef
+    script: tuple | None = None  # None: the scenario's script
+    expect: Expectations | None = None  # None: the scenario's expectations
+    field_path: str = ""  # 'compare[i]', for error messages
+
+
 # --- the scenario ------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Scenario:
@@ -359,7 +373,25 @@ class Scenario:
     success: SuccessCriterion = SuccessCriterion()
     duration_limit: float = DEFAULT_DURATION_LIMIT
     tags: tuple[str, ...] = ()  # free labels; "long" keeps a scenario out of the default suite
+    variants: tuple[Variant, ...] = ()  # compare: several stacks on the same runs
+    label: str = ""  # the variant this scenario is, once expanded (see `expand`)
     lines: Mapping[str, int] = field(default_factory=dict, compare=False, repr=False)
+
+    def expand(self) -> list["Scenario"]:
+        """One scenario per compared stack (or just this one): what a run or a sweep runs."""
+        if not self.variants:
+            return [self]
+        return [replace(self, stack=v.stack, script=v.script if v.script is not None else self.script,
+                        expect=v.expect if v.expect is not None else self.expect, variants=(), label=v.label)
+                for v in self.variants]
+
+    def variant(self, label: str) -> "Scenario":
+        """The expanded scenario of one compared stack, by its label."""
+        for s in self.expand():
+            if s.label == label:
+                return s
+        labels = ", ".join(v.label for v in self.variants) or "(none: the scenario has no compare field)"
+        raise self.error("compare", f"no compared stack labelled {label!r}; labels: {labels}")
 
     def line_of(self, field_path: str) -> int | None:
         """The line of a field (e.g. 'script[2].drive.speed') in the file, or of the

@@ -30,7 +30,8 @@ def _fmt(value, unit: str = "") -> str:
 
 
 def format_run(result: RunResult) -> str:
-    lines = [f"scenario {result.scenario}   seed {result.seed}   start {result.start}"]
+    lines = [f"scenario {result.scenario}" + (f"   stack {result.label}" if result.label else "")
+             + f"   seed {result.seed}   start {result.start}"]
     if result.error:
         lines.append(f"ERROR: {result.error}")
     rows = [("metric", "measured", "expected", "source", "")]
@@ -57,7 +58,7 @@ def _json_number(v):
 
 def run_json(result: RunResult) -> dict:
     return {
-        "scenario": result.scenario, "seed": result.seed, "start": result.start,
+        "scenario": result.scenario, "label": result.label, "seed": result.seed, "start": result.start,
         "metrics": {k: _json_number(v) for k, v in sorted(result.metrics.items())},
         "expectations": [_check_json(c) for c in result.checks],
         "events": [{"time": e.time, "travelled": e.travelled, "kind": e.kind, "detail": e.detail}
@@ -72,14 +73,21 @@ def _check_json(c: Check) -> dict:
             "unit": c.unit or METRIC_UNITS.get(c.metric, ""), "source": c.source, "ok": c.ok}
 
 
-def write_report_png(result: RunResult, path: Path) -> None:
+NO_ESTIMATE_STD = 50.0  # m: an estimate this uncertain says "don't know yet" (text_mcl before a plate); not drawn
+ROW_COLOURS = ("tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:cyan")
+
+
+def write_report_png(results: RunResult | list[RunResult], path: Path) -> None:
     """Map with true and estimated paths and the events; error against distance travelled
-    (after paper 001's figure 14)."""
+    (after paper 001's figure 14). Several results (the stacks of a comparison, same run)
+    share the picture: one estimate and one error curve each."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rec, grid = result.record, result.grid
+    results = [results] if isinstance(results, RunResult) else list(results)
+    first = results[0]
+    rec, grid = first.record, first.grid
     fig, (ax_map, ax_err) = plt.subplots(2, 1, figsize=(14, 8), gridspec_kw={"height_ratios": [1.2, 1]})
     if grid is not None:
         shade = np.full(grid.data.shape, 0.8)
@@ -91,9 +99,12 @@ def write_report_png(result: RunResult, path: Path) -> None:
     if rec.truth_path:
         truth = np.array(rec.truth_path)
         ax_map.plot(truth[:, 1], truth[:, 2], ".", color="tab:green", ms=1.5, label="true path")
-    if rec.samples:
-        est = np.array([s.estimate for s in rec.samples])
-        ax_map.plot(est[:, 0], est[:, 1], ".", color="tab:blue", ms=2.0, label="estimate")
+    for result, colour in zip(results, ROW_COLOURS):
+        if result.record.samples:
+            est = np.array([s.estimate for s in result.record.samples if s.position_std < NO_ESTIMATE_STD]
+                           or [[np.nan] * 3])
+            ax_map.plot(est[:, 0], est[:, 1], ".", color=colour, ms=2.0,
+                        label=f"estimate {result.label}".strip())
     for e in rec.events:
         near = min(rec.truth_path, key=lambda p: abs(p[0] - e.time)) if rec.truth_path else None
         if near is not None:
@@ -104,16 +115,20 @@ def write_report_png(result: RunResult, path: Path) -> None:
     ax_map.set_xlabel("x [m]")
     ax_map.set_ylabel("y [m]")
     ax_map.legend(loc="upper right", fontsize=8, markerscale=5)
-    ax_map.set_title(f"{result.scenario}  seed {result.seed}  start {result.start}  "
-                     f"verdict {'PASS' if result.verdict else 'FAIL'}")
-    if rec.samples:
-        d = np.array([s.travelled for s in rec.samples])
-        err = np.array([s.position_error for s in rec.samples])
-        ax_err.plot(d, err, "-", color="tab:blue", lw=1.2)
-        ax_err.set_yscale("symlog", linthresh=0.05)
-        for e in rec.events:
-            ax_err.axvline(e.travelled, color="tab:red", ls="--", lw=0.8)
-            ax_err.text(e.travelled, ax_err.get_ylim()[1], e.kind, fontsize=8, color="tab:red", va="top")
+    verdicts = "  ".join(f"{r.label + ' ' if r.label else ''}{'PASS' if r.verdict else 'FAIL'}" for r in results)
+    ax_map.set_title(f"{first.scenario}  seed {first.seed}  start {first.start}  verdict {verdicts}")
+    for result, colour in zip(results, ROW_COLOURS):
+        samples = [s for s in result.record.samples if s.position_std < NO_ESTIMATE_STD]
+        if samples:
+            d = np.array([s.travelled for s in samples])
+            err = np.array([s.position_error for s in samples])
+            ax_err.plot(d, err, "-", color=colour, lw=1.2, label=result.label or None)
+    ax_err.set_yscale("symlog", linthresh=0.05)
+    for e in rec.events:
+        ax_err.axvline(e.travelled, color="tab:red", ls="--", lw=0.8)
+        ax_err.text(e.travelled, ax_err.get_ylim()[1], e.kind, fontsize=8, color="tab:red", va="top")
+    if any(r.label for r in results):
+        ax_err.legend(loc="upper left", fontsize=8)
     ax_err.set_xlabel("distance travelled [m]")
     ax_err.set_ylabel("position error [m]")
     ax_err.grid(True, alpha=0.3)

@@ -59,6 +59,7 @@ class RunResult:
     start_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     error: str | None = None
     captures: list = field(default_factory=list, repr=False)  # ((Image, CameraInfo), true pose)
+    label: str = ""  # the compared stack's label, in a comparison
 
     @property
     def verdict(self) -> bool:
@@ -93,6 +94,10 @@ def start_locations(scenario: Scenario, seed: int) -> list[tuple[str, tuple[floa
 
 def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None, record: Path | None = None,
                  progress: bool = False) -> RunResult:
+    """One run of a scenario (one of `scenario.expand()` when it compares stacks)."""
+    if scenario.variants:
+        raise ValueError(f"{scenario.path}: compares {len(scenario.variants)} stacks "
+                         f"({', '.join(v.label for v in scenario.variants)}); run each of scenario.expand()")
     starts = start_locations(scenario, seed)
     if start is not None:
         starts = [s for s in starts if s[0] == start]
@@ -118,6 +123,7 @@ def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None,
     result = RunResult(scenario.name, seed, name, metrics, evaluate(scenario.expect.run, metrics),
                        run.record, grid, pose)
     result.captures = run.captures
+    result.label = scenario.label
     return result
 
 
@@ -231,7 +237,9 @@ class _Run:
         self.record.samples.append(Sample(
             time=est.stamp.to_seconds(), travelled=self.record.distance_travelled,
             true_pose=(truth.x, truth.y, truth.yaw), true_floor=truth.floor, estimate=est.pose.pose.xyyaw(),
-            position_std=std, hypotheses=est.hypotheses, update_seconds=spent, estimated_floor=est.floor,
+            # a method without a floor estimate localizes on the map it was given: the start floor's
+            position_std=std, hypotheses=est.hypotheses, update_seconds=spent,
+            estimated_floor=est.floor if est.floor is not None else self.floor,
             best_probability=est.best_probability))
         if trace is not None:
             t = est.stamp.to_seconds()

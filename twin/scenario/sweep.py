@@ -2,7 +2,9 @@
 
 Each run is its own process-level job (PyBullet clients do not cross processes); a run
 that crashes is reported as crashed with its error and does not sink the sweep. The
-table has the shape of paper 001's Table 3.
+table has the shape of paper 001's Table 3: one row per stack, so a scenario that
+compares stacks (`compare:`) runs all of them over the same starts and seeds, in one
+pool, and prints one table.
 """
 
 from __future__ import annotations
@@ -34,16 +36,18 @@ class SweepResult:
     runs: list[SweepRun]
     metrics: dict
     checks: list[Check]
+    label: str = ""  # the compared stack's label, in a comparison
 
     @property
     def verdict(self) -> bool:
         return all(c.ok for c in self.checks)
 
 
-def _one(path: str, start: str, seed: int) -> SweepRun:
+def _one(path: str, label: str, start: str, seed: int) -> SweepRun:
     from twin.scenario.loader import load_scenario
     try:
-        result = run_scenario(load_scenario(path), seed=seed, start=start)
+        scenario = load_scenario(path)
+        result = run_scenario(scenario.variant(label) if label else scenario, seed=seed, start=start)
         return SweepRun(start, seed, result.metrics, result.verdict)
     except Exception as err:  # a crashed run is data, not the end of the sweep
         last = traceback.extract_tb(err.__traceback__)[-1]
@@ -60,67 +64,102 @@ def plan(scenario, seeds: int) -> list[tuple[str, int]]:
 
 
 def run_sweep(scenario, *, seeds: int | None = None, jobs: int = 2, on_done=None) -> SweepResult:
+    """The sweep of a scenario that runs one stack."""
+    if scenario.variants:
+        raise ValueError(f"{scenario.path}: compares stacks; use run_comparison")
+    return run_comparison(scenario, seeds=seeds, jobs=jobs, on_done=on_done)[0]
+
+
+def run_comparison(scenario, *, seeds: int | None = None, jobs: int = 2, on_done=None) -> list[SweepResult]:
+    """Every compared stack (or the one stack) over every start x seed: one result per row."""
     seeds = seeds or scenario.seeds
-    work = plan(scenario, seeds)
-    runs: list[SweepRun] = []
+    rows = scenario.expand()
+    work = [(row.label, start, seed) for row in rows for start, seed in plan(row, seeds)]
+    runs: dict[str, list[SweepRun]] = {row.label: [] for row in rows}
+    done = 0
+
+    def finished(label: str, run: SweepRun) -> None:
+        nonlocal done
+        runs[label].append(run)
+        done += 1
+        if on_done:
+            on_done(run, done, len(work))
+
     if jobs <= 1:
-        for start, seed in work:
-            runs.append(_one(str(scenario.path), start, seed))
-            if on_done:
-                on_done(runs[-1], len(runs), len(work))
+        for label, start, seed in work:
+            finished(label, _one(str(scenario.path), label, start, seed))
     else:
         ctx = multiprocessing.get_context("spawn")
         with futures.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-            pending = {pool.submit(_one, str(scenario.path), start, seed): (start, seed) for start, seed in work}
+            pending = {pool.submit(_one, str(scenario.path), *job): job for job in work}
             for fut in futures.as_completed(pending):
-                start, seed = pending[fut]
+                label, start, seed = pending[fut]
                 try:
                     run = fut.result()
                 except Exception as err:  # the worker process itself died
                     run = SweepRun(start, seed, {"crashed": 1.0}, False, f"worker died: {err}")
-                runs.append(run)
-                if on_done:
-                    on_done(run, len(runs), len(work))
-    runs.sort(key=lambda r: (r.seed, r.start))
-    metrics = sweep_metrics([r.metrics for r in runs])
-    particles = str(scenario.stack.params.get("max_particles", scenario.stack.params.get("particles", "-")))
-    return SweepResult(scenario.name, scenario.stack.method, particles, runs, metrics,
-                       evaluate(scenario.expect.sweep, metrics))
+                finished(label, run)
+    results = []
+    for row in rows:
+        row_runs = sorted(runs[row.label], key=lambda r: (r.seed, r.start))
+        metrics = sweep_metrics([r.metrics for r in row_runs])
+        params = row.stack.params
+        particles = str(params.get("max_particles", params.get("particles", "-")))
+        results.append(SweepResult(row.name, row.stack.method, particles, row_runs, metrics,
+                                   evaluate(row.expect.sweep, metrics), row.label))
+    return results
 
 
 def format_sweep(result: SweepResult) -> str:
-    m = result.metrics
-    n = int(m["runs"])
-    succ = round(m["success_rate"] * n)
-    its = (f"{m['min_iterations']:.0f} / {m['max_iterations']:.0f} / {m['mean_iterations']:.0f}"
-           if "min_iterations" in m else "- / - / -")
-    dist = f"{m['mean_convergence_distance']:.2f} m" if "mean_convergence_distance" in m else "-"
+    return format_comparison([result])
+
+
+def format_comparison(results: list[SweepResult]) -> str:
+    """One table, a row per stack, then each row's crashed runs and expectations."""
     header = ("method", "particles", "iterations min / max / avg", "avg distance moved", "success")
-    row = (result.method, result.particles, its, dist, f"{100 * m['success_rate']:.1f} % ({succ}/{n})")
-    widths = [max(len(a), len(b)) for a, b in zip(header, row)]
-    lines = [f"sweep {result.scenario}: {n} runs, {int(m['crashed_runs'])} crashed, "
-             f"{int(m['converged_runs'])} converged",
+    rows = []
+    for r in results:
+        m = r.metrics
+        n = int(m["runs"])
+        succ = round(m["success_rate"] * n)
+        its = (f"{m['min_iterations']:.0f} / {m['max_iterations']:.0f} / {m['mean_iterations']:.0f}"
+               if "min_iterations" in m else "- / - / -")
+        dist = f"{m['mean_convergence_distance']:.2f} m" if "mean_convergence_distance" in m else "-"
+        rows.append((r.label or r.method, r.particles, its, dist, f"{100 * m['success_rate']:.1f} % ({succ}/{n})"))
+    widths = [max(len(x) for x in col) for col in zip(header, *rows)]
+    first = results[0].metrics
+    lines = [f"sweep {results[0].scenario}: {int(first['runs'])} runs"
+             + (" per row" if len(results) > 1 else "") + ", "
+             + "; ".join(f"{r.label + ': ' if r.label else ''}{int(r.metrics['crashed_runs'])} crashed, "
+                         f"{int(r.metrics['converged_runs'])} converged" for r in results),
              " | ".join(h.ljust(w) for h, w in zip(header, widths)),
-             "-|-".join("-" * w for w in widths),
-             " | ".join(r.ljust(w) for r, w in zip(row, widths))]
-    for run in result.runs:
-        if run.error:
-            lines.append(f"crashed: start {run.start} seed {run.seed}: {run.error}")
-    for c in result.checks:
-        measured = "n/a" if c.measured is None else f"{c.measured:.4g}"
-        lines.append(f"expect {c.metric} {c.op} {c.expected:g}: measured {measured}  [{c.source}]  "
-                     f"{'PASS' if c.ok else 'FAIL'}")
-    lines.append(f"verdict: {'PASS' if result.verdict else 'FAIL'}")
+             "-|-".join("-" * w for w in widths)]
+    lines += [" | ".join(x.ljust(w) for x, w in zip(row, widths)) for row in rows]
+    for r in results:
+        who = f"[{r.label}] " if r.label else ""
+        for run in r.runs:
+            if run.error:
+                lines.append(f"{who}crashed: start {run.start} seed {run.seed}: {run.error}")
+        for c in r.checks:
+            measured = "n/a" if c.measured is None else f"{c.measured:.4g}"
+            lines.append(f"{who}expect {c.metric} {c.op} {c.expected:g}: measured {measured}  [{c.source}]  "
+                         f"{'PASS' if c.ok else 'FAIL'}")
+    lines.append(f"verdict: {'PASS' if all(r.verdict for r in results) else 'FAIL'}")
     return "\n".join(lines)
 
 
 def sweep_json(result: SweepResult) -> dict:
     from twin.scenario.report import _check_json, _json_number
     return {
-        "scenario": result.scenario, "method": result.method, "particles": result.particles,
+        "scenario": result.scenario, "label": result.label, "method": result.method, "particles": result.particles,
         "metrics": {k: _json_number(v) for k, v in result.metrics.items()},
         "expectations": [_check_json(c) for c in result.checks],
         "runs": [{"start": r.start, "seed": r.seed, "verdict": "pass" if r.verdict else "fail", "error": r.error,
                   "metrics": {k: _json_number(v) for k, v in r.metrics.items()}} for r in result.runs],
         "verdict": "pass" if result.verdict else "fail",
     }
+
+
+def comparison_json(results: list[SweepResult]) -> dict:
+    return {"scenario": results[0].scenario, "rows": [sweep_json(r) for r in results],
+            "verdict": "pass" if all(r.verdict for r in results) else "fail"}

@@ -1,0 +1,63 @@
+# Smoke version of paper001_table3_global.yaml: 3 start locations (both ends and the middle) x 2 seeds, in the default suite.
+name: paper001_table3_global_smoke
+description: >
+  Paper 001's Tables 2 and 3 in one sweep: global localization in the corridor of ten
+  identical doors at 5.15 m spacing (floors 5 and 6 built the same; the robot starts on
+  5), three stacks over the same start locations and seeds. AMCL as paper 001 ran it (ROS 1
+  amcl's defaults, scenarios/params/ros1_amcl_defaults.yaml) with 500 and with 5000
+  particles, particles uniform over the free space, driving 20 m along the corridor at
+  0.5 m/s (pure translation, as the paper's AMCL rows). Text-MCL with 100 particles, no
+  particles until a plate is read, driving by paper 001's moving strategy (Algorithm 1)
+  past two doors, reading each plate three times, then 1 m on. Iterations are filter
+  updates at AMCL's motion gate from start-up for all three rows (paper 001 counts from
+  start-up); success is converged and within 0.05 m / 0.5 deg at the end, on the right floor.
+world: {preset: paper001_corridor, overrides: {floors: [5, 6]}, floor: 5}
+robot: {name: kobuki, lidar: {range_max: 8.0}}   # paper 001: 8 m
+compare:
+  - label: AMCL 500
+    stack:
+      method: amcl
+      params: &amcl_ros1
+        params_file: params/ros1_amcl_defaults.yaml
+        max_particles: 500
+        likelihood_field_subdivision: 5   # harness extras, as in amcl_corridor_tracking.yaml
+        scan_deskew: true
+    expect: &amcl_expect
+      run:
+        - {metric: distance_travelled, ">=": 19.5, unit: m, source: "goal: the 20 m drive completes within duration_limit"}
+      sweep:
+        - {metric: success_rate, "<=": 0.5, source: "paper 001 Table 3: AMCL fails in the symmetric corridor (19.6 % / 22.9 %)"}
+        - {metric: crashed_runs, "==": 0, source: "goal"}
+  - label: AMCL 5000
+    stack:
+      method: amcl
+      params: {<<: *amcl_ros1, max_particles: 5000}
+    expect: *amcl_expect
+  - label: Text-MCL 100
+    stack:
+      method: text_mcl
+      params:
+        landmarks: maps/paper001_text_landmarks.yaml
+        particles: 100                    # paper 001
+        amcl:                             # AMCL between plates: the Kobuki's tuned nav2 file
+          params_file: params/nav2_amcl_kobuki.yaml
+          likelihood_field_subdivision: 5
+          scan_deskew: true
+    script:
+      - strategy: {name: paper001_moving, params: {doors: 2, max_distance: 30.0}}
+      - drive: {distance: 1.0, speed: 0.3}
+    expect:
+      sweep:
+        - {metric: success_rate, ">=": 0.962, source: "paper 001 Table 3: Text-MCL 96.2 %"}
+        - {metric: mean_convergence_distance, "<=": 2.72, unit: m, source: "paper 001 Table 3: 2.72 m moved on average"}
+        - {metric: crashed_runs, "==": 0, source: "goal"}
+start:
+  initial_pose_known: false
+  named:          # facing the longer part of the corridor, so a 20 m drive fits
+    - {name: L01, x: 2.0, y: 0.925, yaw_deg: 0}
+    - {name: L10, x: 24.5, y: 0.925, yaw_deg: 0}
+    - {name: L20, x: 49.5, y: 0.925, yaw_deg: 180}
+script:
+  - drive: {distance: 20.0, speed: 0.5}
+seeds: 2
+duration_limit: 150
