@@ -9,7 +9,7 @@ description: >
   particles, particles uniform over the free space, driving 20 m along the corridor at
   0.5 m/s (pure translation, as the paper's AMCL rows). Text-MCL with 100 particles, no
   particles until a plate is read, driving by paper 001's moving strategy (Algorithm 1)
-  past two doors, reading each plate three times, then 1 m on. Iterations are filter
+  past two doors, reading each plate three times, then 2 m on. Iterations are filter
   updates at AMCL's motion gate from start-up for all three rows (paper 001 counts from
   start-up); success is converged and within 0.05 m / 0.5 deg at the end, on the right floor.
 tags: [long]
@@ -48,7 +48,7 @@ compare:
           scan_deskew: true
     script:
       - strategy: {name: paper001_moving, params: {doors: 2, max_distance: 30.0}}
-      - drive: {distance: 1.0, speed: 0.3}
+      - drive: {distance: 2.0, speed: 0.3}
     expect:
       sweep:
         - {metric: success_rate, ">=": 0.962, source: "paper 001 Table 3: Text-MCL 96.2 %"}

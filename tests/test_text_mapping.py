@@ -13,6 +13,8 @@ from twin.text_mapping import map_text
 # goal: twice paper 001's 0.05 m success criterion, and far inside Text-MCL's seeding
 # ellipse (door width along the corridor, a quarter of its width across)
 MAX_LANDMARK_ERROR = 0.10
+# goal: Text-MCL seeds headings from the plate's facing, and paper 001 succeeds within 0.5 deg
+MAX_FACING_ERROR_DEG = 0.5
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +34,8 @@ def test_every_plate_is_found_near_its_true_place(mapped):
     for text, lm in truth.landmarks.items():
         got = found.get(text)
         assert math.hypot(got.x - lm.x, got.y - lm.y) <= MAX_LANDMARK_ERROR, text
-        assert abs(math.atan2(math.sin(got.yaw - lm.yaw), math.cos(got.yaw - lm.yaw))) < math.radians(5)
+        facing_error = math.degrees(abs(math.atan2(math.sin(got.yaw - lm.yaw), math.cos(got.yaw - lm.yaw))))
+        assert facing_error <= MAX_FACING_ERROR_DEG, (text, facing_error)
         assert (got.floor, got.kind) == (lm.floor, lm.kind)
 
 

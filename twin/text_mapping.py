@@ -9,7 +9,7 @@ import math
 from dataclasses import dataclass
 
 from stack.text.doorplate_reader import DoorplateReader
-from stack.text.landmark_map import TextLandmarkMap, front_range
+from stack.text.landmark_map import TextLandmarkMap, front_range, front_wall
 from stack.text.moving_strategy import MovingStrategy, StrategyParams
 from twin.geometry import floor_geometry
 from twin.random_streams import stream
@@ -36,7 +36,8 @@ def map_text(world: WorldSpec, floor: int | None = None, seed: int = 0, lidar_ra
     floor = world.floors[0] if floor is None else floor
     c = world.corridor
     profile = with_lidar(robot_profile("kobuki"), range_max=lidar_range)
-    laser = UrdfModel(profile.urdf).fixed_transform(profile.lidar.frame_id).t
+    mount = UrdfModel(profile.urdf).fixed_transform(profile.lidar.frame_id)
+    laser, laser_yaw = mount.t, math.atan2(mount.r[1, 0], mount.r[0, 0])
     depth = min([d.depth for d in c.doors] or [0.15])
     strategy = MovingStrategy(StrategyParams(corridor_width=c.width, door_depth=depth), stream(seed, "strategy"))
     reader = DoorplateReader()
@@ -61,11 +62,14 @@ def map_text(world: WorldSpec, floor: int | None = None, seed: int = 0, lidar_ra
                         visit.append(reader.read(image).text)
                         truth = sim.true_pose()
                         if len(visit) == 2:  # the middle capture faces the plate squarely
-                            facing_pose = ((truth.x, truth.y, truth.yaw), front_range(last_scan))
+                            wall = front_wall(last_scan)  # the plate faces back along the wall's normal
+                            facing = None if wall is None else truth.yaw + laser_yaw + wall[1] + math.pi
+                            facing_pose = ((truth.x, truth.y, truth.yaw), front_range(last_scan), facing)
                         if len(visit) == len(strategy.p.capture_offsets_deg):
                             readings.append(visit)
-                            pose, rng = facing_pose
-                            landmarks.add_visit(visit, pose, rng, laser_offset=(float(laser[0]), float(laser[1])))
+                            pose, rng, facing = facing_pose
+                            landmarks.add_visit(visit, pose, rng, laser_offset=(float(laser[0]), float(laser[1])),
+                                                facing_yaw=facing)
                             visit = []
                 if strategy.s.mode == "turn_around" and sim.true_pose().x > c.length / 2:
                     break  # reached the far end: every plate has been passed once

@@ -54,10 +54,12 @@ class TextLandmarkMap:
         return self.landmarks.get(text)
 
     def add_visit(self, readings: list[str | None], robot_pose: tuple[float, float, float], front_range: float | None,
-                  laser_offset: tuple[float, float] = (0.0, 0.0)) -> TextLandmark | None:
+                  laser_offset: tuple[float, float] = (0.0, 0.0), facing_yaw: float | None = None) -> TextLandmark | None:
         """One door visit: the captures' readings, the robot's known pose when facing the
         plate, and the laser range straight ahead. Returns the landmark, or None when the
-        votes disagree, the text names no room, or the range is unknown."""
+        votes disagree, the text names no room, or the range is unknown. `facing_yaw`: the
+        direction the plate's face points, when the laser measured the wall (front_wall);
+        else the reverse of the robot's heading, which is only as square as the robot stood."""
         text = vote(readings)
         meaning = decode(text)
         if meaning is None or front_range is None or not math.isfinite(front_range):
@@ -65,8 +67,10 @@ class TextLandmarkMap:
         x, y, yaw = robot_pose
         lx = x + laser_offset[0] * math.cos(yaw) - laser_offset[1] * math.sin(yaw)
         ly = y + laser_offset[0] * math.sin(yaw) + laser_offset[1] * math.cos(yaw)
+        if facing_yaw is None:
+            facing_yaw = yaw + math.pi
         lm = TextLandmark(text, meaning.floor, meaning.kind, lx + front_range * math.cos(yaw),
-                          ly + front_range * math.sin(yaw), math.atan2(-math.sin(yaw), -math.cos(yaw)))
+                          ly + front_range * math.sin(yaw), math.atan2(math.sin(facing_yaw), math.cos(facing_yaw)))
         self.landmarks[text] = lm
         return lm
 

@@ -233,6 +233,7 @@ def _index(node: Node, path: str, lines: dict[str, int]) -> None:
 class _Parser:
     def __init__(self, ctx: _Context, top: _Field, path: Path, lines: dict[str, int]):
         self.ctx, self.top, self.path, self.lines = ctx, top, path, lines
+        self.camera_off_fields: list[_Field] = []
 
     def scenario(self) -> Scenario:
         f = self.top.mapping(TOP_KEYS, TOP_REQUIRED)
@@ -253,6 +254,12 @@ class _Parser:
         success = self.success(f["success"]) if "success" in f else SuccessCriterion()
         expect = self.expect(f["expect"], events) if "expect" in f else Expectations()
         variants = self.compare(f["compare"], robot.name, drive, events) if "compare" in f else ()
+        scripts = [script] + [v.script for v in variants if v.script is not None]
+        takes_images = robot.camera or any(isinstance(step, StrategyStep) for sc in scripts for step in sc)
+        for body in self.camera_off_fields:
+            if not takes_images:
+                body.fail("the robot takes no images in this scenario (no robot.camera: true, no strategy step "
+                          "that captures); a camera_off event would change nothing")
         if variants and "stack" in f:
             f["stack"].fail("with compare, each compared entry names its own stack; remove the top-level stack")
         return Scenario(name=name, path=self.path, description=description, world=world, robot=robot,
@@ -460,8 +467,7 @@ class _Parser:
             return LidarNoiseBurst(trigger=trigger, duration=f["duration"].number("positive"),
                                    scale=f["scale"].number("positive"))
         if kind == "camera_off":
-            if not robot.camera:
-                body.fail("the robot has no camera in this scenario; set robot.camera: true")
+            self.camera_off_fields.append(body)  # checked once the scripts are known (captures on request count)
             duration = None if "duration" not in f or f["duration"].is_null else f["duration"].number("positive")
             return CameraOff(trigger=trigger, duration=duration)
         return OdometrySlip(trigger=trigger, duration=f["duration"].number("positive"),

@@ -91,6 +91,8 @@ def run_metrics(record: RunRecord, max_position: float, max_heading: float,
     last = samples[-1]
     m["final_position_error"] = last.position_error
     m["final_heading_error"] = math.degrees(last.heading_error)
+    if last.estimated_floor is not None:
+        m["wrong_floor"] = float(last.estimated_floor != last.true_floor)
     i = convergence_index(samples)
     converged = i is not None
     m["converged"] = float(converged)

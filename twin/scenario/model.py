@@ -79,6 +79,8 @@ RUN_METRICS: dict[str, Metric] = _metrics(
            "metre of true path"),
     Metric("wrong_door", "", "1 if the run converged with its final position error within a quarter door spacing of a "
            "whole number (>= 1) of door spacings (a corridor of evenly spaced doors), else 0", (0, 1)),
+    Metric("wrong_floor", "", "1 if the last estimate names another floor than the robot is on (a method without a floor "
+           "estimate is taken to be on the floor of the map it was given), else 0", (0, 1)),
     Metric("recovered_after_kidnap_distance", "m", "true distance travelled after the last kidnap until the estimate is within "
            "the success criterion and stays so to the end (inf if it never does)"),
     Metric("mean_update_time_ratio", "", "mean wall time of one update divided by a reference workload timed in the same run"),
