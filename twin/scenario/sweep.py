@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import concurrent.futures as futures
 import multiprocessing
+import time
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +38,8 @@ class SweepResult:
     metrics: dict
     checks: list[Check]
     label: str = ""  # the compared stack's label, in a comparison
+    wall_seconds: float = float("nan")  # the whole sweep's (every row's) wall time
+    jobs: int = 1
 
     @property
     def verdict(self) -> bool:
@@ -73,6 +76,7 @@ def run_sweep(scenario, *, seeds: int | None = None, jobs: int = 2, on_done=None
 def run_comparison(scenario, *, seeds: int | None = None, jobs: int = 2, on_done=None) -> list[SweepResult]:
     """Every compared stack (or the one stack) over every start x seed: one result per row."""
     seeds = seeds or scenario.seeds
+    wall0 = time.perf_counter()
     rows = scenario.expand()
     work = [(row.label, start, seed) for row in rows for start, seed in plan(row, seeds)]
     runs: dict[str, list[SweepRun]] = {row.label: [] for row in rows}
@@ -99,6 +103,7 @@ def run_comparison(scenario, *, seeds: int | None = None, jobs: int = 2, on_done
                 except Exception as err:  # the worker process itself died
                     run = SweepRun(start, seed, {"crashed": 1.0}, False, f"worker died: {err}")
                 finished(label, run)
+    wall = time.perf_counter() - wall0
     results = []
     for row in rows:
         row_runs = sorted(runs[row.label], key=lambda r: (r.seed, r.start))
@@ -106,7 +111,7 @@ def run_comparison(scenario, *, seeds: int | None = None, jobs: int = 2, on_done
         params = row.stack.params
         particles = str(params.get("max_particles", params.get("particles", "-")))
         results.append(SweepResult(row.name, row.stack.method, particles, row_runs, metrics,
-                                   evaluate(row.expect.sweep, metrics), row.label))
+                                   evaluate(row.expect.sweep, metrics), row.label, wall, jobs))
     return results
 
 
@@ -131,7 +136,8 @@ def format_comparison(results: list[SweepResult]) -> str:
     lines = [f"sweep {results[0].scenario}: {int(first['runs'])} runs"
              + (" per row" if len(results) > 1 else "") + ", "
              + "; ".join(f"{r.label + ': ' if r.label else ''}{int(r.metrics['crashed_runs'])} crashed, "
-                         f"{int(r.metrics['converged_runs'])} converged" for r in results),
+                         f"{int(r.metrics['converged_runs'])} converged" for r in results)
+             + f"; {results[0].wall_seconds:.0f} s wall with {results[0].jobs} job(s)",
              " | ".join(h.ljust(w) for h, w in zip(header, widths)),
              "-|-".join("-" * w for w in widths)]
     lines += [" | ".join(x.ljust(w) for x, w in zip(row, widths)) for row in rows]
@@ -152,6 +158,7 @@ def sweep_json(result: SweepResult) -> dict:
     from twin.scenario.report import _check_json, _json_number
     return {
         "scenario": result.scenario, "label": result.label, "method": result.method, "particles": result.particles,
+        "wall_seconds": result.wall_seconds, "jobs": result.jobs,
         "metrics": {k: _json_number(v) for k, v in result.metrics.items()},
         "expectations": [_check_json(c) for c in result.checks],
         "runs": [{"start": r.start, "seed": r.seed, "verdict": "pass" if r.verdict else "fail", "error": r.error,
@@ -161,5 +168,6 @@ def sweep_json(result: SweepResult) -> dict:
 
 
 def comparison_json(results: list[SweepResult]) -> dict:
-    return {"scenario": results[0].scenario, "rows": [sweep_json(r) for r in results],
+    return {"scenario": results[0].scenario, "wall_seconds": results[0].wall_seconds, "jobs": results[0].jobs,
+            "rows": [sweep_json(r) for r in results],
             "verdict": "pass" if all(r.verdict for r in results) else "fail"}
