@@ -135,3 +135,26 @@ def test_killed_run_is_readable_up_to_its_last_chunk(tmp_path):
     n = sum(1 for _ in it)
     assert it.truncated and n > 100
     assert math.isfinite(it.last_log_time_ns)
+
+
+def test_text_mcl_replays_from_its_trace_images_included(tmp_path):
+    """The production stack on recorded data: Text-MCL fed the trace's scans, odometry and
+    doorplate captures reaches the live run's estimates (the kidnap recovered at door 505)."""
+    from twin.map_export import export_map
+    from twin.presets import preset
+
+    scenario = load_scenario(ROOT / "scenarios" / "paper001_kidnap.yaml").variant("Text-MCL")
+    result = run_scenario(scenario, seed=0, record=tmp_path / "tm.mcap")
+    assert result.captures, "the strategy took doorplate captures"
+    export_map(preset("paper001_corridor"), tmp_path)
+    replayed = replay(tmp_path / "tm.mcap", OccupancyGrid.load(tmp_path / "map.yaml"), "text_mcl",
+                      scenario.stack.params)
+    live = [(s.time, s.estimate) for s in result.record.samples]
+    assert len(replayed.estimates) == len(live)
+    # Not to 1e-9 as dead reckoning: sensor_msgs/LaserScan carries its angles as float32, so
+    # the recorded scan's beam angles differ from the live ones by ~1e-8 rad, and the
+    # particle filter's random draws amplify that a little. The goal: within a millimetre.
+    for (t, pose, _), (t_live, pose_live) in zip(replayed.estimates, live):
+        assert t == pytest.approx(t_live, abs=1e-9)
+        assert math.hypot(pose[0] - pose_live[0], pose[1] - pose_live[1]) <= 1e-3
+    assert result.metrics["success"] == replayed.metrics["success"] == 1.0

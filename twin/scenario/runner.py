@@ -33,6 +33,7 @@ MAP_RESOLUTION = 0.05  # m per cell of the map handed to the stack
 CAMERA_STREAM_HZ = 1.0  # robot.camera: true streams images at this rate (TinyRenderer is slow)
 PROGRESS_EVERY = 0.5  # s of wall time between progress lines on a terminal
 BASELINE_POSES, BASELINE_BEAMS, BASELINE_RANGE = 100, 60, 8.0
+CAPTURE_LOG_DELAY = 1e-6  # s: a capture answers a scan, so replay must deliver it after that step's scans
 TRUTH_HISTORY = 200  # steps of true poses kept to score an estimate at its own stamp
 
 
@@ -184,7 +185,8 @@ class _Run:
                     if shot is not None:
                         self.captures.append((shot, sim.true_pose()))
                         self.localizer.on_image(*shot)
-                        if trace is not None:
+                        if trace is not None:  # delivered after this step's scans: log it just after them
+                            trace.receive_time = sim.time + CAPTURE_LOG_DELAY
                             trace.image(*shot)
                 if self.progress and wallclock.perf_counter() >= next_progress:
                     next_progress += PROGRESS_EVERY
