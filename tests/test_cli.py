@@ -71,3 +71,19 @@ def test_real_process_exit_code(tmp_path):
                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=120)
     assert run.returncode == BAD_INPUT
     assert "Traceback" not in run.stderr and "paper999" in run.stderr
+
+
+@pytest.mark.parametrize("command", ["run", "sweep"])
+def test_unknown_compared_stack_is_bad_input(capsys, command):
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "paper001_kidnap.yaml"
+    assert main([command, str(path), "--variant", "AMLC"]) == BAD_INPUT
+    line = error_line(capsys)
+    assert "paper001_kidnap.yaml" in line and "'AMLC'" in line and "AMCL, Text-MCL" in line, line
+
+
+def test_run_of_one_stack_writes_the_trace_it_was_given(tmp_path, capsys):
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "text_mcl_bad_camera_off.yaml"
+    assert main(["run", str(path), "--record", str(tmp_path / "t.mcap")]) == 0
+    assert (tmp_path / "t.mcap").exists()

@@ -69,6 +69,7 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument("scenario", type=Path)
     sweep.add_argument("--seeds", type=int, help="how many seeds (default: the scenario's 'seeds')")
     sweep.add_argument("--jobs", type=int, default=2, help="parallel processes (default 2)")
+    sweep.add_argument("--variant", metavar="LABEL", help="in a scenario that compares stacks: sweep only this one")
     sweep.add_argument("--json", action="store_true", help="print one JSON object and nothing else on stdout")
 
     rep = sub.add_parser("replay", help="feed a recorded trace (twin or real robot, MCAP) through the stack")
@@ -211,6 +212,8 @@ def _sweep(args) -> int:
             print(f"\r{scenario.name}: {done}/{total} runs", end="" if done < total else "\n",
                   file=sys.stderr, flush=True)
 
+    if args.variant is not None:
+        scenario = scenario.variant(args.variant)
     results = run_comparison(scenario, seeds=args.seeds, jobs=args.jobs, on_done=progress)
     if args.json:
         print(json.dumps(sweep_json(results[0]) if len(results) == 1 else comparison_json(results)))
