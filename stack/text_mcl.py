@@ -21,6 +21,7 @@ import numpy as np
 
 from stack.amcl.filter import Amcl
 from stack.amcl.motion_model import odometry_delta
+from stack.amcl.resampling import low_variance_indices
 from stack.amcl.params import resolve_params
 from stack.localizer import PoseEstimate, StackConfigError, register
 from stack.maps import OccupancyGrid
@@ -76,6 +77,7 @@ class TextMcl:
         self.visit: list[tuple[float, str | None]] = []
         self.last_front_wall: tuple[float, float] | None = None  # (distance, foot direction) in the laser frame
         self._gate_pose = None  # odometry pose of the last 'don't know' answer
+        self.last_scan: LaserScan | None = None  # the scan that measured last_front_wall
         self.reseeds: list[tuple[float, str]] = []  # (time, text) of every re-seeding, for the trace
         self.ignored: list[tuple[float, str]] = []  # readings that could not be used, and why
 
@@ -105,7 +107,7 @@ class TextMcl:
     def on_scan(self, msg: LaserScan) -> PoseEstimate | None:
         wall = front_wall(msg)
         if wall is not None:
-            self.last_front_wall = wall
+            self.last_front_wall, self.last_scan = wall, msg
         if not self.localized:
             return self._unlocalized(msg)
         est = self.amcl.on_scan(msg)
@@ -146,11 +148,33 @@ class TextMcl:
         laser_x, _, laser_yaw = self.amcl.params.base_to_laser
         # the foot of the perpendicular lies straight ahead when the robot faces the wall square on
         turned = -(foot + laser_yaw)
-        poses, weights = seed_particles(landmark, distance + laser_x, self.seeding, self.rng, turned_from_wall=turned)
-        self._reseed(poses, weights)
+        self._reseed(*self._seed(landmark, distance + laser_x, turned))
         self.floor = landmark.floor
         self.localized = True
         self.reseeds.append((t, text))
+
+    def _seed(self, landmark, distance: float, turned: float) -> tuple[np.ndarray, np.ndarray]:
+        """Algorithm 2's particles at a read plate. As written (laser_candidates 0): the
+        particles uniform in the ellipse with Gaussian weights, and AMCL's next update
+        weighs them by the laser. But 100 particles spread over x, y and heading leave the
+        nearest one centimetres and tenths of a degree from the truth, and the laser pins y
+        and heading far harder than x along the corridor, so that update puts nearly all
+        the weight on the particle with the best y and heading, wherever its x is (measured:
+        5 to 14 cm off along the corridor, kept for metres; 10 of 200 Table 3 runs ended
+        5.4 to 7 cm off). So, by default, `laser_candidates` poses are drawn the same way,
+        weighed by the Gaussian and by the scan taken at the plate, and the particles are
+        resampled from them: still a 100-particle filter, seeded from a denser proposal."""
+        s = self.seeding
+        if not s.laser_candidates or self.last_scan is None:
+            return seed_particles(landmark, distance, s, self.rng, turned_from_wall=turned)
+        poses, weights = seed_particles(landmark, distance, s, self.rng, turned_from_wall=turned,
+                                        count=s.laser_candidates)
+        weights = weights * self.amcl.scan_likelihoods(poses, self.last_scan)
+        total = weights.sum()
+        if not (total > 0 and math.isfinite(total)):  # the scan fits nowhere in the ellipse: the prior alone
+            return poses[: s.particles], np.full(s.particles, 1.0 / s.particles)
+        keep = low_variance_indices(weights / total, s.particles, self.rng)
+        return poses[keep], np.full(s.particles, 1.0 / s.particles)
 
     def _reseed(self, poses: np.ndarray, weights: np.ndarray) -> None:
         a = self.amcl

@@ -15,6 +15,7 @@ from twin.map_export import rasterise
 from twin.presets import preset
 
 LANDMARKS = Path(__file__).resolve().parents[1] / "scenarios" / "maps" / "paper001_text_landmarks.yaml"
+KOBUKI_AMCL = LANDMARKS.parents[1] / "params" / "nav2_amcl_kobuki.yaml"  # what the scenarios run
 
 
 @pytest.fixture(scope="module")
@@ -98,3 +99,39 @@ def test_seeded_headings_follow_the_laser_measured_angle_to_the_wall(grid, turne
     mean_turn = math.degrees(math.atan2(np.mean(np.sin(yaw - facing)), np.mean(np.cos(yaw - facing))))
     assert abs(mean_turn - turned_deg) < 0.3
     assert np.degrees(np.ptp(np.unwrap(yaw))) <= 2 * tm.seeding.measured_heading_spread_deg + 1e-6
+
+
+def raycast_scan(grid, pose, t):
+    """A noise-free 800-beam, 8 m scan from `pose` on the map."""
+    from stack.maps import cast_rays
+    n = 800
+    angles = -math.pi + 2 * math.pi / n * np.arange(n)
+    ranges = cast_rays(grid, np.array([pose]), angles, 8.0)[0].astype(np.float32)
+    return LaserScan(Header(Time.from_seconds(t), "laser_link"), -math.pi, math.pi - 2 * math.pi / n, 2 * math.pi / n,
+                     0.0, 0.1, 0.15, 8.0, ranges)
+
+
+@pytest.mark.parametrize("candidates", [0, 5000])
+def test_seeding_weighs_candidates_by_the_scan_at_the_plate(grid, candidates):
+    """The laser pins y and heading far harder than x along the corridor; a denser, laser-
+    weighed proposal keeps the 100 particles near the true x (paper as written: candidates 0)."""
+    truth = (23.6 + 0.03, 0.93, math.radians(91.0))  # in front of door 505, 3 cm past its centre
+    errors = []
+    for seed in range(5):
+        tm = create_localizer("text_mcl", grid, {"landmarks": str(LANDMARKS), "laser_candidates": candidates,
+                                                 "amcl": {"params_file": str(KOBUKI_AMCL)}},
+                              np.random.default_rng(seed))
+        tm.initialize(None)
+        tm.on_odometry(odom(1.0))
+        tm.on_scan(raycast_scan(grid, truth, 1.0))
+        for k in range(3):
+            tm.visit.append((2.0 + 0.5 * k, "505"))
+        tm._close_visit()
+        a = tm.amcl
+        x = np.average(a.particles[:, 0], weights=a.weights)
+        errors.append(abs(x - truth[0]))
+        assert len(a.particles) == 100
+    if candidates:
+        assert max(errors) <= 0.03, errors  # the goal: well inside paper 001's 0.05 m
+    else:
+        assert max(errors) <= 0.20, errors  # the ellipse's Gaussian alone: its sigma along is 0.20 m

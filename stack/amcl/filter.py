@@ -154,7 +154,9 @@ class Amcl:
         return self._estimate(msg)
 
     # ------------------------------------------------------------------ steps
-    def _sensor_update(self, msg: LaserScan, pose: np.ndarray, t_scan: float) -> None:
+    def _beams(self, msg: LaserScan, pose: np.ndarray | None, t_scan: float):
+        """The scan's selected beams in the base frame (deskewed by the odometry when asked
+        and `pose`, the odometry pose at the scan's stamp, is given)."""
         p = self.params
         key = (len(msg.ranges), p.laser_model_type)
         if key not in self._indices_cache:
@@ -162,10 +164,21 @@ class Amcl:
         indices = self._indices_cache[key]
         range_max, range_min = range_limits(msg, p.laser_max_range, p.laser_min_range)
         offsets = None
-        if p.scan_deskew and msg.time_increment > 0:
+        if p.scan_deskew and msg.time_increment > 0 and pose is not None:
             beam_times = t_scan + msg.time_increment * indices
             offsets = relative_poses(pose, self.odometry.at(beam_times))
-        beams = scan_beams(msg, indices, p.base_to_laser, range_max, range_min, offsets)
+        return scan_beams(msg, indices, p.base_to_laser, range_max, range_min, offsets)
+
+    def scan_likelihoods(self, poses: np.ndarray, msg: LaserScan) -> np.ndarray:
+        """The sensor model's likelihood of a scan taken standing still at each of `poses`
+        (N x 3), without touching the filter: for proposals such as Text-MCL's seeding."""
+        beams = self._beams(msg, None, msg.header.stamp.to_seconds())
+        if isinstance(self.sensor, LikelihoodFieldProbModel):
+            return self.sensor.likelihoods(poses, beams, converged=False)
+        return self.sensor.likelihoods(poses, beams)
+
+    def _sensor_update(self, msg: LaserScan, pose: np.ndarray, t_scan: float) -> None:
+        beams = self._beams(msg, pose, t_scan)
         if isinstance(self.sensor, LikelihoodFieldProbModel):
             factor = self.sensor.likelihoods(self.particles, beams, converged=self.converged)
         else:

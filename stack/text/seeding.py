@@ -33,6 +33,10 @@ class SeedingParams:
     sigma_across: float = 0.10  # m (< sigma_along, as the paper has sigma_x < sigma_y)
     heading_spread_deg: float = 5.0  # facing the plate, when the laser did not measure the angle
     measured_heading_spread_deg: float = 1.0  # around the laser-measured heading
+    # Candidates drawn in the ellipse and weighed by the laser scan at the plate before the
+    # `particles` are resampled from them; 0 = paper 001 as written (the particles drawn
+    # directly). See TextMcl._seed for why.
+    laser_candidates: int = 5000
 
 
 def observation_point(landmark: TextLandmark, distance: float) -> tuple[float, float, float]:
@@ -44,15 +48,16 @@ def observation_point(landmark: TextLandmark, distance: float) -> tuple[float, f
 
 
 def seed_particles(landmark: TextLandmark, distance: float, params: SeedingParams,
-                   rng: np.random.Generator, turned_from_wall: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(N, 3) poses uniform in the ellipse and their normalised Gaussian weights.
-    `turned_from_wall`: the robot's heading minus the heading that faces the plate's wall
-    square on [rad], when the laser measured it."""
+                   rng: np.random.Generator, turned_from_wall: float | None = None,
+                   count: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(count, 3) poses uniform in the ellipse (default count: params.particles) and their
+    normalised Gaussian weights. `turned_from_wall`: the robot's heading minus the heading
+    that faces the plate's wall square on [rad], when the laser measured it."""
     mx, my, facing = observation_point(landmark, distance)
     spread = params.heading_spread_deg
     if turned_from_wall is not None:
         facing, spread = facing + turned_from_wall, params.measured_heading_spread_deg
-    n = params.particles
+    n = params.particles if count is None else count
     radius = np.sqrt(rng.random(n))  # uniform over the disc, then stretched to the ellipse
     angle = rng.uniform(0.0, 2 * math.pi, n)
     along = radius * np.cos(angle) * params.long_axis / 2
