@@ -7,7 +7,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from twin.doorplate import add_plate, render_plate_texture, write_plate_assets
+from twin.doorplate import add_plate, render_plate_texture, style_tag, write_plate_assets
 
 W, H, FOV = 640, 480, 60.0
 CENTER = np.array([0.0, 0.0, 1.4])
@@ -169,13 +169,37 @@ def test_text_fills_the_plate():
 
 def test_write_plate_assets_idempotent(tmp_path):
     obj, png = write_plate_assets("507", tmp_path)
-    assert obj == tmp_path / "plate_quad.obj" and png == tmp_path / "plate_507_512x256.png"
+    assert obj == tmp_path / "plate_quad.obj" and png == tmp_path / f"plate_507_512x256_{style_tag()}.png"
     first = {f.name: f.read_bytes() for f in tmp_path.iterdir()}
     assert write_plate_assets("507", tmp_path) == (obj, png)
     assert {f.name: f.read_bytes() for f in tmp_path.iterdir()} == first  # no tmp leftovers
     decoded = cv2.cvtColor(cv2.imread(str(png)), cv2.COLOR_BGR2RGB)
     assert np.array_equal(decoded, render_plate_texture("507"))
     _, png2 = write_plate_assets("A/12 b", tmp_path, width_px=256, height_px=128)
-    assert png2.name.startswith("plate_A_12_b-") and png2.name.endswith("_256x128.png")
+    assert png2.name.startswith("plate_A_12_b-") and png2.name.endswith(f"_256x128_{style_tag()}.png")
     assert write_plate_assets("A_12_b", tmp_path, width_px=256, height_px=128)[1] != png2
     assert write_plate_assets("5F", tmp_path, big=True)[1] != write_plate_assets("5F", tmp_path)[1]
+
+
+def test_digits_are_printed_type_not_stroke_font():
+    """DejaVu Sans Bold: the zero is open, with no slash through its counter as Hershey's has."""
+    zero = render_plate_texture("0")
+    assert tuple(zero[128, 256]) == (235, 235, 225)  # the counter's centre is background
+    b = max(2, round(256 * 0.03)) + 2
+    ink = zero[b:-b, b:-b].max(axis=2) < 60
+    assert not ink[ink.shape[0] // 2 - 10:ink.shape[0] // 2 + 10, ink.shape[1] // 2 - 10:ink.shape[1] // 2 + 10].any()
+
+
+def test_png_name_changes_with_the_plate_style(tmp_path, monkeypatch):
+    """Cached textures are keyed by the style, so a PNG drawn by an older style is not reused."""
+    import twin.doorplate as doorplate
+    _, png = write_plate_assets("507", tmp_path)
+    monkeypatch.setattr(doorplate, "STYLE_VERSION", doorplate.STYLE_VERSION + 1)
+    doorplate.style_tag.cache_clear()
+    try:
+        _, png_next = write_plate_assets("507", tmp_path)
+    finally:
+        monkeypatch.undo()
+        doorplate.style_tag.cache_clear()
+    assert png_next != png and png_next.name.startswith("plate_507_512x256_")
+    assert write_plate_assets("507", tmp_path)[1] == png

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from stack.msgs import Header, Image
-from stack.text.doorplate_reader import DoorplateReader, vote
+from stack.text.doorplate_reader import DoorplateReader, _clear_edge_ink, _drop_nested, _group_lines, vote
 from stack.text.room_numbers import decode
 from twin.presets import preset
 from twin.robots import robot_profile
@@ -83,3 +83,29 @@ def test_unreadable_inputs_give_no_answer(reader, captures):
     assert reader.read(_image(covered)).text is None
     assert reader.read(_image(np.zeros((0, 0, 3), np.uint8))).text is None
     assert reader.read(_image(np.zeros((10, 10), np.float32), encoding="32FC1")).text is None  # unsupported
+
+
+def test_floor_sign_gets_a_real_confidence(reader, captures):
+    """Per-character confidences: Tesseract's word confidence scores a clean "5F" near 0."""
+    images, expected = captures
+    reading = reader.read(images[expected.index("5F")])
+    assert reading.text == "5F" and reading.confidence > 50, reading
+
+
+def test_counters_and_a_lost_glyph_do_not_split_the_line():
+    """MSER reports the hole of an 8 as a blob of its own and may lose a glyph that touches its
+    neighbour; neither may break "5?8" into two text boxes."""
+    five, eight, hole = (100, 50, 18, 25), (150, 50, 18, 25), (154, 54, 10, 8)
+    chars = _drop_nested([five, eight, hole])
+    assert chars == [five, eight]
+    lines = _group_lines(chars, height_ratio=1.6, gap_ratio=1.6)  # the 0 between them is missing
+    assert len(lines) == 1 and (lines[0].x, lines[0].w, lines[0].chars) == (100, 68, 2)
+
+
+def test_ink_touching_the_crop_edge_is_cleared():
+    """The plate's frame and the wall reach the edge of a line's crop; its characters do not."""
+    bw = np.full((60, 120), 255, np.uint8)
+    bw[0:4, :] = 0  # the frame along the top
+    bw[20:40, 30:40] = 0  # a character
+    out = _clear_edge_ink(bw)
+    assert out[0:4].min() == 255 and out[20:40, 30:40].max() == 0

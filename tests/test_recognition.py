@@ -2,8 +2,17 @@
 
 The default suite checks the experiment's bookkeeping on one seed; the full gate (the
 paper's figures, 95.3 % one shot and 98.4 % best two of three for room numbers, over 10
-seeds) is marked slow: `python -m pytest -m slow tests/test_recognition.py`. It does not
-hold yet (2 seeds measured 85 % / 90 %, with 5 misread as 2, 3 or 9): issue 6's open work.
+seeds) is marked slow: `python -m pytest -m slow tests/test_recognition.py -s` (-s prints
+the figures). It holds. Seeds 0-9: room numbers 300/300 (100 %) one shot, 100/100 best
+two of three; the "5F" floor sign 29/30 and 10/10. Held-out seeds 10-19 (not used to
+choose the reader's settings): 298/300 (99.3 %) and 100/100; 30/30 and 10/10. The
+remaining misses are captures where MSER lost a line's last glyph (the box held "50" of
+501 or 504, "5" of 5F, which name no room): no answer, which the vote absorbs.
+
+Before, 2 seeds measured 85 % / 90 %, with 5 misread as 2, 3 or 9: the reader fed the
+plate's frame to Tesseract's line mode, and the plates were drawn in a Hershey stroke
+font; now edge-touching ink is cleared, Tesseract reads one word, and the plates are
+printed in DejaVu Sans Bold (issue 6).
 """
 
 import pytest
@@ -24,8 +33,26 @@ def test_one_seed_reads_every_plate_three_times():
     assert result.one_shot("door") > 0.5  # far from guessing: most captures read right
 
 
+def _report(result, seeds: str) -> None:
+    for kind in ("door", "elevator"):
+        print(f"\nseeds {seeds}, {kind}: one shot {result.one_shot_correct[kind]}/{result.captures[kind]}"
+              f" = {result.one_shot(kind):.1%}, best two of three {result.voted_correct[kind]}/"
+              f"{result.visits[kind]} = {result.best_two_of_three(kind):.1%}")
+    print(f"seeds {seeds}, confusions (true, read): {dict(result.confusions)}")
+
+
 @pytest.mark.slow
 def test_room_number_accuracy_reaches_table1():
     result = recognition_sweep(preset("paper001_corridor"), seeds=10)
+    _report(result, "0-9")
+    assert result.one_shot("door") >= PAPER_ONE_SHOT, result.confusions
+    assert result.best_two_of_three("door") >= PAPER_TWO_OF_THREE, result.confusions
+
+
+@pytest.mark.slow
+def test_room_number_accuracy_holds_on_held_out_seeds():
+    """Seeds 10-19: a held-out check, not used to choose the reader's settings (0-9 were)."""
+    result = recognition_sweep(preset("paper001_corridor"), seeds=10, first_seed=10)
+    _report(result, "10-19")
     assert result.one_shot("door") >= PAPER_ONE_SHOT, result.confusions
     assert result.best_two_of_three("door") >= PAPER_TWO_OF_THREE, result.confusions

@@ -3,6 +3,17 @@
 A plate is a static, visual-only body (no collision shape, so the lidar never
 sees it) made of a shared unit quad mesh plus a per-text PNG texture.
 
+What a plate looks like: an off-white board (235, 235, 225) with a thin dark
+frame and the text centred in black DejaVu Sans Bold, a TrueType sans-serif of
+the kind printed doorplates and floor signs use (the font file is matplotlib's
+package data, drawn with Pillow, so no system fonts are needed). A room
+number's ink fills at most 70 % of the plate's width and 60 % of its height, a
+floor sign's ("big") 85 % and 80 %. The text used to be drawn with OpenCV's
+Hershey Simplex, a single-line stroke font traced with a thick pen, which no
+real plate uses: its zero is slashed, and its glyphs have round stroke ends
+and narrow counters unlike printed type, so reading them measured the font
+more than the reader.
+
 The quad lives in its local Y-Z plane (x = 0) with its front normal along +x.
 Texture coordinates are laid out so that a viewer on the +x side, looking
 toward -x with z up, reads the texture upright and not mirrored: that viewer's
@@ -10,6 +21,10 @@ right is +y, so the image's left edge is at local y = -0.5 and its top edge at
 z = +0.5.
 ``add_plate`` rotates the body by ``facing_yaw`` about z, so the front normal
 points along (cos yaw, sin yaw, 0).
+
+Textures are written to a shared cache directory under a name that carries the
+text, the size and a tag of the plate style (font file and layout version), so a
+PNG rendered by another style is never picked up for this one.
 """
 
 from __future__ import annotations
@@ -20,14 +35,21 @@ import re
 import tempfile
 from pathlib import Path
 
+from functools import lru_cache
+
 import cv2
+import matplotlib
 import numpy as np
 import pybullet as p
+from PIL import Image as PILImage
+from PIL import ImageDraw, ImageFont
 
 BACKGROUND = (235, 235, 225)
 BORDER = (40, 40, 40)
 INK = (0, 0, 0)
-FONT = cv2.FONT_HERSHEY_SIMPLEX  # plain sans digits; DUPLEX slashes its zero, which OCR misreads
+FONT_FILE = Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSans-Bold.ttf"
+STYLE_VERSION = 2  # bump when the layout changes; 1 was the Hershey stroke font
+_PROBE_PX = 200  # font size at which the text's ink box is measured before fitting
 
 QUAD_OBJ_NAME = "plate_quad.obj"
 
@@ -70,29 +92,47 @@ def render_plate_texture(text: str, *, width_px: int = 512, height_px: int = 256
                   (width_px - 1 - border // 2, height_px - 1 - border // 2),
                   BORDER, border, cv2.LINE_AA)
     if text:
-        # Fit the actual ink box (getTextSize ignores the stroke width) to the
-        # target fraction of the plate, then centre that box.
+        # Fit the actual ink box (not the font's line metrics) to the target fraction of
+        # the plate, then centre that box.
         fill_w, fill_h = (0.85, 0.80) if big else (0.70, 0.60)
-        scale = 1.0
-        for _ in range(3):
-            thickness = max(2, round(scale * (2.0 if big else 1.5)))
-            x0, y0, x1, y1 = _ink_box(text, scale, thickness)
-            scale *= min(fill_w * width_px / (x1 - x0), fill_h * height_px / (y1 - y0))
-        thickness = max(2, round(scale * (2.0 if big else 1.5)))
-        x0, y0, x1, y1 = _ink_box(text, scale, thickness)
-        org = ((width_px - x0 - x1) // 2, (height_px - y0 - y1) // 2)
-        cv2.putText(img, text, org, FONT, scale, INK, thickness, cv2.LINE_AA)
+        probe = _ink(text, _PROBE_PX)
+        ph, pw = probe.shape
+        size = max(1, int(_PROBE_PX * min(fill_w * width_px / pw, fill_h * height_px / ph)))
+        ink = _ink(text, size)
+        while size > 1 and (ink.shape[1] > fill_w * width_px or ink.shape[0] > fill_h * height_px):
+            size -= 1  # hinting can make the final size a pixel wider than the probe says
+            ink = _ink(text, size)
+        ih, iw = ink.shape
+        x0, y0 = (width_px - iw) // 2, (height_px - ih) // 2
+        alpha = ink.astype(np.float32)[..., None] / 255.0
+        region = img[y0:y0 + ih, x0:x0 + iw].astype(np.float32)
+        img[y0:y0 + ih, x0:x0 + iw] = np.round(region * (1 - alpha) + np.float32(INK) * alpha).astype(np.uint8)
     return img
 
 
-def _ink_box(text: str, scale: float, thickness: int) -> tuple[int, int, int, int]:
-    """Bounding box (x0, y0, x1, y1) of the drawn glyphs relative to the text origin."""
-    (tw, th), base = cv2.getTextSize(text, FONT, scale, thickness)
-    pad = thickness + 2
-    canvas = np.zeros((th + base + 2 * pad, tw + 2 * pad), np.uint8)
-    cv2.putText(canvas, text, (pad, pad + th), FONT, scale, 255, thickness, cv2.LINE_AA)
-    ys, xs = np.nonzero(canvas)
-    return xs.min() - pad, ys.min() - pad - th, xs.max() + 1 - pad, ys.max() + 1 - pad - th
+def _ink(text: str, size_px: int) -> np.ndarray:
+    """The text's anti-aliased coverage (uint8, 255 = ink) cropped to its ink box."""
+    font = _font(size_px)
+    x0, y0, x1, y1 = font.getbbox(text)
+    pad = 2 + size_px // 10
+    canvas = PILImage.new("L", (x1 - x0 + 2 * pad, y1 - y0 + 2 * pad), 0)
+    ImageDraw.Draw(canvas).text((pad - x0, pad - y0), text, font=font, fill=255)
+    cov = np.asarray(canvas)
+    ys, xs = np.nonzero(cov)
+    return cov[ys.min():ys.max() + 1, xs.min():xs.max() + 1]
+
+
+@lru_cache(maxsize=64)
+def _font(size_px: int) -> ImageFont.FreeTypeFont:
+    return ImageFont.truetype(str(FONT_FILE), size_px)
+
+
+@lru_cache(maxsize=1)
+def style_tag() -> str:
+    """Short tag of the plate style: the font file's bytes and STYLE_VERSION."""
+    digest = hashlib.sha1(FONT_FILE.read_bytes())
+    digest.update(f"plate style {STYLE_VERSION}".encode())
+    return digest.hexdigest()[:8]
 
 
 def _sanitise(text: str) -> str:
@@ -125,7 +165,7 @@ def write_plate_assets(text: str, cache_dir: Path, **kw) -> tuple[Path, Path]:
     img = render_plate_texture(text, **kw)
     h, w = img.shape[:2]
     suffix = "_big" if kw.get("big") else ""
-    png_path = cache_dir / f"plate_{_sanitise(text)}{suffix}_{w}x{h}.png"
+    png_path = cache_dir / f"plate_{_sanitise(text)}{suffix}_{w}x{h}_{style_tag()}.png"
     ok, buf = cv2.imencode(".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
     if not ok:
         raise RuntimeError(f"could not encode texture for {text!r}")

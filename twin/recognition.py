@@ -41,7 +41,9 @@ class RecognitionResult:
         return self.voted_correct[kind] / max(1, self.visits[kind])
 
 
-def recognition_sweep(world: WorldSpec, seeds: int, floor: int | None = None) -> RecognitionResult:
+def recognition_sweep(world: WorldSpec, seeds: int, floor: int | None = None,
+                      first_seed: int = 0) -> RecognitionResult:
+    """Seeds first_seed .. first_seed + seeds - 1 (a later range is a held-out check)."""
     floor = world.floors[0] if floor is None else floor
     c = world.corridor
     if c is None:
@@ -51,7 +53,7 @@ def recognition_sweep(world: WorldSpec, seeds: int, floor: int | None = None) ->
     result = RecognitionResult()
     reader = DoorplateReader()
     try:
-        for seed in range(seeds):
+        for seed in range(first_seed, first_seed + seeds):
             rng = stream(seed, "recognition poses")
             with Simulation(world, robot_profile("kobuki"), (texts[0].centre[0], c.width / 2, 0.0), floor=floor,
                             seed=seed) as sim:

@@ -2,11 +2,20 @@
 
 Only the fixed upper band of the image where plates appear is searched (the robot faces
 the door from a known distance, so the plate always lands there). MSER finds the dark
-character blobs; blobs of similar height on one line are grouped into text boxes;
-non-maximum suppression keeps the strongest box of each place; Tesseract (tesserocr with
-the tessdata-fast `eng` model from pip, no system install) reads each box limited to
-digits and `F`. Three captures from slightly different poses are voted on: the answer is
-a text at least two of them agree on, or no answer.
+character blobs; blobs nested inside another blob (the counters of 0, 6, 8, 9) are dropped,
+and blobs of similar height on one line are grouped into text boxes; non-maximum
+suppression keeps the strongest box of each place; Tesseract (tesserocr with the
+tessdata-fast `eng` model from pip, no system install) reads each box as one word limited
+to digits and `F`. Three captures from slightly different poses are voted on: the answer
+is a text at least two of them agree on, or no answer.
+
+Preparing a box for Tesseract (chosen by measuring the Table 1 recognition sweep):
+the crop around the text line is upscaled so characters are about 64 px tall, smoothed
+slightly against sensor noise and binarised with Otsu; ink that touches the crop's edge is
+cleared, since it is not a character of the line but the plate's frame or the wall around
+it (left in, those dark bars made Tesseract's line mode misread 5 as 2, 3 or 9, or insert
+digits). The reading's confidence is the mean of Tesseract's per-character confidences:
+its word confidence punishes mixed digit-letter words, scoring a clean "5F" near 0.
 """
 
 from __future__ import annotations
@@ -37,10 +46,13 @@ class ReaderParams:
     max_char_height_px: int = 200
     max_char_aspect: float = 1.5  # width / height of one character blob
     line_height_ratio: float = 1.6  # blobs on one line differ in height by less than this
+    char_gap_ratio: float = 1.6  # ... and follow the line within this many line heights
+    # (about one missing character: MSER may lose a glyph that touches its neighbour)
     nms_iou: float = 0.3
     upscale_to_px: int = 64  # OCR crops are scaled so characters are about this tall
-    min_confidence: float = 0.0  # Tesseract's mean confidence (0..100); it scores "5F" near 0, so
-    # the decoding of the text (a room number or a floor sign) is the filter, not this
+    smoothing_px: float = 0.8  # Gaussian sigma (capture pixels) before binarising: sensor noise
+    min_confidence: float = 0.0  # mean per-character confidence (0..100); the decoding of the text
+    # (a room number or a floor sign) is the filter, not this
 
 
 @dataclass(frozen=True)
@@ -81,7 +93,7 @@ class DoorplateReader:
         except ImportError:
             raise OcrUnavailable("the tesserocr package is not installed: pip install tesserocr") from None
         self._tesserocr = tesserocr
-        self._api = tesserocr.PyTessBaseAPI(path=str(tessdata_dir()), lang="eng", psm=tesserocr.PSM.SINGLE_LINE)
+        self._api = tesserocr.PyTessBaseAPI(path=str(tessdata_dir()), lang="eng", psm=tesserocr.PSM.SINGLE_WORD)
         self._api.SetVariable("tessedit_char_whitelist", WHITELIST)
         self._mser = cv2.MSER_create()
 
@@ -112,25 +124,36 @@ class DoorplateReader:
         _, rects = self._mser.detectRegions(band)
         chars = [(x, y, w, h) for x, y, w, h in rects
                  if p.min_char_height_px <= h <= p.max_char_height_px and w <= p.max_char_aspect * h]
-        chars = _nms([(x, y, w, h) for x, y, w, h in chars], p.nms_iou)
-        lines = _group_lines(chars, p.line_height_ratio)
+        chars = _nms([(int(x), int(y), int(w), int(h)) for x, y, w, h in chars], p.nms_iou)
+        chars = _drop_nested(chars)
+        lines = _group_lines(chars, p.line_height_ratio, p.char_gap_ratio)
         boxes = [b for b in lines if b.chars >= 2 or b.w > 0]
         boxes.sort(key=lambda b: -b.area())
         return _nms_boxes(boxes, p.nms_iou)
 
     def _ocr(self, band: np.ndarray, box: TextBox) -> tuple[str, float]:
+        p = self.params
         pad = max(2, box.h // 3)
         y0, y1 = max(0, box.y - pad), min(band.shape[0], box.y + box.h + pad)
         x0, x1 = max(0, box.x - pad), min(band.shape[1], box.x + box.w + pad)
         crop = band[y0:y1, x0:x1]
-        scale = max(1.0, self.params.upscale_to_px / max(box.h, 1))
+        scale = max(1.0, p.upscale_to_px / max(box.h, 1))
         crop = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
+        if p.smoothing_px > 0:
+            crop = cv2.GaussianBlur(crop, (0, 0), p.smoothing_px * scale)
         _, bw = cv2.threshold(crop, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+        bw = _clear_edge_ink(bw)
+        if bw.min() == 255:  # nothing left but the frame
+            return "", 0.0
         bw = cv2.copyMakeBorder(bw, 16, 16, 16, 16, cv2.BORDER_CONSTANT, value=255)
         from PIL import Image as PILImage
         self._api.SetImage(PILImage.fromarray(bw))
         text = self._api.GetUTF8Text().strip().replace(" ", "")
-        return text, float(self._api.MeanTextConf())
+        if not text:
+            return "", 0.0
+        level = self._tesserocr.RIL.SYMBOL
+        confs = [sym.Confidence(level) for sym in self._tesserocr.iterate_level(self._api.GetIterator(), level)]
+        return text, float(np.mean(confs)) if confs else 0.0
 
 
 def vote(readings: list[str | None]) -> str | None:
@@ -184,19 +207,29 @@ def _nms_boxes(boxes: list[TextBox], iou: float) -> list[TextBox]:
     return kept
 
 
-def _group_lines(chars, height_ratio: float) -> list[TextBox]:
-    """Characters of similar height whose vertical centres align and that follow each other
-    within about one character height form one text line."""
+def _drop_nested(rects):
+    """Blobs lying wholly inside another blob: the counters (holes) of 0, 4, 6, 8, 9."""
+    def inside(a, b):
+        return (a[0] >= b[0] and a[1] >= b[1] and a[0] + a[2] <= b[0] + b[2]
+                and a[1] + a[3] <= b[1] + b[3])
+    return [r for i, r in enumerate(rects) if not any(j != i and inside(r, o) for j, o in enumerate(rects))]
+
+
+def _group_lines(chars, height_ratio: float, gap_ratio: float = 1.6) -> list[TextBox]:
+    """Characters of similar height whose vertical centres align with a line's and that
+    follow the line's right end within gap_ratio line heights form one text line."""
     chars = sorted(chars, key=lambda r: r[0])
     lines: list[list[tuple]] = []
     for c in chars:
         x, y, w, h = c
         placed = False
         for line in lines:
-            lx, ly, lw, lh = line[-1]
+            lh = max(r[3] for r in line)
+            right = max(r[0] + r[2] for r in line)
+            centre = sum(r[1] + r[3] / 2 for r in line) / len(line)
             same_height = max(h, lh) / max(1, min(h, lh)) < height_ratio
-            aligned = abs((y + h / 2) - (ly + lh / 2)) < 0.5 * max(h, lh)
-            near = x - (lx + lw) < 1.2 * max(h, lh)
+            aligned = abs((y + h / 2) - centre) < 0.5 * max(h, lh)
+            near = x - right < gap_ratio * max(h, lh)
             if same_height and aligned and near:
                 line.append(c)
                 placed = True
@@ -211,3 +244,18 @@ def _group_lines(chars, height_ratio: float) -> list[TextBox]:
         y1 = max(r[1] + r[3] for r in line)
         boxes.append(TextBox(int(x0), int(y0), int(x1 - x0), int(y1 - y0), len(line)))
     return boxes
+
+
+def _clear_edge_ink(bw: np.ndarray) -> np.ndarray:
+    """White out the dark connected components that touch the crop's edge (the plate's frame,
+    the wall): a line's characters lie inside its padded crop."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats((bw < 128).astype(np.uint8), connectivity=8)
+    h, w = bw.shape
+    x, y, cw, ch = stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3]
+    touching = (x == 0) | (y == 0) | (x + cw >= w) | (y + ch >= h)
+    touching[0] = False  # the background label
+    if not touching.any():
+        return bw
+    out = bw.copy()
+    out[touching[labels]] = 255
+    return out
