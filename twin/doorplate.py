@@ -52,6 +52,7 @@ STYLE_VERSION = 2  # bump when the layout changes; 1 was the Hershey stroke font
 _PROBE_PX = 200  # font size at which the text's ink box is measured before fitting
 
 QUAD_OBJ_NAME = "plate_quad.obj"
+TEXTURE_SIZE = (512, 256)  # px, width x height
 
 # Looking toward -x with z up, the viewer's right is +y.  So u runs from
 # y=-0.5 (image left) to y=+0.5 (image right) and v from z=-0.5 (image bottom)
@@ -82,7 +83,7 @@ _TEXTURES: dict[tuple[int, str], int] = {}
 _SENTINEL: dict[int, int] = {}
 
 
-def render_plate_texture(text: str, *, width_px: int = 512, height_px: int = 256,
+def render_plate_texture(text: str, *, width_px: int = TEXTURE_SIZE[0], height_px: int = TEXTURE_SIZE[1],
                          big: bool = False) -> np.ndarray:
     """RGB uint8 plate image: off-white, thin dark border, bold black centred text."""
     img = np.empty((height_px, width_px, 3), np.uint8)
@@ -162,16 +163,18 @@ def write_plate_assets(text: str, cache_dir: Path, **kw) -> tuple[Path, Path]:
     """Write the plate PNG and the shared quad OBJ into cache_dir; return (obj, png)."""
     cache_dir = Path(cache_dir)
     cache_dir.mkdir(parents=True, exist_ok=True)
-    img = render_plate_texture(text, **kw)
-    h, w = img.shape[:2]
+    w, h = kw.get("width_px", TEXTURE_SIZE[0]), kw.get("height_px", TEXTURE_SIZE[1])
     suffix = "_big" if kw.get("big") else ""
     png_path = cache_dir / f"plate_{_sanitise(text)}{suffix}_{w}x{h}_{style_tag()}.png"
-    ok, buf = cv2.imencode(".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
-    if not ok:
-        raise RuntimeError(f"could not encode texture for {text!r}")
-    _atomic_write(png_path, buf.tobytes())
+    if not png_path.exists():  # written atomically, so one that exists is whole (every run builds 22 plates)
+        img = render_plate_texture(text, **kw)
+        ok, buf = cv2.imencode(".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+        if not ok:
+            raise RuntimeError(f"could not encode texture for {text!r}")
+        _atomic_write(png_path, buf.tobytes())
     obj_path = cache_dir / QUAD_OBJ_NAME
-    _atomic_write(obj_path, _QUAD_OBJ.encode())
+    if not obj_path.exists():
+        _atomic_write(obj_path, _QUAD_OBJ.encode())
     return obj_path, png_path
 
 
