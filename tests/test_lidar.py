@@ -31,7 +31,8 @@ def settled_scan(world, robot, start, seed=0):
 
 def beam(scan, degrees):
     i = int(round((math.radians(degrees) - scan.angle_min) / scan.angle_increment))
-    assert abs(scan.angle_min + i * scan.angle_increment - math.radians(degrees)) < 1e-9
+    # the message's angles are float32 (sensor_msgs/LaserScan): exact to ~1e-6 rad, beams are 4e-3 apart
+    assert abs(scan.angle_min + i * scan.angle_increment - math.radians(degrees)) < 1e-5
     return float(scan.ranges[i])
 
 
@@ -81,7 +82,7 @@ def test_laserscan_fields_and_rep117(corridor, kobuki):
     assert scan.scan_time == pytest.approx(0.1)
     assert scan.time_increment == pytest.approx(0.1 / 800)
     assert scan.header.frame_id == "laser_link"
-    assert (scan.range_min, scan.range_max) == (0.15, 12.0)
+    assert (scan.range_min, scan.range_max) == pytest.approx((0.15, 12.0))  # float32 fields
     # Straight down the corridor (47 m of it ahead) there is no return within 12 m: +inf.
     assert beam(scan, 0.0) == math.inf
     finite = np.isfinite(scan.ranges)

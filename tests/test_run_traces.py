@@ -151,10 +151,7 @@ def test_text_mcl_replays_from_its_trace_images_included(tmp_path):
                       scenario.stack.params)
     live = [(s.time, s.estimate) for s in result.record.samples]
     assert len(replayed.estimates) == len(live)
-    # Not to 1e-9 as dead reckoning: sensor_msgs/LaserScan carries its angles as float32, so
-    # the recorded scan's beam angles differ from the live ones by ~1e-8 rad, and the
-    # particle filter's random draws amplify that a little. The goal: within a millimetre.
     for (t, pose, _), (t_live, pose_live) in zip(replayed.estimates, live):
         assert t == pytest.approx(t_live, abs=1e-9)
-        assert math.hypot(pose[0] - pose_live[0], pose[1] - pose_live[1]) <= 1e-3
+        assert pose == pytest.approx(pose_live, abs=1e-9)
     assert result.metrics["success"] == replayed.metrics["success"] == 1.0

@@ -107,9 +107,14 @@ class SimulatedLidar:
         ranges = np.where(ranges > s.range_max, np.inf, ranges)
         ranges = np.where(ranges < s.range_min, -np.inf, ranges)
         intensities = np.where(np.isfinite(ranges), s.intensity, 0.0).astype(np.float32)
+        f32 = _float32  # sensor_msgs/LaserScan's scalars are float32: what a recorded scan carries
         return LaserScan(
             header=Header(stamp=Time.from_seconds(self._scan_start), frame_id=s.frame_id),
-            angle_min=s.angle_min, angle_max=s.angle_max, angle_increment=s.angle_increment,
-            time_increment=s.time_increment, scan_time=s.scan_time,
-            range_min=s.range_min, range_max=s.range_max,
+            angle_min=f32(s.angle_min), angle_max=f32(s.angle_max), angle_increment=f32(s.angle_increment),
+            time_increment=f32(s.time_increment), scan_time=f32(s.scan_time),
+            range_min=f32(s.range_min), range_max=f32(s.range_max),
             ranges=ranges.astype(np.float32), intensities=intensities)
+
+
+def _float32(value: float) -> float:
+    return float(np.float32(value))
