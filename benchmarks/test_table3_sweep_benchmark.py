@@ -8,14 +8,17 @@ Slow (tens of minutes): `python -m pytest -m slow benchmarks/test_table3_sweep_b
 --benchmark-only`; not part of `tox -e bench`.
 """
 
+import json
+import os
 from pathlib import Path
 
 import pytest
 
 from twin.scenario.loader import load_scenario
-from twin.scenario.sweep import run_comparison
+from twin.scenario.sweep import comparison_json, format_comparison, run_comparison
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+OUT_JSON = os.environ.get("TABLE3_JSON")  # where to write the sweep's JSON, when set
 GOAL_S = 600.0  # issue 6: the whole Table 3 sweep under 10 minutes on 2 cores
 JOBS = 2
 
@@ -38,5 +41,8 @@ def test_table3_full_sweep_wall_time(benchmark, record):
     results = benchmark.pedantic(_sweep, args=("paper001_table3_global.yaml",), rounds=1, iterations=1)
     assert sum(r.metrics["runs"] for r in results) == 600 and not any(r.metrics["crashed_runs"] for r in results)
     benchmark.extra_info.update({r.label: r.metrics["success_rate"] for r in results})
+    print("\n" + format_comparison(results))  # the table itself (pytest -s shows it)
+    if OUT_JSON:
+        Path(OUT_JSON).write_text(json.dumps(comparison_json(results)))
     record("Table 3 full sweep, 600 runs, 2 jobs", goal="< 600 s on 2 cores (issue 6)",
            check=lambda median, _: median < GOAL_S)
