@@ -135,3 +135,37 @@ def test_seeding_weighs_candidates_by_the_scan_at_the_plate(grid, candidates):
         assert max(errors) <= 0.03, errors  # the goal: well inside paper 001's 0.05 m
     else:
         assert max(errors) <= 0.20, errors  # the ellipse's Gaussian alone: its sigma along is 0.20 m
+
+
+def test_one_wrong_capture_of_three_is_outvoted_on_real_images(grid):
+    """Paper 001's best two of three on rendered captures: two of door 503's plate and, in
+    between, one of door 508's (as if the robot had glimpsed the wrong plate): Text-MCL
+    re-seeds at 503, not at 508."""
+    import dataclasses
+
+    from twin.robots import robot_profile, with_lidar
+    from twin.sim import Simulation
+
+    world = preset("paper001_corridor")
+    door_503, door_508 = world.corridor.doors[2].position, world.corridor.doors[7].position
+    with Simulation(world, with_lidar(robot_profile("kobuki"), range_max=8.0), (door_503, 0.925, math.pi / 2),
+                    seed=0) as sim:
+        scans = []
+        for _ in range(30):
+            scans += sim.step(0.0, 0.0).scans
+        right = sim.capture_image()
+        sim.kidnap(door_508, 0.925, math.pi / 2)
+        for _ in range(10):
+            sim.step(0.0, 0.0)
+        wrong = sim.capture_image()
+    tm = make(grid, amcl={"params_file": str(KOBUKI_AMCL)})
+    tm.initialize(None)
+    tm.on_odometry(odom(scans[-1].header.stamp.to_seconds()))
+    tm.on_scan(scans[-1])
+    for k, (image, info) in enumerate([right, wrong, right]):
+        tm.on_image(dataclasses.replace(image, header=dataclasses.replace(image.header, stamp=Time.from_seconds(10 + 0.5 * k))),
+                    info)
+    assert len(tm.reseeds) == 1 and tm.reseeds[-1][1] == "503" and tm.floor == 5
+    assert tm.reader.read(wrong[0]).text == "508"  # the middle capture really was read wrong
+    x = np.average(tm.amcl.particles[:, 0], weights=tm.amcl.weights)
+    assert abs(x - door_503) < 0.10
