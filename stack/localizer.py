@@ -51,6 +51,10 @@ class Localizer(Protocol):
     # mounts as /tf_static carries them (base_footprint -> laser_link). The harness and
     # `twin replay` call it before `initialize` when the method has it; a mount given in the
     # method's own parameters wins over it.
+    #
+    # Optional: `take_notes() -> list[tuple[float, str]]`, what the method decided since the
+    # last call, as (stamp [s], sentence) (Text-MCL: "re-seeded at 505", "ignored '555': not in
+    # the text map"). The harness logs them to the run's events and the trace's /events.
 
 
 LocalizerFactory = Callable[[OccupancyGrid, dict, np.random.Generator], Localizer]

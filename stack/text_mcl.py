@@ -80,6 +80,7 @@ class TextMcl:
         self.last_scan: LaserScan | None = None  # the scan that measured last_front_wall
         self.reseeds: list[tuple[float, str]] = []  # (time, text) of every re-seeding, for the trace
         self.ignored: list[tuple[float, str]] = []  # readings that could not be used, and why
+        self._notes: list[tuple[float, str]] = []  # not yet taken by take_notes()
 
     def initialize(self, pose: PoseWithCovariance | None) -> None:
         if pose is None:
@@ -115,6 +116,15 @@ class TextMcl:
             return None
         return PoseEstimate(est.stamp, est.pose, est.hypotheses, est.particles, est.weights, floor=self.floor)
 
+    def take_notes(self) -> list[tuple[float, str]]:
+        """Re-seedings and ignored readings since the last call (stack/localizer.py)."""
+        notes, self._notes = self._notes, []
+        return notes
+
+    def _ignore(self, t: float, why: str) -> None:
+        self.ignored.append((t, why))
+        self._notes.append((t, f"ignored a reading: {why}"))
+
     def _unlocalized(self, msg: LaserScan) -> PoseEstimate | None:
         """The 'don't know' estimate, at the cadence AMCL would update."""
         odometry, p = self.amcl.odometry, self.amcl.params
@@ -135,14 +145,14 @@ class TextMcl:
         self.visit = []
         text = vote(readings)
         if text is None:
-            self.ignored.append((t, f"no agreement in {readings}"))
+            self._ignore(t, f"no agreement in {readings}")
             return
         meaning, landmark = decode(text), self.landmarks.get(text)
         if meaning is None or landmark is None:
-            self.ignored.append((t, f"{text!r} is not in the text map"))
+            self._ignore(t, f"{text!r} is not in the text map")
             return
         if self.last_front_wall is None:
-            self.ignored.append((t, "no laser range to the plate"))
+            self._ignore(t, "no laser range to the plate")
             return
         distance, foot = self.last_front_wall
         laser_x, _, laser_yaw = self.amcl.params.base_to_laser
@@ -152,6 +162,7 @@ class TextMcl:
         self.floor = landmark.floor
         self.localized = True
         self.reseeds.append((t, text))
+        self._notes.append((t, f"re-seeded at {text} (floor {landmark.floor})"))
 
     def _seed(self, landmark, distance: float, turned: float) -> tuple[np.ndarray, np.ndarray]:
         """Algorithm 2's particles at a read plate. As written (laser_candidates 0): the

@@ -46,6 +46,8 @@ def format_run(result: RunResult) -> str:
     widths = [max(len(r[i]) for r in rows) for i in range(5)]
     for r in rows:
         lines.append("  ".join(v.ljust(w) for v, w in zip(r, widths)).rstrip())
+    for e in result.record.events:
+        lines.append(f"event at {e.time:7.2f} s, {e.travelled:6.2f} m: {e.kind}: {e.detail}")
     lines.append(f"verdict: {'PASS' if result.verdict else 'FAIL'}")
     return "\n".join(lines)
 
@@ -105,12 +107,13 @@ def write_report_png(results: RunResult | list[RunResult], path: Path) -> None:
                            or [[np.nan] * 3])
             ax_map.plot(est[:, 0], est[:, 1], ".", color=colour, ms=2.0,
                         label=f"estimate {result.label}".strip())
-    for e in rec.events:
+    events = _events_of(results)
+    for e, label in events:
         near = min(rec.truth_path, key=lambda p: abs(p[0] - e.time)) if rec.truth_path else None
         if near is not None:
             ax_map.plot(near[1], near[2], "x", color="tab:red", ms=9)
-            ax_map.annotate(e.kind, (near[1], near[2]), textcoords="offset points", xytext=(4, 6), fontsize=8,
-                            color="tab:red")
+            ax_map.annotate(label, (near[1], near[2]), textcoords="offset points", xytext=(4, 6), fontsize=7,
+                            color="tab:red", rotation=30)
     ax_map.set_aspect("equal")
     ax_map.set_xlabel("x [m]")
     ax_map.set_ylabel("y [m]")
@@ -124,9 +127,9 @@ def write_report_png(results: RunResult | list[RunResult], path: Path) -> None:
             err = np.array([s.position_error for s in samples])
             ax_err.plot(d, err, "-", color=colour, lw=1.2, label=result.label or None)
     ax_err.set_yscale("symlog", linthresh=0.05)
-    for e in rec.events:
+    for e, label in events:
         ax_err.axvline(e.travelled, color="tab:red", ls="--", lw=0.8)
-        ax_err.text(e.travelled, ax_err.get_ylim()[1], e.kind, fontsize=8, color="tab:red", va="top")
+        ax_err.text(e.travelled, ax_err.get_ylim()[1], label, fontsize=8, color="tab:red", va="top", rotation=90)
     if any(r.label for r in results):
         ax_err.legend(loc="upper left", fontsize=8)
     ax_err.set_xlabel("distance travelled [m]")
@@ -135,3 +138,17 @@ def write_report_png(results: RunResult | list[RunResult], path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def _events_of(results: list[RunResult]) -> list[tuple]:
+    """(event, label) of every result, once each: the scenario's events are shared by the
+    stacks of a comparison, a localizer's notes are its own."""
+    seen, out = set(), []
+    for r in results:
+        for e in r.record.events:
+            label = e.kind if e.kind != "localizer" else (f"{r.label}: {e.detail}" if r.label else e.detail)
+            key = (round(e.time, 6), label)
+            if key not in seen:
+                seen.add(key)
+                out.append((e, label))
+    return out

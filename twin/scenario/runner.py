@@ -188,6 +188,7 @@ class _Run:
                         if trace is not None:  # delivered after this step's scans: log it just after them
                             trace.receive_time = sim.time + CAPTURE_LOG_DELAY
                             trace.image(*shot)
+                self._log_notes(trace)
                 if self.progress and wallclock.perf_counter() >= next_progress:
                     next_progress += PROGRESS_EVERY
                     print(f"\r{sc.name}: t = {sim.time:6.1f} s, {self.record.distance_travelled:6.1f} m, "
@@ -294,6 +295,12 @@ class _Run:
             sim.camera.enabled = not on
         elif isinstance(event, OdometrySlip):
             sim.odometry.slip_factor = event.factor if on else 1.0
+
+    def _log_notes(self, trace) -> None:
+        """The localizer's own account of its decisions (optional take_notes), as events."""
+        take = getattr(self.localizer, "take_notes", None)
+        for _, note in (take() if take is not None else []):
+            self._log(trace, "localizer", note)
 
     def _log(self, trace, kind: str, detail: str) -> None:
         import json
