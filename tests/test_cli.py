@@ -87,3 +87,13 @@ def test_run_of_one_stack_writes_the_trace_it_was_given(tmp_path, capsys):
     path = Path(__file__).resolve().parents[1] / "scenarios" / "text_mcl_bad_camera_off.yaml"
     assert main(["run", str(path), "--record", str(tmp_path / "t.mcap")]) == 0
     assert (tmp_path / "t.mcap").exists()
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["recognize", "paper000_lab"], "not a corridor world"),
+    (["recognize", "paper001_corridor", "--seeds", "0"], "--seeds: must be at least 1"),
+    (["recognize", "paper001_corridor", "--floor", "9"], "--floor 9"),
+])
+def test_recognize_refuses_bad_input(capsys, argv, fragment):
+    assert main(argv) == BAD_INPUT
+    assert fragment in error_line(capsys)

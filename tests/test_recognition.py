@@ -18,10 +18,9 @@ printed in DejaVu Sans Bold (issue 6).
 import pytest
 
 from twin.presets import preset
-from twin.recognition import recognition_sweep
+from twin.recognition import PAPER_TABLE1, format_recognition, recognition_sweep
 
-PAPER_ONE_SHOT = 0.953  # paper 001, Table 1, room numbers
-PAPER_TWO_OF_THREE = 0.984
+PAPER_ONE_SHOT, PAPER_TWO_OF_THREE = PAPER_TABLE1["door"]  # paper 001, Table 1, room numbers
 
 
 def test_one_seed_reads_every_plate_three_times():
@@ -31,6 +30,11 @@ def test_one_seed_reads_every_plate_three_times():
     wrong = sum(result.confusions.values())
     assert wrong == sum(result.captures.values()) - sum(result.one_shot_correct.values())
     assert result.one_shot("door") > 0.5  # far from guessing: most captures read right
+    report = format_recognition(result, 1)  # what `twin recognize` prints
+    assert f"({result.one_shot_correct['door']}/30)" in report and f"({result.voted_correct['door']}/10)" in report
+    assert "95.3 % / 98.4 %" in report
+    for (true, read), n in result.confusions.items():
+        assert f"{true} -> {read}: {n}" in report
 
 
 def _report(result, seeds: str) -> None:

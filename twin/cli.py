@@ -4,6 +4,7 @@
     twin sweep SCENARIO [--seeds N] [--jobs J] [--json]
     twin replay TRACE.mcap --map map.yaml [--method M] [--params JSON] [--json]
     twin map-text PRESET [--floors 4,5] [--floor N] --out DIR
+    twin recognize PRESET [--seeds N] [--first-seed K] [--floor N]
     twin demo [--out demo.png] [--seed N] [--camera] [--lidar-range 8]
     twin world list
     twin world export PRESET [--floor N] [--floors 4,5,6] [--resolution R]
@@ -88,6 +89,12 @@ def _parser() -> argparse.ArgumentParser:
     tmap.add_argument("--seed", type=int, default=0)
     tmap.add_argument("--out", type=Path, required=True, help="directory: writes text_landmarks.yaml")
 
+    rec = sub.add_parser("recognize", help="paper 001 Table 1: read every doorplate from the strategy's capture poses")
+    rec.add_argument("preset", help="a corridor world preset, e.g. paper001_corridor")
+    rec.add_argument("--seeds", type=int, default=10, help="seeds (default 10, the slow test's gate)")
+    rec.add_argument("--first-seed", type=int, default=0, help="the first seed (default 0)")
+    rec.add_argument("--floor", type=int, help="the floor to read (default: the lowest)")
+
     world = sub.add_parser("world", help="world presets and map export")
     world_sub = world.add_subparsers(dest="world_command", required=True)
     world_sub.add_parser("list", help="list the world presets")
@@ -116,6 +123,8 @@ def main(argv: list[str] | None = None) -> int:
             return _replay(args)
         if args.command == "map-text":
             return _map_text(args)
+        if args.command == "recognize":
+            return _recognize(args)
         if args.world_command == "list":
             for name in sorted(PRESETS):
                 print(name)
@@ -249,6 +258,21 @@ def _replay(args) -> int:
     else:
         print("  no /ground_truth in the trace: estimates not scored")
     return EXIT_OK
+
+
+def _recognize(args) -> int:
+    from twin.recognition import format_recognition, meets_table1, recognition_sweep
+
+    if args.seeds < 1:
+        raise BadInput(f"--seeds: must be at least 1, got {args.seeds}")
+    spec = preset(args.preset)
+    if spec.corridor is None:
+        raise BadInput(f"recognize: {args.preset} is not a corridor world")
+    if args.floor is not None and args.floor not in spec.floors:
+        raise BadInput(f"--floor {args.floor}: the world has floors {list(spec.floors)}")
+    result = recognition_sweep(spec, args.seeds, floor=args.floor, first_seed=args.first_seed)
+    print(format_recognition(result, args.seeds))
+    return EXIT_OK if meets_table1(result) else EXIT_FAILED
 
 
 def _map_text(args) -> int:

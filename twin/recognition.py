@@ -78,3 +78,33 @@ def recognition_sweep(world: WorldSpec, seeds: int, floor: int | None = None,
     finally:
         reader.close()
     return result
+
+
+# paper 001, Table 1: one-shot and best-two-of-three accuracy (room numbers, floor signs)
+PAPER_TABLE1 = {"door": (0.953, 0.984)}
+
+
+def format_recognition(result: RecognitionResult, seeds: int) -> str:
+    """Table 1's layout with counts, and the confusions (what was read instead)."""
+    names = {"door": "room numbers", "elevator": "floor signs"}
+    lines = [f"doorplate recognition over {seeds} seed(s), captures from the moving strategy's poses, camera noise on",
+             "plates        | one shot            | best two of three   | paper 001 Table 1",
+             "--------------|---------------------|---------------------|------------------"]
+    for kind in ("door", "elevator"):
+        paper = PAPER_TABLE1.get(kind)
+        ref = f"{100 * paper[0]:.1f} % / {100 * paper[1]:.1f} %" if paper else "-"
+        one = f"{100 * result.one_shot(kind):5.1f} % ({result.one_shot_correct[kind]}/{result.captures[kind]})"
+        two = f"{100 * result.best_two_of_three(kind):5.1f} % ({result.voted_correct[kind]}/{result.visits[kind]})"
+        lines.append(f"{names[kind]:13s} | {one:19s} | {two:19s} | {ref}")
+    if result.confusions:
+        lines.append("confusions (true -> read: count; 'None' = no answer):")
+        for (true, read), n in sorted(result.confusions.items(), key=lambda kv: -kv[1]):
+            lines.append(f"  {true} -> {read}: {n}")
+    else:
+        lines.append("confusions: none")
+    return "\n".join(lines)
+
+
+def meets_table1(result: RecognitionResult) -> bool:
+    one, two = PAPER_TABLE1["door"]
+    return result.one_shot("door") >= one and result.best_two_of_three("door") >= two

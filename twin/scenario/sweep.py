@@ -141,6 +141,14 @@ def format_comparison(results: list[SweepResult]) -> str:
              " | ".join(h.ljust(w) for h, w in zip(header, widths)),
              "-|-".join("-" * w for w in widths)]
     lines += [" | ".join(x.ljust(w) for x, w in zip(row, widths)) for row in rows]
+    starts = sorted({run.start for r in results for run in r.runs})
+    if len(starts) > 1:  # paper 001 Table 2's shape: successful localizations per start location
+        lines.append("successes per start location (of the seeds run):")
+        for r in results:
+            per = {s: [run for run in r.runs if run.start == s] for s in starts}
+            cells = "  ".join(f"{s} {sum(run.metrics.get('success', 0.0) == 1.0 for run in rs)}/{len(rs)}"
+                              for s, rs in per.items())
+            lines.append(f"  {(r.label or r.method)}: {cells}")
     for r in results:
         who = f"[{r.label}] " if r.label else ""
         for run in r.runs:
