@@ -21,23 +21,17 @@ timed update produced an estimate near the true pose (no broken path is ever tim
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import cv2
 import numpy as np
 import pytest
 
+from benchmarks.amcl_setup import kobuki_corridor, primed_update
 from benchmarks.plot_amcl import BELUGA_ANCHOR, GOAL, write_report
 from stack.amcl.filter import Amcl
 from stack.amcl.scan import beam_indices
-from stack.maps import cast_rays
-from stack.msgs import Header, LaserScan, Odometry, Pose, PoseWithCovariance, Time, TwistWithCovariance
-from twin.geometry import floor_geometry
-from twin.map_export import rasterise
-from twin.presets import preset
-from twin.robots import robot_profile, with_lidar
-from twin.urdf_frames import UrdfModel
+from stack.msgs import Pose, PoseWithCovariance
 
 PARTICLES = (250, 500, 1000, 2000, 5000, 10000, 50000)
 BEAMS = (60, 100)
@@ -67,23 +61,7 @@ def one_thread_and_report():
 
 @pytest.fixture(scope="module")
 def corridor():
-    profile = with_lidar(robot_profile("kobuki"), range_max=8.0)  # paper 001: 8 m
-    lidar = profile.lidar
-    height = float(UrdfModel(profile.urdf).fixed_transform(lidar.frame_id).t[2])
-    grid = rasterise(floor_geometry(preset("paper001_corridor"), 5), 0.05, height)
-    angles = lidar.angle_min + lidar.angle_increment * np.arange(lidar.beam_count)
-    ranges = cast_rays(grid, np.array([TRUE_POSE]), angles, lidar.range_max)[0]
-    rng = np.random.default_rng(0)
-    ranges = ranges + rng.normal(0.0, 1.0, ranges.shape) * lidar.noise_sigma(np.nan_to_num(ranges, posinf=0.0))
-    scan = LaserScan(Header(Time(), lidar.frame_id), lidar.angle_min, lidar.angle_max, lidar.angle_increment,
-                     lidar.time_increment, lidar.scan_time, lidar.range_min, lidar.range_max,
-                     ranges.astype(np.float32))
-    return grid, scan
-
-
-def odometry(t: float, x: float) -> Odometry:
-    return Odometry(Header(Time.from_seconds(t), "odom"), "base_footprint",
-                    PoseWithCovariance(Pose.from_xyyaw(x, 0.0, 0.0)), TwistWithCovariance())
+    return kobuki_corridor(TRUE_POSE)
 
 
 @pytest.mark.parametrize("n", PARTICLES)
@@ -96,19 +74,7 @@ def test_amcl_update_latency(benchmark, record, corridor, model, beams, n):
                 np.random.default_rng(1))
     start = PoseWithCovariance(Pose.from_xyyaw(TRUE_POSE[0] - STEP, TRUE_POSE[1], TRUE_POSE[2]),
                                np.diag([CLOUD[0] ** 2, CLOUD[1] ** 2, 0, 0, 0, CLOUD[2] ** 2]).ravel())
-    clock = {"t": 0.0}
-
-    def setup():
-        clock["t"] += 1.0
-        t = clock["t"]
-        amcl.on_odometry(odometry(t, 0.0))
-        amcl.initialize(start)
-        # what the first scan after initialize would leave (nav2's pf_init_): the filter
-        # initialised at this odometry pose, so the timed scan runs motion + sensor + resample
-        amcl._pf_init, amcl._pf_odom_pose = True, np.array([0.0, 0.0, 0.0])
-        amcl.on_odometry(odometry(t + 0.1, STEP))
-        return (dataclasses.replace(scan, header=Header(Time.from_seconds(t + 0.1), scan.header.frame_id)),), {}
-
+    setup = primed_update(amcl, start, scan, STEP)
     estimate = benchmark.pedantic(amcl.on_scan, setup=setup, rounds=rounds_for(model, n), iterations=1)
     assert estimate is not None and len(amcl.particles) == n
     x, y, _ = estimate.pose.pose.xyyaw()

@@ -3,8 +3,9 @@ and the same parameters measured in the same run (the baseline).
 
 - one update between plates, `TextMcl.on_scan`: the door-leaf line fit (front_wall) plus
   AMCL's motion + likelihood field + resampling + clusters;
-- one re-seeding at a read plate, `TextMcl._close_visit`: the vote, the landmark lookup and
-  100 particles drawn in the ellipse with their Gaussian weights.
+- one re-seeding at a read plate, `TextMcl._close_visit`: the vote, the landmark lookup, and
+  the seeding: 5000 candidates drawn in the ellipse, weighed by the Gaussian and by the scan
+  at the plate (the likelihood field over 5000 poses), 100 particles resampled from them.
 The scan is a ray-cast RPLIDAR scan (1 % range noise) in front of door 505 on paper 001's
 corridor map; each round advances the odometry 0.3 m (over update_min_d) so the update runs.
 Timings are reported, not asserted; what is asserted is that the timed call did its job.
@@ -19,16 +20,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from benchmarks.amcl_setup import kobuki_corridor, odometry, primed_update
 from stack.amcl.filter import Amcl
 from stack.amcl.params import resolve_params
 from stack.localizer import create_localizer
-from stack.maps import cast_rays
-from stack.msgs import Header, LaserScan, Odometry, Pose, PoseWithCovariance, Time, TwistWithCovariance
-from twin.geometry import floor_geometry
-from twin.map_export import rasterise
-from twin.presets import preset
-from twin.robots import robot_profile, with_lidar
-from twin.urdf_frames import UrdfModel
+from stack.msgs import Header, Pose, PoseWithCovariance, Time
 
 ROOT = Path(__file__).resolve().parents[1]
 LANDMARKS = ROOT / "scenarios" / "maps" / "paper001_text_landmarks.yaml"
@@ -40,23 +36,7 @@ PARTICLES = 100  # paper 001
 
 @pytest.fixture(scope="module")
 def corridor():
-    profile = with_lidar(robot_profile("kobuki"), range_max=8.0)
-    lidar = profile.lidar
-    height = float(UrdfModel(profile.urdf).fixed_transform(lidar.frame_id).t[2])
-    grid = rasterise(floor_geometry(preset("paper001_corridor"), 5), 0.05, height)
-    angles = lidar.angle_min + lidar.angle_increment * np.arange(lidar.beam_count)
-    ranges = cast_rays(grid, np.array([DOOR_505]), angles, lidar.range_max)[0]
-    ranges = ranges + np.random.default_rng(0).normal(0.0, 1.0, ranges.shape) * \
-        lidar.noise_sigma(np.nan_to_num(ranges, posinf=0.0))
-    scan = LaserScan(Header(Time(), lidar.frame_id), lidar.angle_min, lidar.angle_max, lidar.angle_increment,
-                     lidar.time_increment, lidar.scan_time, lidar.range_min, lidar.range_max,
-                     ranges.astype(np.float32))
-    return grid, scan
-
-
-def odometry(t: float, x: float) -> Odometry:
-    return Odometry(Header(Time.from_seconds(t), "odom"), "base_footprint",
-                    PoseWithCovariance(Pose.from_xyyaw(x, 0.0, 0.0)), TwistWithCovariance())
+    return kobuki_corridor(DOOR_505)
 
 
 AMCL_PARAMS = {"params_file": str(AMCL_FILE), "min_particles": PARTICLES, "max_particles": PARTICLES,
@@ -66,18 +46,7 @@ AMCL_PARAMS = {"params_file": str(AMCL_FILE), "min_particles": PARTICLES, "max_p
 def _timed_update(benchmark, filter_amcl, scan, call):
     """Rounds that each start from particles around the true pose and 0.3 m of odometry."""
     start = PoseWithCovariance(Pose.from_xyyaw(*DOOR_505), np.diag([0.05 ** 2, 0.05 ** 2, 0, 0, 0, 0.02 ** 2]).ravel())
-    clock = {"t": 0.0}
-
-    def setup():
-        clock["t"] += 1.0
-        t = clock["t"]
-        filter_amcl.on_odometry(odometry(t, 0.0))
-        filter_amcl.initialize(start)
-        filter_amcl._pf_init, filter_amcl._pf_odom_pose = True, np.array([0.0, 0.0, 0.0])
-        filter_amcl.on_odometry(odometry(t + 0.1, STEP))
-        return (dataclasses.replace(scan, header=Header(Time.from_seconds(t + 0.1), scan.header.frame_id)),), {}
-
-    return benchmark.pedantic(call, setup=setup, rounds=50, iterations=1)
+    return benchmark.pedantic(call, setup=primed_update(filter_amcl, start, scan, STEP), rounds=50, iterations=1)
 
 
 @pytest.mark.benchmark(group="text-mcl-100")
@@ -115,4 +84,4 @@ def test_text_mcl_reseed_at_a_plate(benchmark, record, corridor):
 
     benchmark.pedantic(tm._close_visit, setup=setup, rounds=200, iterations=1)
     assert tm.reseeds and tm.reseeds[-1][1] == "505" and len(tm.amcl.particles) == PARTICLES
-    record("Text-MCL re-seeding at a read plate (vote + lookup + 100 particles)")
+    record("Text-MCL re-seeding at a read plate (vote, lookup, 5000 laser-weighed candidates -> 100)")
