@@ -26,7 +26,7 @@ from stack.amcl.params import resolve_params
 from stack.localizer import PoseEstimate, StackConfigError, register
 from stack.maps import OccupancyGrid
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance
-from stack.text.doorplate_reader import DoorplateReader, vote
+from stack.text.doorplate_reader import DoorplateReader, OcrUnavailable, check_ocr, vote
 from stack.text.landmark_map import LandmarkMapError, TextLandmarkMap, front_wall
 from stack.text.room_numbers import decode
 from stack.text.seeding import SeedingParams, seed_particles
@@ -50,6 +50,10 @@ def _create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> "Tex
         landmarks = TextLandmarkMap.load(Path(params["landmarks"]))
     except LandmarkMapError as err:
         raise StackConfigError(f"stack.params.landmarks: {err}") from None
+    try:  # fail before the run, not at the first doorplate
+        check_ocr()
+    except OcrUnavailable as err:
+        raise StackConfigError(f"method 'text_mcl' reads doorplates with Tesseract: {err}") from None
     seeding = SeedingParams(**{k: params[k] for k in params if k in {f.name for f in fields(SeedingParams)}})
     amcl_params = {"min_particles": seeding.particles, "max_particles": seeding.particles, **params.get("amcl", {})}
     try:
