@@ -28,6 +28,9 @@ compare:
            source: "paper 001 fig. 14b: AMCL does not recover from the kidnap"}
         - {metric: final_position_error, ">=": 10.0, unit: m,
            source: "paper 001 fig. 14b: the error stays near the 15.45 m jump"}
+      sweep:
+        - {metric: recovery_rate, "==": 0, source: "paper 001 fig. 14b: AMCL does not recover from the kidnap"}
+        - {metric: crashed_runs, "==": 0, source: "goal"}
   - label: Text-MCL
     stack:
       method: text_mcl
@@ -44,6 +47,11 @@ compare:
            source: "goal: within 0.05 m / 0.5 deg by 1 m past the next doorplate, 2.50 m after the kidnap (paper 001 fig. 14a: 2.50 m)"}
         - {metric: final_position_error, "<=": 0.05, unit: m, source: "paper 001 sec. 4.2: 0.05 m"}
         - {metric: final_heading_error, "<=": 0.5, unit: deg, source: "paper 001 sec. 4.2: 0.5 deg"}
+      sweep:
+        - {metric: recovery_rate, "==": 1, source: "goal: Text-MCL recovers at the next doorplate in every run (paper 001 fig. 14a)"}
+        - {metric: mean_recovery_distance, "<=": 3.5, unit: m,
+           source: "goal: within 0.05 m / 0.5 deg by 1 m past the next doorplate, 2.50 m after the kidnap (paper 001 fig. 14a: 2.50 m)"}
+        - {metric: crashed_runs, "==": 0, source: "goal"}
 start:
   pose: {x: 1.0, y: 0.925, yaw_deg: 0}
   initial_pose_known: true
@@ -53,4 +61,5 @@ script:
   - drive: {distance: 2.0, speed: 0.3}
 events:
   - kidnap: {after_distance: 4.65, x: 21.10, y: 0.925, yaw_deg: 0}
+seeds: 5   # pytest and twin sweep run seeds 0-4 for both stacks; twin run one seed (--seed)
 duration_limit: 150

@@ -128,3 +128,19 @@ def test_localizers_get_the_sensor_mounts_from_the_urdf():
     tell_mounts(Spy(), sensor_mounts(robot_profile("kara")))
     assert ("base_footprint", "laser_link", 0.18, 0.0, 0.0) in told  # urdf/kara.urdf laser_joint
     tell_mounts(object(), sensor_mounts(robot_profile("kobuki")))  # a method without the hook: fine
+
+
+def test_sweep_counts_kidnap_recoveries_and_crashes_as_failures():
+    import math
+
+    from twin.scenario.metrics import sweep_metrics
+    from twin.scenario.sweep import SweepResult, SweepRun, format_comparison
+
+    runs = [{"converged": 1.0, "success": 1.0, "convergence_iterations": 1.0, "convergence_distance": 0.0,
+             "recovered_after_kidnap_distance": d} for d in (2.4, 2.6, math.inf)] + [{"crashed": 1.0}]
+    m = sweep_metrics(runs)
+    assert m["recovery_rate"] == pytest.approx(2 / 4) and m["mean_recovery_distance"] == pytest.approx(2.5)
+    assert "recovery_rate" not in sweep_metrics([{"converged": 0.0, "success": 0.0}])  # no kidnap, no figure
+    table = format_comparison([SweepResult("k", "text_mcl", "100", [SweepRun("s", i, r) for i, r in enumerate(runs)],
+                                           m, [], "Text-MCL")])
+    assert "50.0 % (2/4), 2.50 m" in table and "nan" not in table

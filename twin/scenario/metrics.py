@@ -154,4 +154,10 @@ def sweep_metrics(runs: list[dict]) -> dict[str, float]:
         doors = [r["wrong_door"] for r in converged if "wrong_door" in r]
         if doors:
             m["wrong_door_rate"] = float(np.mean(doors))
+    if any("recovered_after_kidnap_distance" in r for r in done):
+        recovered = [r["recovered_after_kidnap_distance"] for r in done
+                     if math.isfinite(r.get("recovered_after_kidnap_distance", math.inf))]
+        m["recovery_rate"] = len(recovered) / len(runs)
+        if recovered:
+            m["mean_recovery_distance"] = float(np.mean(recovered))
     return m

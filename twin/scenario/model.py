@@ -97,6 +97,9 @@ SWEEP_METRICS: dict[str, Metric] = _metrics(
     Metric("max_iterations", "", "largest convergence_iterations over the converged runs"),
     Metric("wrong_door_rate", "", "converged runs with wrong_door = 1 / converged runs (paper 001: AMCL converges at "
            "the wrong door), a fraction", (0, 1)),
+    Metric("recovery_rate", "", "runs with a kidnap whose estimate came back within the success criterion and stayed "
+           "(finite recovered_after_kidnap_distance) / all runs (crashed runs count as failures), a fraction", (0, 1)),
+    Metric("mean_recovery_distance", "m", "mean recovered_after_kidnap_distance over the runs that recovered"),
     Metric("crashed_runs", "", "number of runs that raised an error instead of finishing"),
 )
 

@@ -10,6 +10,7 @@ pool, and prints one table.
 from __future__ import annotations
 
 import concurrent.futures as futures
+import math
 import multiprocessing
 import time
 import traceback
@@ -122,6 +123,9 @@ def format_sweep(result: SweepResult) -> str:
 def format_comparison(results: list[SweepResult]) -> str:
     """One table, a row per stack, then each row's crashed runs and expectations."""
     header = ("method", "particles", "iterations min / max / avg", "avg distance moved", "success")
+    kidnapped = any("recovery_rate" in r.metrics for r in results)
+    if kidnapped:
+        header += ("recovered after the kidnap (avg distance)",)
     rows = []
     for r in results:
         m = r.metrics
@@ -130,14 +134,20 @@ def format_comparison(results: list[SweepResult]) -> str:
         its = (f"{m['min_iterations']:.0f} / {m['max_iterations']:.0f} / {m['mean_iterations']:.0f}"
                if "min_iterations" in m else "- / - / -")
         dist = f"{m['mean_convergence_distance']:.2f} m" if "mean_convergence_distance" in m else "-"
-        rows.append((r.label or r.method, r.particles, its, dist, f"{100 * m['success_rate']:.1f} % ({succ}/{n})"))
+        row = (r.label or r.method, r.particles, its, dist, f"{100 * m['success_rate']:.1f} % ({succ}/{n})")
+        if kidnapped:
+            rate = m.get("recovery_rate", 0.0)
+            far = f", {m['mean_recovery_distance']:.2f} m" if "mean_recovery_distance" in m else ""
+            row += (f"{100 * rate:.1f} % ({round(rate * n)}/{n}){far}",)
+        rows.append(row)
     widths = [max(len(x) for x in col) for col in zip(header, *rows)]
     first = results[0].metrics
     lines = [f"sweep {results[0].scenario}: {int(first['runs'])} runs"
              + (" per row" if len(results) > 1 else "") + ", "
              + "; ".join(f"{r.label + ': ' if r.label else ''}{int(r.metrics['crashed_runs'])} crashed, "
                          f"{int(r.metrics['converged_runs'])} converged" for r in results)
-             + f"; {results[0].wall_seconds:.0f} s wall with {results[0].jobs} job(s)",
+             + (f"; {results[0].wall_seconds:.0f} s wall with {results[0].jobs} job(s)"
+                if math.isfinite(results[0].wall_seconds) else ""),
              " | ".join(h.ljust(w) for h, w in zip(header, widths)),
              "-|-".join("-" * w for w in widths)]
     lines += [" | ".join(x.ljust(w) for x, w in zip(row, widths)) for row in rows]
