@@ -19,8 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stack.amcl.filter import Amcl
-from stack.amcl.motion_model import odometry_delta
+from stack.amcl.filter import Amcl, moved_enough
 from stack.amcl.resampling import low_variance_indices
 from stack.amcl.params import resolve_params
 from stack.localizer import PoseEstimate, StackConfigError, register
@@ -135,10 +134,8 @@ class TextMcl:
         if not odometry:
             return None
         pose = odometry.pose_at(msg.header.stamp.to_seconds())
-        if self._gate_pose is not None:
-            dx, dy, dyaw = odometry_delta(self._gate_pose, pose)
-            if not (abs(dx) > p.update_min_d or abs(dy) > p.update_min_d or abs(dyaw) > p.update_min_a):
-                return None
+        if self._gate_pose is not None and not moved_enough(p, self._gate_pose, pose):
+            return None
         self._gate_pose = pose
         cov = np.diag([UNKNOWN_VARIANCE, UNKNOWN_VARIANCE, 1e6, 1e6, 1e6, math.pi ** 2]).ravel()
         return PoseEstimate(msg.header.stamp, PoseWithCovariance(Pose(), cov), hypotheses=0)

@@ -47,6 +47,13 @@ DEFAULT_INITIAL_COV = (0.5 ** 2, 0.5 ** 2, (math.pi / 12.0) ** 2)
 CONVERGED_DISTANCE = 0.5  # m; nav2 pf_alloc's dist_threshold, for beam skipping
 
 
+def moved_enough(p: AmclParams, old, new) -> bool:
+    """nav2's update gate: the odometry moved more than update_min_d in x or in y (odom
+    frame) or turned more than update_min_a since `old`."""
+    dx, dy, dyaw = odometry_delta(old, new)
+    return abs(dx) > p.update_min_d or abs(dy) > p.update_min_d or abs(dyaw) > p.update_min_a
+
+
 @register("amcl")
 def _create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> "Amcl":
     amcl = Amcl(grid, resolve_params(params), rng)
@@ -137,8 +144,7 @@ class Amcl:
             self._pf_init = True
             self.interval.reset()
         else:
-            dx, dy, dyaw = odometry_delta(self._pf_odom_pose, pose)
-            if not (abs(dx) > p.update_min_d or abs(dy) > p.update_min_d or abs(dyaw) > p.update_min_a):
+            if not moved_enough(p, self._pf_odom_pose, pose):
                 return None
             self.particles = self.motion.sample(self.particles, self._pf_odom_pose, pose, self.rng)
         self._sensor_update(msg, pose, t_scan)
