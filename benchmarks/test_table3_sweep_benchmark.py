@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from twin.scenario.loader import load_scenario
-from twin.scenario.sweep import comparison_json, format_comparison, run_comparison
+from harness.scenario.loader import load_scenario
+from harness.scenario.sweep import comparison_json, format_comparison, run_comparison
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 OUT_JSON = os.environ.get("TABLE3_JSON")  # where to write the sweep's JSON, when set

@@ -26,7 +26,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from twin.demo import DEMO_GOAL_X, DEMO_SPEED, DEMO_START, run_demo
+from harness.demo import DEMO_GOAL_X, DEMO_SPEED, DEMO_START, run_demo
 from twin.lidar import RAY_EXTRA, SimulatedLidar
 from twin.presets import preset
 from twin.robots import robot_profile

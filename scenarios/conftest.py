@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from twin.scenario.loader import ScenarioError, load_scenario
+from harness.scenario.loader import ScenarioError, load_scenario
 
 
 HERE = Path(__file__).resolve().parent
@@ -50,17 +50,17 @@ class ScenarioItem(pytest.Item):
         self.scenario = scenario
 
     def is_sweep(self) -> bool:
-        from twin.scenario.runner import start_locations
+        from harness.scenario.runner import start_locations
         return self.scenario.seeds > 1 or len(start_locations(self.scenario, 0)) > 1
 
     def runtest(self):
         if self.is_sweep():
-            from twin.scenario.sweep import format_comparison, run_comparison
+            from harness.scenario.sweep import format_comparison, run_comparison
             results = run_comparison(self.scenario, jobs=2)
             text = format_comparison(results)
         else:
-            from twin.scenario.report import format_run
-            from twin.scenario.runner import run_scenario
+            from harness.scenario.report import format_run
+            from harness.scenario.runner import run_scenario
             results = [run_scenario(row, seed=0) for row in self.scenario.expand()]
             text = "\n\n".join(format_run(r) for r in results)
         self.add_report_section("call", "metrics", text)

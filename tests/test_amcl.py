@@ -26,7 +26,7 @@ from stack.amcl.scan import beam_indices, scan_beams
 from stack.localizer import StackConfigError, create_localizer, methods
 from stack.maps import OccupancyGrid, cast_rays
 from stack.msgs import Header, LaserScan, Odometry, Pose, PoseWithCovariance, Time, TwistWithCovariance
-from twin.scenario.metrics import RunRecord, Sample, run_metrics, sweep_metrics
+from harness.scenario.metrics import RunRecord, Sample, run_metrics, sweep_metrics
 
 from pathlib import Path
 
@@ -516,7 +516,7 @@ def test_wrong_door_convergence():
 
 
 def test_a_scenario_names_its_parameter_file_relative_to_itself():
-    from twin.scenario.loader import load_scenario
+    from harness.scenario.loader import load_scenario
     scenario = load_scenario(ROOT / "scenarios" / "amcl_corridor_tracking.yaml")
     path = Path(scenario.stack.params["params_file"])
     assert path.is_absolute() and path == ROOT / "scenarios" / "params" / "nav2_amcl_kobuki.yaml"

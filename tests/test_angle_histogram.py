@@ -455,8 +455,8 @@ def test_the_laser_mount_comes_from_tf_static_unless_the_parameters_give_it(smal
 
 
 def test_run_metrics_after_convergence_and_the_best_probability():
-    """The per-axis and heading metrics the paper-000 scenarios check (twin/scenario/metrics.py)."""
-    from twin.scenario.metrics import RunRecord, Sample, run_metrics
+    """The per-axis and heading metrics the paper-000 scenarios check (harness/scenario/metrics.py)."""
+    from harness.scenario.metrics import RunRecord, Sample, run_metrics
 
     def sample(i, ex, ey, eh_deg, hyp, pb):
         return Sample(time=float(i), travelled=0.1 * i, true_pose=(1.0, 2.0, 0.0), true_floor=1,

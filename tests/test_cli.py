@@ -9,7 +9,7 @@ import sys
 import pytest
 import yaml
 
-from twin.cli import main
+from harness.cli import main
 from twin.presets import preset
 from twin.world_spec import spec_to_dict
 
@@ -67,7 +67,7 @@ def test_bad_number(tmp_path, capsys, option, value):
 
 
 def test_real_process_exit_code(tmp_path):
-    run = subprocess.run([sys.executable, "-m", "twin.cli", "world", "export", "paper999",
+    run = subprocess.run([sys.executable, "-m", "harness.cli", "world", "export", "paper999",
                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=120)
     assert run.returncode == BAD_INPUT
     assert "Traceback" not in run.stderr and "paper999" in run.stderr

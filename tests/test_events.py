@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from twin.scenario.loader import load_scenario
-from twin.scenario.runner import run_scenario
+from harness.scenario.loader import load_scenario
+from harness.scenario.runner import run_scenario
 
 BASE = """
 name: events

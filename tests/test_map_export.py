@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from stack.maps import OccupancyGrid
-from twin.cli import main
+from harness.cli import main
 from twin.map_export import export_map
 from twin.presets import preset
 

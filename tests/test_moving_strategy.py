@@ -8,8 +8,8 @@ import pytest
 from stack.text.doorplate_reader import DoorplateReader, vote
 from twin.geometry import floor_geometry
 from twin.presets import preset
-from twin.scenario.loader import load_scenario
-from twin.scenario.runner import run_scenario
+from harness.scenario.loader import load_scenario
+from harness.scenario.runner import run_scenario
 
 SCENARIO = """
 name: strategy_two_doors
@@ -55,7 +55,7 @@ def test_the_captures_read_as_the_doors_passed(result):
 
 
 def test_unknown_strategy_is_refused(tmp_path):
-    from twin.scenario.operator import ScriptError
+    from harness.scenario.operator import ScriptError
     path = tmp_path / "bad.yaml"
     path.write_text(SCENARIO.replace("paper001_moving", "wander"))
     with pytest.raises(ScriptError, match="unknown strategy 'wander'"):

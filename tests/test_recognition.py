@@ -18,7 +18,7 @@ printed in DejaVu Sans Bold (issue 6).
 import pytest
 
 from twin.presets import preset
-from twin.recognition import PAPER_TABLE1, format_recognition, recognition_sweep
+from harness.recognition import PAPER_TABLE1, format_recognition, recognition_sweep
 
 PAPER_ONE_SHOT, PAPER_TWO_OF_THREE = PAPER_TABLE1["door"]  # paper 001, Table 1, room numbers
 

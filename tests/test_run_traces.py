@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 
 from stack.maps import OccupancyGrid
-from twin.replay import replay
-from twin.scenario.loader import load_scenario
-from twin.scenario.runner import run_scenario
-from twin.trace import read_trace
+from harness.replay import replay
+from harness.scenario.loader import load_scenario
+from harness.scenario.runner import run_scenario
+from harness.trace import read_trace
 
 ROOT = Path(__file__).resolve().parents[1]
 KIDNAP = ROOT / "scenarios" / "corridor_kidnap_dead_reckoning.yaml"
@@ -99,7 +99,7 @@ def test_a_run_that_raises_leaves_a_finished_trace(tmp_path, monkeypatch):
 
 
 def _start_run(path):
-    return subprocess.Popen([sys.executable, "-m", "twin.cli", "run", str(KIDNAP), "--record", str(path)],
+    return subprocess.Popen([sys.executable, "-m", "harness.cli", "run", str(KIDNAP), "--record", str(path)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 

@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from twin.cli import main
-from twin.scenario.loader import load_scenario
-from twin.scenario.runner import run_scenario
-from twin.scenario.sweep import format_sweep, run_sweep
+from harness.cli import main
+from harness.scenario.loader import load_scenario
+from harness.scenario.runner import run_scenario
+from harness.scenario.sweep import format_sweep, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
@@ -56,7 +56,7 @@ def test_exit_codes(tmp_path, capsys):
 
 def test_json_prints_one_object_and_nothing_else(tmp_path):
     path = scenario_file(tmp_path)
-    proc = subprocess.run([sys.executable, "-m", "twin.cli", "run", str(path), "--json"], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "harness.cli", "run", str(path), "--json"], capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)  # the whole of stdout is one JSON document
@@ -117,7 +117,7 @@ def test_pytest_collects_a_scenario_and_prints_its_table_on_failure(tmp_path):
 
 def test_localizers_get_the_sensor_mounts_from_the_urdf():
     from twin.robots import robot_profile
-    from twin.scenario.runner import sensor_mounts, tell_mounts
+    from harness.scenario.runner import sensor_mounts, tell_mounts
 
     told = []
 
@@ -133,8 +133,8 @@ def test_localizers_get_the_sensor_mounts_from_the_urdf():
 def test_sweep_counts_kidnap_recoveries_and_crashes_as_failures():
     import math
 
-    from twin.scenario.metrics import sweep_metrics
-    from twin.scenario.sweep import SweepResult, SweepRun, format_comparison
+    from harness.scenario.metrics import sweep_metrics
+    from harness.scenario.sweep import SweepResult, SweepRun, format_comparison
 
     runs = [{"converged": 1.0, "success": 1.0, "convergence_iterations": 1.0, "convergence_distance": 0.0,
              "recovered_after_kidnap_distance": d} for d in (2.4, 2.6, math.inf)] + [{"crashed": 1.0}]

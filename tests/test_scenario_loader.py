@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from twin.odometry import Calibration
-from twin.scenario import (RUN_METRICS, SWEEP_METRICS, CameraOff, DriveStep, GotoStep, Kidnap, LidarDropout,
+from harness.scenario import (RUN_METRICS, SWEEP_METRICS, CameraOff, DriveStep, GotoStep, Kidnap, LidarDropout,
                            LidarNoiseBurst, OdometrySlip, RotateStep, Scenario, ScenarioError, StrategyStep,
                            Trigger, WaitStep, load_scenario)
 from twin.world_spec import WorldSpec

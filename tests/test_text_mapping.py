@@ -8,7 +8,7 @@ import pytest
 from stack.text.landmark_map import LandmarkMapError, TextLandmarkMap
 from twin.map_export import export_map
 from twin.presets import preset
-from twin.text_mapping import map_text
+from harness.text_mapping import map_text
 
 # goal: twice paper 001's 0.05 m success criterion, and far inside Text-MCL's seeding
 # ellipse (door width along the corridor, a quarter of its width across)

@@ -174,8 +174,8 @@ def test_one_wrong_capture_of_three_is_outvoted_on_real_images(grid):
 def test_a_plate_not_in_the_map_is_ignored_and_logged_in_a_run():
     """The bad-input scenario's run: the 555 plate is refused (and said so in the run's
     events and trace), the next plates re-seed on the right floor."""
-    from twin.scenario.loader import load_scenario
-    from twin.scenario.runner import run_scenario
+    from harness.scenario.loader import load_scenario
+    from harness.scenario.runner import run_scenario
 
     result = run_scenario(load_scenario(LANDMARKS.parents[1] / "text_mcl_bad_plate_not_in_map.yaml"), seed=0)
     notes = [e.detail for e in result.record.events if e.kind == "localizer"]

@@ -34,7 +34,7 @@ from stack.msgs import (
     TwistWithCovariance,
     Vector3,
 )
-from twin.trace import (
+from harness.trace import (
     TOPICS,
     TraceClosedError,
     TraceError,
@@ -47,7 +47,7 @@ from twin.trace import (
     to_odometry,
     to_pose_with_covariance,
 )
-from twin.trace.msg_definitions import MSG_DEFINITIONS, schema_text
+from harness.trace.msg_definitions import MSG_DEFINITIONS, schema_text
 
 HUMBLE = get_typestore(Stores.ROS2_HUMBLE)
 REPO = Path(__file__).resolve().parents[1]
@@ -394,7 +394,7 @@ CHILD_LOOP = textwrap.dedent("""
     import os, sys, time
     import numpy as np
     from stack.msgs import Header, LaserScan, Time
-    from twin.trace import TraceWriter, install_signal_handlers
+    from harness.trace import TraceWriter, install_signal_handlers
 
     def scan(i):
         return LaserScan(Header(Time.from_seconds(0.1 * i), "laser_link"), -1.0, 1.0, 0.01,

@@ -1,6 +1,6 @@
-"""The simulated half of the harness: robots, buildings and sensors in PyBullet."""
+"""The simulator: PyBullet worlds, robots driving under physics, lidar, wheel odometry, camera.
 
-from twin.quiet import quiet_stdout
-
-with quiet_stdout():  # pybullet prints its build banner on the C stdout at import
-    import pybullet  # noqa: F401
+World specs, presets, robot profiles and map export are plain data and load without
+PyBullet; only the modules that simulate (`twin.sim` and what it builds on) import it,
+through `twin.bullet`.
+"""

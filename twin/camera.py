@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet as p
+from twin.bullet import pybullet as p
 
 from stack.msgs import CameraInfo, Header, Image, Time
 from twin.robots import CameraSpec

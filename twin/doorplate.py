@@ -40,7 +40,7 @@ from functools import lru_cache
 import cv2
 import matplotlib
 import numpy as np
-import pybullet as p
+from twin.bullet import pybullet as p
 from PIL import Image as PILImage
 from PIL import ImageDraw, ImageFont
 

@@ -13,7 +13,7 @@ The pose between physics steps is interpolated linearly (position and yaw).
 from __future__ import annotations
 
 import numpy as np
-import pybullet as p
+from twin.bullet import pybullet as p
 
 from stack.msgs import Header, LaserScan, Time
 from twin.collision import RAY_MASK

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import pybullet as p
+from twin.bullet import pybullet as p
 
 from twin.collision import ROBOT_GROUP, ROBOT_MASK
 from twin.quiet import quiet_stdout

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import pybullet as p
+from twin.bullet import pybullet as p
 
 from stack.msgs import CameraInfo, Image, LaserScan, Odometry
 from twin.camera import SimulatedCamera

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.scenario.model import RUN_METRICS, SWEEP_METRICS
-from twin.scenario.runner import Check, RunResult
+from harness.scenario.model import RUN_METRICS, SWEEP_METRICS
+from harness.scenario.runner import Check, RunResult
 
-# Units come from the metric list (twin/scenario/model.py); update timing is reported but not
+# Units come from the metric list (harness/scenario/model.py); update timing is reported but not
 # a metric a scenario can gate on, so it is the one unit named here.
 METRIC_UNITS = {name: m.unit for name, m in {**RUN_METRICS, **SWEEP_METRICS}.items()} | {"mean_update_seconds": "s"}
 

@@ -17,8 +17,8 @@ import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from twin.scenario.metrics import sweep_metrics
-from twin.scenario.runner import Check, evaluate, run_scenario, start_locations
+from harness.scenario.metrics import sweep_metrics
+from harness.scenario.runner import Check, evaluate, run_scenario, start_locations
 
 
 @dataclass
@@ -48,7 +48,7 @@ class SweepResult:
 
 
 def _one(path: str, label: str, start: str, seed: int) -> SweepRun:
-    from twin.scenario.loader import load_scenario
+    from harness.scenario.loader import load_scenario
     try:
         scenario = load_scenario(path)
         result = run_scenario(scenario.variant(label) if label else scenario, seed=seed, start=start)
@@ -173,7 +173,7 @@ def format_comparison(results: list[SweepResult]) -> str:
 
 
 def sweep_json(result: SweepResult) -> dict:
-    from twin.scenario.report import _check_json, _json_number
+    from harness.scenario.report import _check_json, _json_number
     return {
         "scenario": result.scenario, "label": result.label, "method": result.method, "particles": result.particles,
         "wall_seconds": result.wall_seconds, "jobs": result.jobs,

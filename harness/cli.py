@@ -27,8 +27,8 @@ from twin.presets import PRESETS, preset
 from twin.robots import RobotProfileError
 from twin.world_spec import WorldSpecError, load_world_spec
 from stack.localizer import StackConfigError
-from twin.scenario.loader import ScenarioError, load_scenario
-from twin.scenario.operator import ScriptError
+from harness.scenario.loader import ScenarioError, load_scenario
+from harness.scenario.operator import ScriptError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -164,8 +164,8 @@ def _export(args) -> int:
 def _run(args) -> int:
     import json
 
-    from twin.scenario.report import format_run, run_json, write_report_png
-    from twin.scenario.runner import run_scenario
+    from harness.scenario.report import format_run, run_json, write_report_png
+    from harness.scenario.runner import run_scenario
 
     scenario = load_scenario(args.scenario)
     if args.variant is not None:
@@ -207,7 +207,7 @@ def _per_row(path: Path, label: str) -> Path:
 def _sweep(args) -> int:
     import json
 
-    from twin.scenario.sweep import comparison_json, format_comparison, run_comparison, sweep_json
+    from harness.scenario.sweep import comparison_json, format_comparison, run_comparison, sweep_json
 
     scenario = load_scenario(args.scenario)
     if args.seeds is not None and args.seeds < 1:
@@ -233,9 +233,9 @@ def _sweep(args) -> int:
 
 def _replay(args) -> int:
     from stack.maps import MapFormatError, OccupancyGrid
-    from twin.replay import replay
-    from twin.scenario.report import _json_number
-    from twin.trace import TraceError
+    from harness.replay import replay
+    from harness.scenario.report import _json_number
+    from harness.trace import TraceError
 
     try:
         grid = OccupancyGrid.load(args.map)
@@ -261,7 +261,7 @@ def _replay(args) -> int:
 
 
 def _recognize(args) -> int:
-    from twin.recognition import format_recognition, meets_table1, recognition_sweep
+    from harness.recognition import format_recognition, meets_table1, recognition_sweep
 
     if args.seeds < 1:
         raise BadInput(f"--seeds: must be at least 1, got {args.seeds}")
@@ -276,7 +276,7 @@ def _recognize(args) -> int:
 
 
 def _map_text(args) -> int:
-    from twin.text_mapping import compare, map_text
+    from harness.text_mapping import compare, map_text
 
     spec = preset(args.preset, {"floors": args.floors} if args.floors else None)
     if spec.corridor is None:
@@ -298,7 +298,7 @@ def _map_text(args) -> int:
 
 
 def _demo(args) -> int:
-    from twin.demo import run_demo
+    from harness.demo import run_demo
 
     result = run_demo(args.out, seed=args.seed, camera=args.camera, lidar_range=args.lidar_range)
     print(f"drove {result.distance:.2f} m in {result.sim_time:.1f} s simulated "

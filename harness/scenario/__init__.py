@@ -1,6 +1,6 @@
 """Scenario files: the typed model (`model.py`) and the validating loader (`loader.py`).
 
-    from twin.scenario import load_scenario
+    from harness.scenario import load_scenario
     scenario = load_scenario("scenarios/corridor_dead_reckoning.yaml")
     world = scenario.world.build()              # twin.world_spec.WorldSpec
     profile, calibration = scenario.robot.build()
@@ -8,8 +8,8 @@
 The format is described field by field in docs/scenarios.md.
 """
 
-from twin.scenario.loader import load_scenario
-from twin.scenario.model import (
+from harness.scenario.loader import load_scenario
+from harness.scenario.model import (
     EVENT_KINDS, OPERATORS, RUN_METRICS, STEP_KINDS, SWEEP_METRICS, CameraOff, DriveStep, Event, Expectation,
     Expectations, GotoStep, Kidnap, LidarDropout, LidarNoiseBurst, Metric, NamedPose, OdometrySlip, Region,
     RobotRef, RotateStep, Scenario, ScenarioError, StackRef, StartSpec, Step, StrategyStep, SuccessCriterion,

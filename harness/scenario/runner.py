@@ -23,9 +23,9 @@ from stack.msgs import Pose, PoseWithCovariance, Quaternion
 from twin.geometry import floor_geometry
 from twin.map_export import rasterise
 from twin.random_streams import stream
-from twin.scenario.metrics import RunEvent, RunRecord, Sample, run_metrics
-from twin.scenario.model import (CameraOff, Kidnap, LidarDropout, LidarNoiseBurst, OdometrySlip, Scenario)
-from twin.scenario.operator import Operator, ScriptError
+from harness.scenario.metrics import RunEvent, RunRecord, Sample, run_metrics
+from harness.scenario.model import (CameraOff, Kidnap, LidarDropout, LidarNoiseBurst, OdometrySlip, Scenario)
+from harness.scenario.operator import Operator, ScriptError
 from twin.sim import Simulation
 from twin.urdf_frames import Transform, UrdfModel
 
@@ -116,7 +116,7 @@ def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None,
     if record is None:
         run.execute(None)
     else:
-        from twin.trace import TraceWriter, install_signal_handlers
+        from harness.trace import TraceWriter, install_signal_handlers
         with install_signal_handlers(), TraceWriter(record) as trace:
             run.execute(trace)
     metrics = run_metrics(run.record, scenario.success.max_position_error, scenario.success.max_heading_error,

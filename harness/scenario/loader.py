@@ -24,7 +24,7 @@ from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 from twin.odometry import Calibration
 from twin.presets import PRESETS
 from twin.robots import LIDAR_OVERRIDES, PROFILES, RobotProfileError, with_lidar
-from twin.scenario.model import (
+from harness.scenario.model import (
     DEFAULT_DURATION_LIMIT, DEFAULT_INITIAL_STD, DEFAULT_METHOD, DEFAULT_SEEDS, EVENT_KINDS, OPERATORS, RUN_METRICS, STEP_KINDS, SWEEP_METRICS,
     CameraOff, DriveStep, Event, Expectation, Expectations, GotoStep, Kidnap, LidarDropout, LidarNoiseBurst,
     NamedPose, OdometrySlip, Region, RobotRef, RotateStep, Scenario, ScenarioError, StackRef, StartSpec,

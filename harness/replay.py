@@ -21,8 +21,8 @@ from stack.localizer import create_localizer
 from stack.maps import OccupancyGrid
 from stack.msgs import Quaternion
 from twin.random_streams import stream
-from twin.scenario.metrics import RunRecord, Sample, run_metrics
-from twin.trace.reader import (read_trace, to_camera_info, to_image, to_laser_scan, to_odometry,
+from harness.scenario.metrics import RunRecord, Sample, run_metrics
+from harness.trace.reader import (read_trace, to_camera_info, to_image, to_laser_scan, to_odometry,
                                to_pose_with_covariance)
 
 DELIVERY_ORDER = {"/tf_static": -1, "/initialpose": 0, "/odom": 1, "/camera/camera_info": 2, "/camera/image_raw": 3,

@@ -2,7 +2,7 @@
 
 The file follows what ``ros2 bag record -s mcap`` writes: profile ``ros2``, message
 encoding ``cdr``, schema encoding ``ros2msg`` with the standard ROS 2 (Humble) message
-definitions (:mod:`twin.trace.msg_definitions`). Encoding is done by
+definitions (:mod:`harness.trace.msg_definitions`). Encoding is done by
 ``mcap_ros2.writer.Writer``.
 
 A trace must survive the run that writes it:
@@ -11,7 +11,7 @@ A trace must survive the run that writes it:
   is garbage-collected or the interpreter exits without it having been closed;
 - every finished chunk goes straight to the operating system (no user-space buffer), so
   a process killed with SIGKILL loses at most the chunk being filled (``chunk_size``
-  bytes of messages); :func:`twin.trace.reader.read_trace` reads such a file up to the
+  bytes of messages); :func:`harness.trace.reader.read_trace` reads such a file up to the
   damage;
 - :func:`install_signal_handlers` turns SIGTERM and SIGINT into exceptions for the
   duration of a run, so the ``with`` block still finishes the file.

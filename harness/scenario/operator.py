@@ -12,7 +12,7 @@ import math
 from twin.driver import WaypointFollower
 from twin.robot import TruePose, wrap_angle
 from stack.text.moving_strategy import MovingStrategy, StrategyParams
-from twin.scenario.model import DriveStep, GotoStep, RotateStep, StrategyStep, WaitStep
+from harness.scenario.model import DriveStep, GotoStep, RotateStep, StrategyStep, WaitStep
 
 HEADING_HOLD_GAIN = 2.0  # omega per radian while driving straight
 ROTATE_SLOWDOWN = math.radians(10)  # start easing off this far from the target angle
