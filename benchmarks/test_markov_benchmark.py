@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 
 from benchmarks.grid_setup import corridor_grid_and_scan, prepared_markov
-from stack.markov import usable_beams
+from stack.grid.markov import usable_beams
 from twin.presets import preset
 
 GROUP = "markov-update-corridor"

@@ -4,7 +4,7 @@ the paper's 300 x 400 grid.
 Run with `pytest benchmarks --benchmark-only` (tox -e bench). Goals are reported, not
 asserted (benchmarks/conftest.py prints them with the medians).
 
-1. Group `sfml-vs-markov-corridor`: one full Markov update (`stack.markov`, every state,
+1. Group `sfml-vs-markov-corridor`: one full Markov update (`stack.grid.markov`, every state,
    every beam; the other engineer's implementation through `benchmarks/grid_setup.py`) is
    the BASELINE, and one SFML measurement update on the same map (paper000_corridor at
    10 cm), the same grid (10 cm, 4 degrees) and the same scan is the item; both from the
@@ -32,7 +32,7 @@ import pytest
 from benchmarks.grid_setup import corridor_grid_and_scan, prepared_markov, render_scan
 from stack.localizer import create_localizer
 from stack.maps import OccupancyGrid
-from stack.markov import usable_beams
+from stack.grid.markov import usable_beams
 from twin.robots import robot_profile
 
 ROUNDS = 5  # the full Markov update takes about a second

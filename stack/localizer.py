@@ -81,11 +81,11 @@ def create_localizer(method: str, grid: OccupancyGrid, params: dict | None, rng:
 
 
 def _load_builtin_methods() -> None:
-    import stack.angle_histogram  # noqa: F401  (registers angle_histogram and sfml)
+    import stack.grid.angle_histogram  # noqa: F401  (registers angle_histogram and sfml)
     import stack.dead_reckoning  # noqa: F401  (registers itself)
     import stack.amcl  # noqa: F401  (registers 'amcl')
-    import stack.markov  # noqa: F401
-    import stack.text_mcl  # noqa: F401  (registers 'text_mcl')
+    import stack.grid.markov  # noqa: F401
+    import stack.text.text_mcl  # noqa: F401  (registers 'text_mcl')
 
 
 def check_params(method: str, params: dict, allowed: dict[str, type]) -> dict:

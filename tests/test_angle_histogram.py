@@ -1,6 +1,6 @@
-"""The angle histogram of paper 000 (stack/histogram.py), its reference tables
-(stack/histogram_tables.py), the grid belief (stack/grid_belief.py) and the two
-localizers `angle_histogram` and `sfml` (stack/angle_histogram.py).
+"""The angle histogram of paper 000 (stack/grid/histogram.py), its reference tables
+(stack/grid/histogram_tables.py), the grid belief (stack/grid/belief.py) and the two
+localizers `angle_histogram` and `sfml` (stack/grid/angle_histogram.py).
 
 Synthetic data throughout: points and scans generated here (analytic ray casting against
 a few walls), or a small occupancy grid built here with scans rendered by `cast_rays`.
@@ -13,11 +13,11 @@ import math
 import numpy as np
 import pytest
 
-from stack.grid_belief import GridBelief, ModeRule, _blur_heading, _blur_xy, _gaussian_kernel
-from stack.histogram import (angle_histogram, box_sum, fold_heading, folded_histogram, part_lengths,
-                             pieces_from_points, scan_pieces, valid_beams)
-from stack.histogram_tables import (ScanGeometry, build_state_grid, cast_lattice_fans, fan_angles, fan_layout,
-                                    fan_origins, window_min, window_sums)
+from stack.grid.belief import GridBelief, ModeRule, _blur_heading, _blur_xy, _gaussian_kernel
+from stack.grid.histogram import (angle_histogram, box_sum, fold_heading, folded_histogram, part_lengths,
+                                  pieces_from_points, scan_pieces, valid_beams)
+from stack.grid.histogram_tables import (ScanGeometry, build_state_grid, cast_lattice_fans, fan_angles, fan_layout,
+                                         fan_origins, window_min, window_sums)
 from stack.localizer import StackConfigError, create_localizer, methods
 from stack.maps import OccupancyGrid, cast_rays
 from stack.msgs import Header, LaserScan, Time

@@ -1,4 +1,4 @@
-"""Full grid Markov localization (stack/markov.py) and its expected-range table
+"""Full grid Markov localization (stack/grid/markov.py) and its expected-range table
 (stack/maps/expected_ranges.py), on small synthetic maps with scans rendered by cast_rays."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from stack.localizer import StackConfigError, create_localizer, methods
 from stack.maps import OccupancyGrid, cast_rays
 from stack.maps.expected_ranges import (beam_direction_offsets, clear_memory_cache, direction_subdivision,
                                         expected_range_table, state_lattice)
-from stack.markov import GridMarkov, usable_beams
+from stack.grid.markov import GridMarkov, usable_beams
 from stack.msgs import Header, LaserScan, Odometry, Pose, PoseWithCovariance, Time, TwistWithCovariance
 
 MAP_RES = 0.05  # the runner hands the stack 5 cm maps; the Markov lattice is coarser

@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from stack.histogram_tables import StateGrid
+from stack.grid.histogram_tables import StateGrid
 
 BLUR_MIN_VARIANCE = 0.25  # cells^2 (steps^2): motion noise is applied once its std reaches half a
 # cell / heading step (fewer passes over the grid; smaller amounts wait, they are not lost)

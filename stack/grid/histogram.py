@@ -24,7 +24,7 @@ onto the fitted line already cancels the noise (paper sec. 4.2, 1), and the refe
 fans (noise free, unfiltered) then measure the same thing.
 
 The functions are plain numpy over arrays of points / pieces, so the reference tables
-(`stack.histogram_tables`) and the tests feed them synthetic data directly.
+(`stack.grid.histogram_tables`) and the tests feed them synthetic data directly.
 """
 
 from __future__ import annotations

@@ -49,7 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stack.histogram import N_PARTS, QUARTER, fold_heading
+from stack.grid.histogram import N_PARTS, QUARTER, fold_heading
 from stack.maps import OccupancyGrid
 from stack.maps.occupancy_grid import OCCUPIED
 
@@ -297,7 +297,7 @@ def _fan_pieces(ranges: np.ndarray, angles: np.ndarray, jump_distance: float):
 def _fan_pieces_filtered(ranges: np.ndarray, angles: np.ndarray, jump_distance: float, half_window: int):
     """As `_fan_pieces`, between low-pass-filtered fan points: each point is the mean of
     the points within +-half_window rays of it in its run of linked rays (the window
-    shrinking symmetrically at a run's ends), the filter `stack.histogram` applies to the
+    shrinking symmetrically at a run's ends), the filter `stack.grid.histogram` applies to the
     observed scan, so the reference's corners are rounded as the observation's are."""
     vx, vy, ok = _fan_pieces(ranges, angles, jump_distance)
     if half_window <= 0:
@@ -596,7 +596,7 @@ def grid_digest(grid: OccupancyGrid) -> str:
 
 def _code_digest() -> str:
     """Digest of the modules whose code makes the tables: a change invalidates disk caches."""
-    import stack.histogram as hist_module
+    import stack.grid.histogram as hist_module
     h = hashlib.sha1()
     for path in (Path(__file__), Path(hist_module.__file__)):
         h.update(path.read_bytes())

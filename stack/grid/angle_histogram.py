@@ -3,13 +3,13 @@
 
 Both keep a belief over a grid of states (x, y, heading; ``cell_size`` m,
 ``heading_step_deg``), predicted from odometry and normalised after every update
-(`stack.grid_belief`). They differ in the measurement update:
+(`stack.grid.belief`). They differ in the measurement update:
 
 * ``angle_histogram`` (basic): the observed scan becomes its angle histogram
-  (`stack.histogram`: max-range beams dropped, low-pass filtered points, vector
+  (`stack.grid.histogram`: max-range beams dropped, low-pass filtered points, vector
   differences, length-weighted, bins of one heading step). Each state's reference is the
   histogram of the scan the map predicts there, reduced to its 4 largest peaks (bins and
-  lengths, `stack.histogram_tables`). The likelihood of a state compares the lengths of
+  lengths, `stack.grid.histogram_tables`). The likelihood of a state compares the lengths of
   its reference peaks with the observed histogram's lengths at the same angles
   (Gaussian in the difference, ``sigma_length``), all states: Nx * Ny * Ntheta * 4
   evaluations.
@@ -46,12 +46,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stack.grid_belief import BeliefSummary, GridBelief, ModeRule
-from stack.histogram import (N_PARTS, Pieces, angle_histogram, box_sum, fold_heading, part_lengths,
-                             scan_pieces)
-from stack.histogram_tables import (BasicTable, ScanGeometry, SfmlTable, StateGrid, TableConfigError,
-                                    build_basic_table, build_sfml_table, build_state_grid, cached_table,
-                                    state_validity)
+from stack.grid.belief import BeliefSummary, GridBelief, ModeRule
+from stack.grid.histogram import (N_PARTS, Pieces, angle_histogram, box_sum, fold_heading, part_lengths,
+                                  scan_pieces)
+from stack.grid.histogram_tables import (BasicTable, ScanGeometry, SfmlTable, StateGrid, TableConfigError,
+                                         build_basic_table, build_sfml_table, build_state_grid, cached_table,
+                                         state_validity)
 from stack.localizer import PoseEstimate, StackConfigError, check_params, register
 from stack.maps import OccupancyGrid
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance

@@ -1,0 +1,11 @@
+"""Grid localization methods: the belief is a probability per state (x, y, heading) on a
+regular lattice over the map.
+
+| module | one job |
+|---|---|
+| `markov` | full grid Markov localization (Fox), method `markov`: paper 000's cost baseline |
+| `angle_histogram` | paper 000's angle-histogram localizers, methods `angle_histogram` and `sfml` |
+| `histogram` | the angle-histogram maths of one observed scan |
+| `histogram_tables` | the per-state reference tables of the angle-histogram localizers |
+| `belief` | the angle-histogram localizers' belief (per-slice scales, prediction, summary) |
+"""
