@@ -405,6 +405,30 @@ def test_update_gating_and_first_update():
     assert amcl.on_scan(make_scan(grid, (2.2, 2.26, 0.21), 1.5)) is not None
 
 
+def test_initialize_from_particles_restarts_the_filter_at_the_given_poses():
+    grid = room()
+    amcl = Amcl(grid, {"recovery_alpha_slow": 0.001, "recovery_alpha_fast": 0.1}, np.random.default_rng(14))
+    amcl.on_odometry(odom(0.0, 0, 0, 0))
+    amcl.initialize(pose_cov(2.0, 2.0, 0.0))
+    assert amcl.on_scan(make_scan(grid, (2.0, 2.0, 0.0), 0.0)) is not None
+    assert amcl.recovery.w_slow > 0
+    poses = np.array([[3.0, 1.0, 0.5], [3.1, 1.0, 0.5], [3.0, 1.1, 0.6]])
+    weights = np.array([0.5, 0.25, 0.25])
+    state = amcl.rng.bit_generator.state
+    amcl.initialize_from_particles(poses, weights)
+    assert amcl.rng.bit_generator.state == state  # draws nothing
+    assert np.array_equal(amcl.particles, poses) and np.array_equal(amcl.weights, weights)
+    assert amcl.recovery.w_slow == amcl.recovery.w_fast == 0.0 and not amcl.converged
+    assert amcl.clusters.count == 1 and amcl.clusters.mean[0, 0] == pytest.approx(3.025)
+    # the next scan anchors the odometry (no motion step) and updates, whatever the motion since
+    amcl.on_odometry(odom(0.1, 0.01, 0.0, 0.0))
+    assert amcl.on_scan(make_scan(grid, (3.0, 1.0, 0.5), 0.1)) is not None
+    with pytest.raises(ValueError, match="weights"):
+        amcl.initialize_from_particles(poses, weights[:2])
+    with pytest.raises(ValueError, match="particles"):
+        amcl.initialize_from_particles(poses[:, :2], weights)
+
+
 def test_global_initialisation_is_uniform_over_free_space():
     grid = room()
     amcl = Amcl(grid, {"max_particles": 3000}, np.random.default_rng(13))

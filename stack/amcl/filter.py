@@ -103,16 +103,31 @@ class Amcl:
         if pose is None and p.set_initial_pose:
             ip = p.initial_pose
             cov = np.diag(DEFAULT_INITIAL_COV)
-            self.particles = self._gaussian(np.array([ip["x"], ip["y"], ip["yaw"]]), cov, n)
+            particles = self._gaussian(np.array([ip["x"], ip["y"], ip["yaw"]]), cov, n)
         elif pose is None:
-            self.particles = self.free_space.sample(n, self.rng)  # nav2 global localization
+            particles = self.free_space.sample(n, self.rng)  # nav2 global localization
         else:
             c6 = np.asarray(pose.covariance, dtype=np.float64).reshape(6, 6)
             cov = np.zeros((3, 3))
             cov[:2, :2] = c6[:2, :2]
             cov[2, 2] = c6[5, 5]
-            self.particles = self._gaussian(np.array(pose.pose.xyyaw()), cov, n)
-        self.weights = np.full(len(self.particles), 1.0 / len(self.particles))
+            particles = self._gaussian(np.array(pose.pose.xyyaw()), cov, n)
+        self.initialize_from_particles(particles, np.full(len(particles), 1.0 / len(particles)))
+
+    def initialize_from_particles(self, particles: np.ndarray, weights: np.ndarray) -> None:
+        """Restart the filter from the given weighted poses, as nav2's `pf_init_model` and
+        beluga's `initialize(distribution)` do: `particles` (N, 3) x, y, yaw in the map frame
+        and their `weights` (N,), taken as given (normalised by the caller). The recovery
+        averages, the convergence flag and the resampling count restart, the clusters are
+        recomputed, and the next scan anchors the odometry without a motion step (nav2's
+        pf_init_ = false). Draws nothing from the random generator."""
+        particles = np.asarray(particles, dtype=np.float64)
+        weights = np.asarray(weights, dtype=np.float64)
+        if particles.ndim != 2 or particles.shape[1] != 3 or len(particles) == 0:
+            raise ValueError(f"amcl: particles must be a non-empty (N, 3) array, got shape {particles.shape}")
+        if weights.shape != (len(particles),):
+            raise ValueError(f"amcl: weights must have shape ({len(particles)},), got {weights.shape}")
+        self.particles, self.weights = particles, weights
         self.recovery.reset()
         self.converged = False
         self.clusters = cluster(self.particles, self.weights)

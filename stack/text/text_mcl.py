@@ -159,7 +159,7 @@ class TextMcl:
         laser_x, _, laser_yaw = self.amcl.params.base_to_laser
         # the foot of the perpendicular lies straight ahead when the robot faces the wall square on
         turned = -(foot + laser_yaw)
-        self._reseed(*self._seed(landmark, distance + laser_x, turned))
+        self.amcl.initialize_from_particles(*self._seed(landmark, distance + laser_x, turned))
         self.floor = landmark.floor
         self.localized = True
         self.reseeds.append((t, text))
@@ -187,11 +187,3 @@ class TextMcl:
             return poses[: s.particles], np.full(s.particles, 1.0 / s.particles)
         keep = low_variance_indices(weights / total, s.particles, self.rng)
         return poses[keep], np.full(s.particles, 1.0 / s.particles)
-
-    def _reseed(self, poses: np.ndarray, weights: np.ndarray) -> None:
-        a = self.amcl
-        a.particles, a.weights = poses, weights
-        a.recovery.reset()
-        a.converged = False
-        a._pf_init = False  # the next scan anchors the odometry, as after initialize
-        a.interval.reset()
