@@ -75,9 +75,11 @@ def _parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("replay", help="feed a recorded trace (twin or real robot, MCAP) through the stack")
     rep.add_argument("trace", type=Path, metavar="TRACE.mcap")
-    rep.add_argument("--map", type=Path, required=True, metavar="map.yaml", help="nav2 map_server YAML")
-    rep.add_argument("--method", default="dead_reckoning", help="localization method (default dead_reckoning)")
-    rep.add_argument("--params", type=json.loads, default={}, metavar="JSON", help="method parameters as JSON")
+    rep.add_argument("--map", type=Path, metavar="map.yaml", help="nav2 map_server YAML (default: the trace's /map)")
+    rep.add_argument("--method", help="localization method (default: the recorded run's, else dead_reckoning)")
+    rep.add_argument("--params", type=json.loads, default=None, metavar="JSON",
+                     help="method parameters as JSON (default: the recorded run's with its method)")
+    rep.add_argument("--seed", type=int, help="the stack's seed (default: the recorded run's, else 0)")
     rep.add_argument("--scan-topic", default="/scan", help="the bag's LaserScan topic (default /scan)")
     rep.add_argument("--odom-topic", default="/odom", help="the bag's Odometry topic (default /odom)")
     rep.add_argument("--json", action="store_true", help="print one JSON object and nothing else on stdout")
@@ -238,20 +240,23 @@ def _replay(args) -> int:
     from harness.trace import TraceError
 
     try:
-        grid = OccupancyGrid.load(args.map)
-        result = replay(args.trace, grid, args.method, args.params,
+        grid = OccupancyGrid.load(args.map) if args.map is not None else None
+        result = replay(args.trace, grid, args.method, args.params, seed=args.seed,
                         topics={args.scan_topic: "/scan", args.odom_topic: "/odom"})
     except (MapFormatError, TraceError) as err:
         raise BadInput(str(err)) from None
     if args.json:
-        print(json.dumps({"trace": str(result.trace), "method": result.method, "messages": result.messages,
+        print(json.dumps({"trace": str(result.trace), "method": result.method, "seed": result.seed,
+                          "messages": result.messages,
                           "truncated": result.truncated, "scored": result.scored,
                           "metrics": {k: _json_number(v) for k, v in sorted(result.metrics.items())},
                           "estimates": [{"t": t, "x": p[0], "y": p[1], "yaw": p[2], "hypotheses": h}
                                         for t, p, h in result.estimates]}))
         return EXIT_OK
     print(f"replayed {result.trace}: {result.messages} messages, {len(result.estimates)} estimates "
-          f"with {result.method}" + (" (trace truncated: replayed up to the damage)" if result.truncated else ""))
+          f"with {result.method}, seed {result.seed}"
+          + (f" ({', '.join(result.from_metadata)} from the recorded run)" if result.from_metadata else "")
+          + (" (trace truncated: replayed up to the damage)" if result.truncated else ""))
     if result.scored:
         for name in sorted(result.metrics):
             print(f"  {name:34s} {result.metrics[name]:.4g}")

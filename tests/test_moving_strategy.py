@@ -58,5 +58,5 @@ def test_unknown_strategy_is_refused(tmp_path):
     from harness.scenario.operator import ScriptError
     path = tmp_path / "bad.yaml"
     path.write_text(SCENARIO.replace("paper001_moving", "wander"))
-    with pytest.raises(ScriptError, match="unknown strategy 'wander'"):
+    with pytest.raises(ScriptError, match="strategy.name 'wander': unknown behaviour"):
         run_scenario(load_scenario(path), seed=0)

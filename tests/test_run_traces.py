@@ -47,11 +47,11 @@ def test_rosbags_reads_the_run(recorded):
                 truth.append(store.deserialize_cdr(raw, conn.msgtype).pose.position.x)
     rec = result.record
     assert counts["/estimate"] == counts["/localizer/status"] == len(rec.samples)
-    assert counts["/odom"] == counts["/ground_truth"] == len(rec.truth_path)
+    assert counts["/ground_truth"] == len(rec.truth_path)  # the start pose, then every physics step
     assert counts["/scan"] == len(rec.samples)  # dead reckoning answers every scan
     assert counts["/map"] == counts["/tf_static"] == counts["/initialpose"] == 1
     assert counts["/events"] == len(rec.events) == 1
-    assert counts["/tf"] == len(rec.truth_path) + len(rec.samples)  # odom->base, map->odom
+    assert counts["/tf"] == counts["/odom"] + len(rec.samples)  # odom->base, map->odom
     for (x, y), sample in zip(estimates, rec.samples):
         assert (x, y) == pytest.approx(sample.estimate[:2], abs=1e-9)
     assert truth[-1] == pytest.approx(rec.truth_path[-1][1], abs=1e-9)
@@ -75,7 +75,26 @@ def test_replay_gives_the_live_estimates(recorded, tmp_path):
     for (t, pose, _), (t_live, pose_live) in zip(replayed.estimates, live):
         assert t == pytest.approx(t_live, abs=1e-9)
         assert pose == pytest.approx(pose_live, abs=1e-9)
-    assert replayed.metrics["final_position_error"] == pytest.approx(result.metrics["final_position_error"], abs=1e-6)
+    assert _untimed(replayed.metrics) == _untimed(result.metrics)  # the same scorer: every metric equal
+
+
+def _untimed(metrics: dict) -> dict:
+    return {k: v for k, v in metrics.items() if "update" not in k}
+
+
+def test_replay_takes_seed_method_params_and_map_from_the_trace(tmp_path):
+    """A seeded run replays to its own estimates and metrics with nothing but the trace:
+    the seed, method, parameters and success criterion are in the trace's metadata and the
+    map is its /map."""
+    scenario = load_scenario(ROOT / "scenarios" / "amcl_corridor_tracking.yaml")
+    result = run_scenario(scenario, seed=7, record=tmp_path / "a.mcap")
+    replayed = replay(tmp_path / "a.mcap")
+    assert (replayed.method, replayed.seed) == ("amcl", 7)
+    assert set(replayed.from_metadata) == {"method", "params", "seed"}
+    assert [p for _, p, _ in replayed.estimates] == [s.estimate for s in result.record.samples]
+    assert _untimed(replayed.metrics) == _untimed(result.metrics)
+    other = replay(tmp_path / "a.mcap", seed=8)  # a different seed is a different particle filter
+    assert [p for _, p, _ in other.estimates] != [s.estimate for s in result.record.samples]
 
 
 def test_a_run_that_raises_leaves_a_finished_trace(tmp_path, monkeypatch):
@@ -144,14 +163,16 @@ def test_text_mcl_replays_from_its_trace_images_included(tmp_path):
     from twin.presets import preset
 
     scenario = load_scenario(ROOT / "scenarios" / "paper001_kidnap.yaml").variant("Text-MCL")
-    result = run_scenario(scenario, seed=0, record=tmp_path / "tm.mcap")
+    result = run_scenario(scenario, seed=7, record=tmp_path / "tm.mcap")
     assert result.captures, "the strategy took doorplate captures"
     export_map(preset("paper001_corridor"), tmp_path)
-    replayed = replay(tmp_path / "tm.mcap", OccupancyGrid.load(tmp_path / "map.yaml"), "text_mcl",
-                      scenario.stack.params)
+    replayed = replay(tmp_path / "tm.mcap", OccupancyGrid.load(tmp_path / "map.yaml"))  # seed 7 from the trace
     live = [(s.time, s.estimate) for s in result.record.samples]
     assert len(replayed.estimates) == len(live)
     for (t, pose, _), (t_live, pose_live) in zip(replayed.estimates, live):
         assert t == pytest.approx(t_live, abs=1e-9)
         assert pose == pytest.approx(pose_live, abs=1e-9)
     assert result.metrics["success"] == replayed.metrics["success"] == 1.0
+    assert _untimed(replayed.metrics) == _untimed(result.metrics)  # distance travelled included
+    notes = [(e.time, e.detail) for e in result.record.events if e.kind == "localizer"]
+    assert notes and [(e.time, e.detail) for e in replayed.record.events if e.kind == "localizer"] == notes

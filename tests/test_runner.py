@@ -116,8 +116,10 @@ def test_pytest_collects_a_scenario_and_prints_its_table_on_failure(tmp_path):
 
 
 def test_localizers_get_the_sensor_mounts_from_the_urdf():
+    from harness.pump import pump
+    from harness.scenario.runner import sensor_mounts
+    from harness.stream import TF_STATIC, Delivery
     from twin.robots import robot_profile
-    from harness.scenario.runner import sensor_mounts, tell_mounts
 
     told = []
 
@@ -125,9 +127,8 @@ def test_localizers_get_the_sensor_mounts_from_the_urdf():
         def on_static_transform(self, parent, child, x, y, yaw):
             told.append((parent, child, round(x, 6), round(y, 6), round(yaw, 6)))
 
-    tell_mounts(Spy(), sensor_mounts(robot_profile("kara")))
+    pump([Delivery(0.0, TF_STATIC, tuple(sensor_mounts(robot_profile("kara"))))], Spy(), [])
     assert ("base_footprint", "laser_link", 0.18, 0.0, 0.0) in told  # urdf/kara.urdf laser_joint
-    tell_mounts(object(), sensor_mounts(robot_profile("kobuki")))  # a method without the hook: fine
 
 
 def test_sweep_counts_kidnap_recoveries_and_crashes_as_failures():

@@ -135,6 +135,22 @@ class Simulation:
         self._laser_pose = self.robot.link_pose(self.profile.lidar.frame_id)
         self.lidar.restart_track(self.time, self._laser_pose)
 
+    # sensor faults a scenario scripts (harness/scenario/events.py)
+    def set_lidar_enabled(self, enabled: bool) -> None:
+        """A lidar that dropped out publishes nothing, as its driver does."""
+        self.lidar.enabled = bool(enabled)
+
+    def set_lidar_noise_scale(self, scale: float) -> None:
+        """Multiply the lidar's range noise model (1.0: the profile's)."""
+        self.lidar.noise_scale = float(scale)
+
+    def set_camera_enabled(self, enabled: bool) -> None:
+        self.camera.enabled = bool(enabled)
+
+    def set_odometry_slip(self, factor: float) -> None:
+        """The wheels report `factor` times their motion (1.0: no slip)."""
+        self.odometry.slip_factor = float(factor)
+
     def close(self) -> None:
         if self.client is not None and p.isConnected(self.client):
             p.disconnect(self.client)

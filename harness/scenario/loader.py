@@ -443,11 +443,8 @@ class _Parser:
     # events
     def event(self, item: _Field, robot: RobotRef, duration_limit: float) -> Event:
         kind, body = _one_kind(item, EVENT_KINDS, "event")
-        own = {"kidnap": ("x", "y", "yaw_deg", "floor"), "lidar_dropout": ("duration",),
-               "lidar_noise_burst": ("duration", "scale"), "camera_off": ("duration",),
-               "odometry_slip": ("duration", "factor")}[kind]
-        required = {"kidnap": ("x", "y"), "camera_off": ()}.get(kind, own)
-        f = body.mapping(TRIGGER_KEYS + own, required)
+        cls = EVENT_KINDS[kind]
+        f = body.mapping(TRIGGER_KEYS + cls.keys, cls.required)
         given = [k for k in TRIGGER_KEYS if k in f]
         if len(given) != 1:
             body.fail("give exactly one trigger, at_time (s) or after_distance (m travelled); got "
@@ -456,22 +453,9 @@ class _Parser:
         after = f["after_distance"].number("non_negative") if "after_distance" in f else None
         if at_time is not None and at_time >= duration_limit:
             f["at_time"].fail(f"{at_time:g} s is not before duration_limit {duration_limit:g} s; the event would never fire")
-        trigger = Trigger(at_time=at_time, after_distance=after)
-        if kind == "kidnap":
-            return Kidnap(trigger=trigger, x=f["x"].number(), y=f["y"].number(),
-                          yaw=math.radians(f["yaw_deg"].number()) if "yaw_deg" in f else 0.0,
-                          floor=f["floor"].floor() if "floor" in f else None)
-        if kind == "lidar_dropout":
-            return LidarDropout(trigger=trigger, duration=f["duration"].number("positive"))
-        if kind == "lidar_noise_burst":
-            return LidarNoiseBurst(trigger=trigger, duration=f["duration"].number("positive"),
-                                   scale=f["scale"].number("positive"))
-        if kind == "camera_off":
+        if getattr(cls, "needs_camera", False):
             self.camera_off_fields.append(body)  # checked once the scripts are known (captures on request count)
-            duration = None if "duration" not in f or f["duration"].is_null else f["duration"].number("positive")
-            return CameraOff(trigger=trigger, duration=duration)
-        return OdometrySlip(trigger=trigger, duration=f["duration"].number("positive"),
-                            factor=f["factor"].number("non_negative"))
+        return cls.parse(f, Trigger(at_time=at_time, after_distance=after))
 
     # success / expectations
     def success(self, node: _Field) -> SuccessCriterion:

@@ -256,62 +256,9 @@ Step = DriveStep | RotateStep | GotoStep | WaitStep | StrategyStep
 STEP_KINDS: dict[str, type] = {c.kind: c for c in (DriveStep, RotateStep, GotoStep, WaitStep, StrategyStep)}
 
 
-# --- events --------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Trigger:
-    """When an event fires: at a simulated time, or once the robot has driven a distance
-    (true path length since the start). Exactly one of the two."""
-
-    at_time: float | None = None  # s
-    after_distance: float | None = None  # m
-
-    def __post_init__(self):
-        if (self.at_time is None) == (self.after_distance is None):
-            raise ValueError("a trigger has exactly one of at_time, after_distance")
-
-
-@dataclass(frozen=True)
-class Kidnap:
-    kind: ClassVar[str] = "kidnap"
-    trigger: Trigger
-    x: float
-    y: float
-    yaw: float = 0.0  # rad (files: yaw_deg)
-    floor: int | None = None  # None: stays on its floor
-
-
-@dataclass(frozen=True)
-class LidarDropout:
-    kind: ClassVar[str] = "lidar_dropout"
-    trigger: Trigger
-    duration: float  # s without scans
-
-
-@dataclass(frozen=True)
-class LidarNoiseBurst:
-    kind: ClassVar[str] = "lidar_noise_burst"
-    trigger: Trigger
-    duration: float  # s
-    scale: float  # multiplies the lidar's range noise model
-
-
-@dataclass(frozen=True)
-class CameraOff:
-    kind: ClassVar[str] = "camera_off"
-    trigger: Trigger
-    duration: float | None = None  # s; None: for the rest of the run
-
-
-@dataclass(frozen=True)
-class OdometrySlip:
-    kind: ClassVar[str] = "odometry_slip"
-    trigger: Trigger
-    duration: float  # s
-    factor: float  # wheel odometry reads factor x true motion during the interval
-
-
-Event = Kidnap | LidarDropout | LidarNoiseBurst | CameraOff | OdometrySlip
-EVENT_KINDS: dict[str, type] = {c.kind: c for c in (Kidnap, LidarDropout, LidarNoiseBurst, CameraOff, OdometrySlip)}
+# --- events: harness/scenario/events.py ---------------------------------------------------------
+from harness.scenario.events import (EVENT_KINDS, CameraOff, Event, Kidnap, LidarDropout,  # noqa: E402,F401
+                                     LidarNoiseBurst, OdometrySlip, Trigger)
 
 
 # --- expectations and success ----------------------------------------------------------------------

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import math
 
-from twin.driver import WaypointFollower
-from twin.robot import TruePose, wrap_angle
-from stack.text.moving_strategy import MovingStrategy, StrategyParams
+from harness.scenario.behaviours import Behaviour, BehaviourError, create_behaviour
 from harness.scenario.model import DriveStep, GotoStep, RotateStep, StrategyStep, WaitStep
+from harness.stream import TruePose
+from twin.robot import wrap_angle  # TODO(stack core): stack.core.se2
+from twin.driver import WaypointFollower
 
 HEADING_HOLD_GAIN = 2.0  # omega per radian while driving straight
 ROTATE_SLOWDOWN = math.radians(10)  # start easing off this far from the target angle
@@ -24,16 +25,12 @@ class ScriptError(ValueError):
     """A step the operator cannot carry out."""
 
 
-STRATEGIES = ("paper001_moving",)  # Algorithm 1 of paper 001 (stack/text/moving_strategy.py)
-STRATEGY_LIMITS = {"max_distance": float, "doors": int, "max_time": float}
-
-
 class Operator:
     def __init__(self, steps, max_omega: float, rng=None):
-        self.strategies = {}
+        self.behaviours: dict[int, Behaviour] = {}
         for i, step in enumerate(steps):
             if isinstance(step, StrategyStep):
-                self.strategies[i] = _make_strategy(i, step, rng)
+                self.behaviours[i] = _make_behaviour(i, step, rng)
         self.steps = list(steps)
         self.max_omega = max_omega
         self.index = 0
@@ -41,15 +38,15 @@ class Operator:
         self.capture_requested = False
 
     def observe(self, out) -> None:
-        """Sensor messages of the last step, for a running strategy (the robot's own
+        """Sensor messages of the last step, for a running behaviour (the robot's own
         software: it sees what the robot's sensors produced, never the truth)."""
-        strategy = self.strategies.get(self.index)
-        if strategy is None or self.done:
+        behaviour = self.behaviours.get(self.index)
+        if behaviour is None or self.done:
             return
         for odom in out.odometry:
-            strategy.on_odometry(odom)
+            behaviour.on_odometry(odom)
         for scan in out.scans:
-            cmd = strategy.on_scan(scan)
+            cmd = behaviour.on_scan(scan)
             self._state["command"] = (cmd.v, cmd.omega)
             self.capture_requested = self.capture_requested or cmd.capture
 
@@ -77,10 +74,9 @@ class Operator:
     def _step_command(self, step, pose: TruePose, time: float, travelled: float):
         s = self._state
         if isinstance(step, StrategyStep):
-            limits, strategy = step.params, self.strategies[self.index]
+            limits, behaviour = step.params, self.behaviours[self.index]
             if travelled - s["d0"] >= limits.get("max_distance", math.inf) or \
-                    time - s["t0"] >= limits.get("max_time", math.inf) or \
-                    strategy.doors_visited >= limits.get("doors", math.inf):
+                    time - s["t0"] >= limits.get("max_time", math.inf) or behaviour.finished:
                 return None
             return s.get("command", (0.0, 0.0))
         if isinstance(step, WaitStep):
@@ -118,17 +114,8 @@ class Operator:
         raise ScriptError(f"unknown step {step!r}")
 
 
-def _make_strategy(index: int, step: StrategyStep, rng) -> MovingStrategy:
-    if step.name not in STRATEGIES:
-        raise ScriptError(f"script[{index}].strategy.name: unknown strategy {step.name!r}; known: "
-                          f"{', '.join(STRATEGIES)}")
-    known = set(STRATEGY_LIMITS) | set(StrategyParams.__dataclass_fields__)
-    unknown = sorted(set(step.params) - known)
-    if unknown:
-        raise ScriptError(f"script[{index}].strategy.params.{unknown[0]}: unknown; allowed: {', '.join(sorted(known))}")
-    tuning = {k: v for k, v in step.params.items() if k not in STRATEGY_LIMITS}
+def _make_behaviour(index: int, step: StrategyStep, rng) -> Behaviour:
     try:
-        params = StrategyParams(**tuning)
-    except TypeError as err:
-        raise ScriptError(f"script[{index}].strategy.params: {err}") from None
-    return MovingStrategy(params, rng)
+        return create_behaviour(step.name, step.params, rng)
+    except BehaviourError as err:
+        raise ScriptError(f"script[{index}].strategy.{err}") from None

@@ -263,6 +263,11 @@ def _header(h) -> Header:
     return Header(stamp=_time(h.stamp), frame_id=h.frame_id)
 
 
+def to_pose(p) -> Pose:
+    """geometry_msgs/Pose -> stack.msgs.Pose."""
+    return _pose(p)
+
+
 def _pose(p) -> Pose:
     return Pose(Point(p.position.x, p.position.y, p.position.z),
                 Quaternion(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w))

@@ -321,6 +321,11 @@ class TraceWriter:
             self.message_counts[topic] = self.message_counts.get(topic, 0) + 1
 
     # ------------------------------------------------------------------ messages
+    def metadata(self, name: str, data: dict[str, str]) -> None:
+        """An MCAP metadata record (``name`` -> string pairs), e.g. the run that wrote the trace."""
+        with self._critical("metadata"):
+            self._writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
+
     def scan(self, scan: LaserScan) -> None:
         """``/scan`` (sensor_msgs/msg/LaserScan); +inf, -inf and NaN ranges are kept."""
         msg = {
@@ -403,6 +408,11 @@ class TraceWriter:
         stamp = _time_s(stamp_s)
         msg = {"header": _header_at(stamp, frame_id), "pose": _xyyaw_pose(x, y, yaw)}
         self.write("/ground_truth", msg, stamp)
+
+    def ground_truth_pose(self, stamp_s: float, pose, frame_id: str = "map") -> None:
+        """``/ground_truth`` from a ``stack.msgs.Pose`` (its quaternion written as it is)."""
+        stamp = _time_s(stamp_s)
+        self.write("/ground_truth", {"header": _header_at(stamp, frame_id), "pose": _pose(pose)}, stamp)
 
     def estimate(self, stamp_s: float, pose: PoseWithCovariance, frame_id: str = "map") -> None:
         """``/estimate`` (geometry_msgs/msg/PoseWithCovarianceStamped): the stack's estimate."""

@@ -1,0 +1,146 @@
+"""The live source of the stream: a scenario driven through the twin.
+
+This is the harness's one door to the simulator: `Simulator` is all it uses of it, and
+`twin.sim` is imported only when a live run starts, so loading scenarios, replaying traces
+and scoring need no PyBullet. Each physics step yields, in order: the events that fell
+due, the true pose (GROUND_TRUTH), the step's odometry, streamed images and scans, then
+the image a behaviour asked for.
+"""
+
+from __future__ import annotations
+
+
+from dataclasses import dataclass
+from typing import Iterator, Protocol
+
+from harness.scenario.operator import Operator, ScriptError
+from harness.scorer import PathLength
+from harness.stream import (EVENT, GROUND_TRUTH, IMAGE, INITIAL_POSE, MAP, ODOM, SCAN, TF_STATIC, Delivery, Event,
+                            SensorMount, TruePose)
+from stack.msgs import CameraInfo, Image, Pose, PoseWithCovariance
+
+CAMERA_STREAM_HZ = 1.0  # robot.camera: true streams images at this rate (TinyRenderer is slow)
+
+
+class Simulator(Protocol):
+    """What the harness uses of `twin.sim.Simulation`."""
+
+    @property
+    def time(self) -> float: ...
+
+    def step(self, v: float, omega: float): ...  # -> StepOutput(odometry, images, scans)
+
+    def true_pose(self): ...  # -> x, y, yaw, floor
+
+    def capture_image(self) -> tuple[Image, CameraInfo] | None: ...
+
+    def kidnap(self, x: float, y: float, yaw: float, floor: int | None = None) -> None: ...
+
+    def set_lidar_enabled(self, enabled: bool) -> None: ...
+
+    def set_lidar_noise_scale(self, scale: float) -> None: ...
+
+    def set_camera_enabled(self, enabled: bool) -> None: ...
+
+    def set_odometry_slip(self, factor: float) -> None: ...
+
+
+@dataclass
+class RunControl:
+    """What a scenario event may act on (harness/scenario/events.py)."""
+
+    sim: Simulator
+    operator: Operator
+    path: PathLength
+
+
+class TwinSource:
+    """Iterate to run the scenario in the twin; `captures` holds the images a behaviour
+    asked for, with the true pose they were taken at."""
+
+    def __init__(self, scenario, seed: int, pose, floor: int, world, profile, calibration, grid,
+                 mounts: list[SensorMount], initial: PoseWithCovariance | None, rng_strategy) -> None:
+        self.scenario, self.seed, self.pose, self.floor = scenario, seed, pose, floor
+        self.world, self.profile, self.calibration, self.grid = world, profile, calibration, grid
+        self.mounts, self.initial = mounts, initial
+        try:
+            self.operator = Operator(scenario.script, profile.drive.max_angular, rng=rng_strategy)
+        except ScriptError as err:
+            raise ScriptError(f"{scenario.path}: {err}") from None
+        self.path = PathLength()
+        self.captures: list = []
+
+    def __iter__(self) -> Iterator[Delivery]:
+        from twin.sim import Simulation  # the simulator loads only for a live run
+
+        sc = self.scenario
+        camera_hz = CAMERA_STREAM_HZ if sc.robot.camera else None
+        with Simulation(self.world, self.profile, self.pose, floor=self.floor, seed=self.seed,
+                        calibration=self.calibration, camera_rate_hz=camera_hz) as sim:
+            run = RunControl(sim, self.operator, self.path)
+            yield Delivery(0.0, TF_STATIC, tuple(self.mounts))
+            yield Delivery(0.0, MAP, self.grid)
+            yield Delivery(0.0, INITIAL_POSE, self.initial)
+            yield Delivery(0.0, GROUND_TRUTH, self._truth(sim))
+            pending, active = list(sc.events), []
+            while sim.time < sc.duration_limit:
+                pending = yield from self._fire_events(run, pending, active)
+                cmd = self.operator.command(sim.true_pose(), sim.time, self.path.metres)
+                if cmd is None:
+                    break
+                yield from self._step(sim, cmd)
+
+    def _step(self, sim, cmd) -> Iterator[Delivery]:
+        out = sim.step(*cmd)
+        t = sim.time
+        yield Delivery(t, GROUND_TRUTH, self._truth(sim))
+        for odom in out.odometry:
+            yield Delivery(t, ODOM, odom)
+        for shot in out.images:
+            yield Delivery(t, IMAGE, shot)
+        for scan in out.scans:
+            yield Delivery(t, SCAN, scan)
+        self.operator.observe(out)
+        if self.operator.capture_requested:  # the behaviour stopped to read a doorplate
+            self.operator.capture_requested = False
+            shot = sim.capture_image()
+            if shot is not None:
+                self.captures.append((shot, sim.true_pose()))
+                yield Delivery(t, IMAGE, shot)
+
+    def _truth(self, sim) -> TruePose:
+        p = sim.true_pose()
+        pose = TruePose.at(sim.time, p.x, p.y, p.yaw, p.floor)
+        self.path.add(pose)
+        return pose
+
+    def _fire_events(self, run: RunControl, pending: list, active: list):
+        """Deliver the events that end or start now; returns the ones still pending."""
+        t = run.sim.time
+        for end, event in list(active):
+            if t >= end:
+                active.remove((end, event))
+                event.end(run)
+                yield Delivery(t, EVENT, Event(event.kind, "end"))
+        still = []
+        for event in pending:
+            if not event.trigger.due(t, self.path.metres):
+                still.append(event)
+                continue
+            event.start(run)
+            yield Delivery(t, EVENT, Event(event.kind, event.describe()))
+            if event.duration is not None:
+                active.append((t + event.duration, event))
+        return still
+
+
+def initial_pose(pose, covariance) -> PoseWithCovariance:
+    """The start pose handed to a tracking localizer, with the scenario's standard deviations."""
+    import numpy as np
+
+    cov = np.zeros((6, 6))
+    sx, sy, syaw = covariance
+    cov[0, 0], cov[1, 1], cov[5, 5] = sx ** 2, sy ** 2, syaw ** 2
+    return PoseWithCovariance(Pose.from_xyyaw(*pose), cov.ravel())
+
+

@@ -1,0 +1,60 @@
+"""Feed a localizer from the stream: the one loop of live runs and replays.
+
+Every message of the stream, and every output (estimates, the localizer's notes), goes to
+each subscriber in order: the scorer, the trace recorder, a progress line. The stack sees
+only its inputs, through the `Localizer` interface; ground truth and events never reach it.
+"""
+
+from __future__ import annotations
+
+import time as wallclock
+from typing import Iterable, Protocol
+
+from harness.stream import (EVENT, ESTIMATE, IMAGE, INITIAL_POSE, LOCALIZER_NOTE, ODOM, SCAN, TF_STATIC, Delivery,
+                            Estimate, Event)
+from stack.msgs import Quaternion
+
+
+class Subscriber(Protocol):
+    def on_message(self, d: Delivery) -> None: ...
+
+
+def pump(stream: Iterable[Delivery], localizer, subscribers: Iterable[Subscriber]) -> None:
+    """Deliver `stream` to `localizer` in order. The localizer is initialised by the first
+    INITIAL_POSE (None: a global start), or globally by the first sensor message before one."""
+    subscribers = list(subscribers)
+
+    def publish(d: Delivery) -> None:
+        for s in subscribers:
+            s.on_message(d)
+
+    started = False
+    for d in stream:
+        publish(d)
+        topic, msg = d.topic, d.msg
+        if topic == TF_STATIC:
+            hook = getattr(localizer, "on_static_transform", None)  # TODO: base class
+            for m in msg if hook else ():
+                hook(m.parent, m.child, m.xyz[0], m.xyz[1], Quaternion(*m.quaternion).yaw())
+
+        elif topic == INITIAL_POSE:
+            if not started:
+                localizer.initialize(msg)
+                started = True
+        elif topic in (ODOM, SCAN, IMAGE):
+            if not started:
+                localizer.initialize(None)
+                started = True
+            if topic == ODOM:
+                localizer.on_odometry(msg)
+            elif topic == IMAGE:
+                localizer.on_image(*msg)
+            else:
+                t0 = wallclock.perf_counter()
+                estimate = localizer.on_scan(msg)
+                spent = wallclock.perf_counter() - t0
+                if estimate is not None:
+                    publish(Delivery(d.time, ESTIMATE, Estimate(estimate, spent)))
+        take_notes = getattr(localizer, "take_notes", None)
+        for _, note in (take_notes() if take_notes is not None else ()):
+            publish(Delivery(d.time, EVENT, Event(LOCALIZER_NOTE, note)))

@@ -1,0 +1,157 @@
+"""Scenario events: one class per kind, owning its file fields, how it is read from a
+scenario file, and what it does to a running simulation.
+
+An event fires once (a kidnap) or holds for `duration` seconds (sensor faults; `None`
+holds to the end of the run). `start(run)` and `end(run)` act on the run through
+`harness.live.RunControl`: the simulator's public methods, the operator and the path.
+To add a kind: a frozen dataclass here with `kind`, `keys`, `required`, `parse`, `start`
+(and `end` for an interval), listed in EVENT_KINDS; docs/scenarios.md documents it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, ClassVar
+
+if TYPE_CHECKING:
+    from harness.live import RunControl
+
+
+@dataclass(frozen=True)
+class Trigger:
+    """When an event fires: at a simulated time, or once the robot has driven a distance
+    (true path length since the start). Exactly one of the two."""
+
+    at_time: float | None = None  # s
+    after_distance: float | None = None  # m
+
+    def __post_init__(self):
+        if (self.at_time is None) == (self.after_distance is None):
+            raise ValueError("a trigger has exactly one of at_time, after_distance")
+
+    def due(self, time: float, travelled: float) -> bool:
+        return (self.at_time is not None and time >= self.at_time) or \
+            (self.after_distance is not None and travelled >= self.after_distance)
+
+
+class _Interval:
+    """A fault that holds for `duration` s: `start` logs 'start', `end` logs 'end'."""
+
+    duration: float | None
+
+    def describe(self) -> str:
+        return "start"
+
+
+@dataclass(frozen=True)
+class Kidnap:
+    kind: ClassVar[str] = "kidnap"
+    keys: ClassVar[tuple[str, ...]] = ("x", "y", "yaw_deg", "floor")
+    required: ClassVar[tuple[str, ...]] = ("x", "y")
+    trigger: Trigger
+    x: float
+    y: float
+    yaw: float = 0.0  # rad (files: yaw_deg)
+    floor: int | None = None  # None: stays on its floor
+
+    duration: ClassVar[None] = None
+
+    @classmethod
+    def parse(cls, f, trigger: Trigger) -> "Kidnap":
+        return cls(trigger=trigger, x=f["x"].number(), y=f["y"].number(),
+                   yaw=math.radians(f["yaw_deg"].number()) if "yaw_deg" in f else 0.0,
+                   floor=f["floor"].floor() if "floor" in f else None)
+
+    def start(self, run: RunControl) -> None:
+        run.sim.kidnap(self.x, self.y, self.yaw, floor=self.floor)
+        run.operator.on_kidnap()
+        run.path.jump()
+
+    def describe(self) -> str:
+        return (f"to x={self.x:.2f} y={self.y:.2f} yaw={math.degrees(self.yaw):.1f} deg"
+                + (f" floor {self.floor}" if self.floor is not None else ""))
+
+
+@dataclass(frozen=True)
+class LidarDropout(_Interval):
+    kind: ClassVar[str] = "lidar_dropout"
+    keys: ClassVar[tuple[str, ...]] = ("duration",)
+    required: ClassVar[tuple[str, ...]] = ("duration",)
+    trigger: Trigger
+    duration: float  # s without scans
+
+    @classmethod
+    def parse(cls, f, trigger: Trigger) -> "LidarDropout":
+        return cls(trigger=trigger, duration=f["duration"].number("positive"))
+
+    def start(self, run: RunControl) -> None:
+        run.sim.set_lidar_enabled(False)
+
+    def end(self, run: RunControl) -> None:
+        run.sim.set_lidar_enabled(True)
+
+
+@dataclass(frozen=True)
+class LidarNoiseBurst(_Interval):
+    kind: ClassVar[str] = "lidar_noise_burst"
+    keys: ClassVar[tuple[str, ...]] = ("duration", "scale")
+    required: ClassVar[tuple[str, ...]] = ("duration", "scale")
+    trigger: Trigger
+    duration: float  # s
+    scale: float  # multiplies the lidar's range noise model
+
+    @classmethod
+    def parse(cls, f, trigger: Trigger) -> "LidarNoiseBurst":
+        return cls(trigger=trigger, duration=f["duration"].number("positive"), scale=f["scale"].number("positive"))
+
+    def start(self, run: RunControl) -> None:
+        run.sim.set_lidar_noise_scale(self.scale)
+
+    def end(self, run: RunControl) -> None:
+        run.sim.set_lidar_noise_scale(1.0)
+
+
+@dataclass(frozen=True)
+class CameraOff(_Interval):
+    kind: ClassVar[str] = "camera_off"
+    keys: ClassVar[tuple[str, ...]] = ("duration",)
+    required: ClassVar[tuple[str, ...]] = ()
+    needs_camera: ClassVar[bool] = True  # the loader refuses it when nothing in the scenario captures
+    trigger: Trigger
+    duration: float | None = None  # s; None: for the rest of the run
+
+    @classmethod
+    def parse(cls, f, trigger: Trigger) -> "CameraOff":
+        duration = None if "duration" not in f or f["duration"].is_null else f["duration"].number("positive")
+        return cls(trigger=trigger, duration=duration)
+
+    def start(self, run: RunControl) -> None:
+        run.sim.set_camera_enabled(False)
+
+    def end(self, run: RunControl) -> None:
+        run.sim.set_camera_enabled(True)
+
+
+@dataclass(frozen=True)
+class OdometrySlip(_Interval):
+    kind: ClassVar[str] = "odometry_slip"
+    keys: ClassVar[tuple[str, ...]] = ("duration", "factor")
+    required: ClassVar[tuple[str, ...]] = ("duration", "factor")
+    trigger: Trigger
+    duration: float  # s
+    factor: float  # wheel odometry reads factor x true motion during the interval
+
+    @classmethod
+    def parse(cls, f, trigger: Trigger) -> "OdometrySlip":
+        return cls(trigger=trigger, duration=f["duration"].number("positive"), factor=f["factor"].number("non_negative"))
+
+    def start(self, run: RunControl) -> None:
+        run.sim.set_odometry_slip(self.factor)
+
+    def end(self, run: RunControl) -> None:
+        run.sim.set_odometry_slip(1.0)
+
+
+Event = Kidnap | LidarDropout | LidarNoiseBurst | CameraOff | OdometrySlip
+EVENT_KINDS: dict[str, type] = {c.kind: c for c in (Kidnap, LidarDropout, LidarNoiseBurst, CameraOff, OdometrySlip)}

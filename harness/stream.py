@@ -1,0 +1,94 @@
+"""The one message stream of a run: time-ordered (receive time, topic, message).
+
+The simulator (`harness.live`) and a recorded trace (`harness.trace.source`) both yield
+it; `harness.pump.pump` feeds a localizer from it and hands every message, input or
+output, to the run's subscribers (the scorer, the trace recorder). Messages with equal
+receive times are delivered in the order they were yielded, which is also the order a
+trace stores them in, so a replay delivers them exactly as the live run did.
+
+Inputs the stack sees: ODOM (`stack.msgs.Odometry`), SCAN (`LaserScan`), IMAGE (an
+`(Image, CameraInfo)` pair), TF_STATIC (`SensorMount`s), INITIAL_POSE
+(`PoseWithCovariance`, or None for a global start). Beside them, never reaching the
+stack: MAP (the `OccupancyGrid` the stack was given), GROUND_TRUTH (`TruePose`), EVENT
+(`Event`: kidnaps, sensor faults, and the localizer's own notes), ESTIMATE (`Estimate`,
+an output of the pump).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+from stack.localizer import PoseEstimate
+from stack.msgs import Pose
+
+ODOM = "/odom"
+SCAN = "/scan"
+IMAGE = "/camera/image_raw"
+TF_STATIC = "/tf_static"
+INITIAL_POSE = "/initialpose"
+MAP = "/map"
+GROUND_TRUTH = "/ground_truth"
+EVENT = "/events"
+ESTIMATE = "/estimate"
+
+LOCALIZER_NOTE = "localizer"  # Event.kind of what a localizer says it decided (an output, not an input)
+
+
+class Delivery(NamedTuple):
+    time: float  # receive time [s]: when the harness delivers the message
+    topic: str
+    msg: Any
+
+
+@dataclass(frozen=True)
+class TruePose:
+    """Where the robot really is (the twin's physics, or a reference system on a real robot),
+    as a geometry_msgs/PoseStamped carries it: the heading as a quaternion, so a live run and
+    its trace score against the very same numbers."""
+
+    stamp: float  # s
+    pose: Pose
+    floor: int | None = None  # None: the source does not know floors
+
+    @staticmethod
+    def at(stamp: float, x: float, y: float, yaw: float, floor: int | None = None) -> "TruePose":
+        return TruePose(stamp, Pose.from_xyyaw(x, y, yaw), floor)
+
+    @property
+    def x(self) -> float:
+        return self.pose.position.x
+
+    @property
+    def y(self) -> float:
+        return self.pose.position.y
+
+    @property
+    def yaw(self) -> float:
+        return self.pose.orientation.yaw()
+
+
+@dataclass(frozen=True)
+class SensorMount:
+    """A fixed transform of /tf_static: a sensor's frame on the robot's base frame."""
+
+    parent: str
+    child: str
+    xyz: tuple[float, float, float]
+    quaternion: tuple[float, float, float, float]  # x, y, z, w
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happened to the run (kind: kidnap, lidar_dropout, ..., localizer)."""
+
+    kind: str
+    detail: str
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One filter update's answer, with the wall time the update took."""
+
+    estimate: PoseEstimate
+    update_seconds: float

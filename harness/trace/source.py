@@ -1,0 +1,139 @@
+"""A recorded trace (the twin's, or a real robot's ROS 2 MCAP bag) as the run's stream.
+
+Messages come in receive-time order, ties in the order they were written: the order the
+live run delivered them. Outputs of the run that wrote the trace (/estimate, /tf,
+/particlecloud, /localizer/status, the localizer's own notes in /events) are left out:
+replay computes them again. `run_metadata` reads back what `harness.scenario.runner`
+stored about the run (seed, method, parameters, success criterion).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+
+from harness.stream import (EVENT, GROUND_TRUTH, IMAGE, INITIAL_POSE, LOCALIZER_NOTE, MAP, ODOM, SCAN, TF_STATIC,
+                            Delivery, Event, SensorMount, TruePose)
+from stack.maps import OccupancyGrid
+from stack.msgs import Quaternion
+
+from .reader import read_trace, to_camera_info, to_pose, to_image, to_laser_scan, to_odometry, to_pose_with_covariance
+from .recorder import RUN_METADATA
+
+IMAGE_TOPICS = ("/camera/image_raw", "/camera/image_raw/compressed")
+CAMERA_INFO = "/camera/camera_info"
+_FLOOR_FRAME = re.compile(r"map_(-?\d+)$")
+
+
+class TraceSource:
+    """Reads the whole trace at once (`deliveries`, `grid` from /map when it has one), then
+    iterates as a stream. `topics` renames a bag's topics to these, e.g. {"/base_scan": "/scan"}."""
+
+    def __init__(self, path, topics: dict[str, str] | None = None) -> None:
+        self.path = Path(path)
+        rename = topics or {}
+        it = read_trace(self.path)
+        messages = [m._replace(topic=rename.get(m.topic, m.topic)) for m in it]
+        # an image goes with the camera_info of its own stamp (a recorder may log either first),
+        # else with the latest one before it
+        infos = {_stamp_ns(m.ros_msg.header.stamp): to_camera_info(m.ros_msg) for m in messages
+                 if m.topic == CAMERA_INFO}
+        self.grid: OccupancyGrid | None = None
+        self.deliveries: list[Delivery] = []
+        last_info = None
+        for m in messages:
+            if m.topic == CAMERA_INFO:
+                last_info = infos[_stamp_ns(m.ros_msg.header.stamp)]
+                continue
+            info = infos.get(_stamp_ns(m.ros_msg.header.stamp), last_info) if m.topic in IMAGE_TOPICS else None
+            if m.topic in IMAGE_TOPICS and info is None:
+                continue
+            d = _delivery(m.log_time_s, m.topic, m.ros_msg, info)
+            if d is None:
+                continue
+            if d.topic == MAP and self.grid is None:
+                self.grid = d.msg
+            self.deliveries.append(d)
+        self.deliveries.sort(key=lambda d: d.time)  # stable: ties keep the written order
+        self.messages = it.message_count
+        self.truncated = bool(it.truncated)
+
+    def __iter__(self):
+        return iter(self.deliveries)
+
+    def has(self, topic: str) -> bool:
+        return any(d.topic == topic for d in self.deliveries)
+
+
+def _stamp_ns(t) -> int:
+    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
+
+
+def _delivery(t: float, topic: str, msg, info) -> Delivery | None:
+    if topic == ODOM:
+        return Delivery(t, ODOM, to_odometry(msg))
+    if topic == SCAN:
+        return Delivery(t, SCAN, to_laser_scan(msg))
+    if topic in IMAGE_TOPICS:
+        return Delivery(t, IMAGE, (to_image(msg), info))
+    if topic == GROUND_TRUTH:
+        return Delivery(t, GROUND_TRUTH, _true_pose(msg))
+    if topic == TF_STATIC:
+        return Delivery(t, TF_STATIC, tuple(_mount(tf) for tf in msg.transforms))
+    if topic == INITIAL_POSE:
+        return Delivery(t, INITIAL_POSE, to_pose_with_covariance(msg.pose))
+    if topic == MAP:
+        return Delivery(t, MAP, to_occupancy_grid(msg))
+    if topic == EVENT:
+        event = _event(msg.data)
+        return None if event is None or event.kind == LOCALIZER_NOTE else Delivery(t, EVENT, event)
+    return None
+
+
+def _true_pose(msg) -> TruePose:
+    s = msg.header.stamp
+    floor = _FLOOR_FRAME.match(msg.header.frame_id)
+    return TruePose(s.sec + s.nanosec * 1e-9, to_pose(msg.pose), int(floor.group(1)) if floor else None)
+
+
+def _mount(tf) -> SensorMount:
+    t, q = tf.transform.translation, tf.transform.rotation
+    return SensorMount(tf.header.frame_id, tf.child_frame_id, (t.x, t.y, t.z), (q.x, q.y, q.z, q.w))
+
+
+def _event(text: str) -> Event | None:
+    try:
+        doc = json.loads(text)
+        return Event(str(doc["kind"]), str(doc.get("detail", "")))
+    except (ValueError, KeyError, TypeError):
+        return None  # a bag's own /events in another format: not ours to score
+
+
+def to_occupancy_grid(msg) -> OccupancyGrid:
+    """nav_msgs/OccupancyGrid -> stack.maps.OccupancyGrid (row 0 = smallest y, as ROS)."""
+    info = msg.info
+    o = info.origin
+    data = np.asarray(msg.data, dtype=np.int8).reshape(info.height, info.width)
+    # resolution is a float32 on the wire: take the shortest decimal that rounds to it (0.05,
+    # not 0.0500000007), the value the map's YAML gave
+    resolution = float(str(np.float32(info.resolution)))
+    return OccupancyGrid(data, resolution, (o.position.x, o.position.y,
+                                                  Quaternion(o.orientation.x, o.orientation.y, o.orientation.z,
+                                                             o.orientation.w).yaw()))
+
+
+def run_metadata(path) -> dict:
+    """What the run that wrote the trace stored about itself ({} for a real robot's bag or
+    a trace whose summary is damaged)."""
+    try:
+        with open(path, "rb") as f:
+            for record in make_reader(f).iter_metadata():
+                if record.name == RUN_METADATA:
+                    return {k: json.loads(v) for k, v in record.metadata.items()}
+    except Exception:  # noqa: BLE001 - damage is reported by the message reader, not here
+        return {}
+    return {}

@@ -1,0 +1,59 @@
+"""Find a factory by name: in-process registrations, Python entry points, or a
+`package.module:factory` path.
+
+Used by the localizer registry (`stack.registry`, group `loc_twin.localizers`) and the
+harness's behaviours (`harness.scenario.behaviours`, group `loc_twin.behaviours`). A name
+that an installed package declares as an entry point, or a path, resolves the same way in
+every process, so spawned sweep workers find a team's own localizer without any
+registration code running in them.
+"""
+
+from __future__ import annotations
+
+import importlib
+from importlib.metadata import entry_points
+from typing import Any, Callable
+
+
+class PluginError(ValueError):
+    """A name that resolves to no factory; the message says where it looked."""
+
+
+class Plugins:
+    def __init__(self, group: str, what: str, field: str) -> None:
+        self.group, self.what, self.field = group, what, field  # e.g. "loc_twin.localizers", "method", "stack.method"
+        self._registered: dict[str, Callable[..., Any]] = {}
+
+    def register(self, name: str, factory: Callable[..., Any]) -> None:
+        """In this process only; installed packages declare an entry point instead."""
+        self._registered[name] = factory
+
+    def names(self) -> list[str]:
+        return sorted(set(self._registered) | {ep.name for ep in entry_points(group=self.group)})
+
+    def factory(self, name: str) -> Callable[..., Any]:
+        if name in self._registered:
+            return self._registered[name]
+        found = [ep for ep in entry_points(group=self.group) if ep.name == name]
+        if found:
+            return self._load(found[0].value, f"entry point {name!r} of group {self.group!r}")
+        if ":" in name:
+            return self._load(name, "path")
+        known = ", ".join(self.names()) or f"none (no package declares entry points in {self.group!r}: is it installed?)"
+        raise PluginError(f"{self.field} {name!r}: unknown {self.what}; known: {known}; "
+                          f"or give a 'package.module:factory' path")
+
+    def _load(self, path: str, how: str) -> Callable[..., Any]:
+        module_name, _, attr = path.partition(":")
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError as err:
+            raise PluginError(f"{self.field} {path!r} ({how}): cannot import {module_name!r}: {err}") from None
+        target: Any = module
+        for part in attr.split(".") if attr else ():
+            target = getattr(target, part, None)
+            if target is None:
+                raise PluginError(f"{self.field} {path!r} ({how}): {module_name!r} has no {attr!r}")
+        if not callable(target):
+            raise PluginError(f"{self.field} {path!r} ({how}): {attr or module_name!r} is not callable")
+        return target
