@@ -17,7 +17,7 @@ stack:
     cell_size: 0.2
     heading_step_deg: 1.0
     sigma_length: 0.1
-    update_min_a: 0.1        # rad: update after 0.2 m (one cell) or about 6 degrees
+    min_travel_angle: 0.1    # rad: update after 0.2 m (one cell) or about 6 degrees
 start:
   pose: {x: 1.5, y: 6.0, yaw_deg: 0}
   initial_pose_known: false

@@ -12,17 +12,27 @@ import math
 
 import numpy as np
 
-from stack.localizer import PoseEstimate, check_params, register
+from stack.core.odometry_buffer import OdometryBuffer, Rule
+from stack.core.params import NON_NEGATIVE, POSITIVE, Param, resolve
+from stack.core.se2 import relative, transform_point, wrap_angle
+from stack.localizer import PoseEstimate, register
 from stack.maps import OccupancyGrid
-from stack.msgs import Odometry, Pose, PoseWithCovariance, LaserScan
+from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance, Time
 
-DEFAULTS = {"variance_per_metre": 0.01, "heading_variance_per_radian": 0.005, "unknown_variance": 1e4}
+PARAMS: dict[str, Param] = {
+    "variance_per_metre": Param(0.01, unit="m^2/m", doc="position variance added per metre driven",
+                                check=NON_NEGATIVE),
+    "heading_variance_per_radian": Param(0.005, unit="rad^2/rad", doc="heading variance added per radian "
+                                         "turned", check=NON_NEGATIVE),
+    "unknown_variance": Param(1e4, unit="m^2", doc="position variance reported without an initial pose",
+                              check=POSITIVE),
+}
+ODOMETRY_RULE = Rule.LATEST  # the latest odometry, reported at its own stamp
 
 
 @register("dead_reckoning")
 def _create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> "DeadReckoning":
-    check_params("dead_reckoning", params, {k: float for k in DEFAULTS})
-    return DeadReckoning({**DEFAULTS, **params})
+    return DeadReckoning(resolve("dead_reckoning", PARAMS, params))
 
 
 class DeadReckoning:
@@ -32,8 +42,8 @@ class DeadReckoning:
         self.params = params
         self._origin = (0.0, 0.0, 0.0)
         self._variance = np.array([params["unknown_variance"]] * 2 + [math.pi ** 2])
+        self.odometry = OdometryBuffer()
         self._odom_start: tuple[float, float, float] | None = None
-        self._odom_last: tuple[float, float, float] | None = None
         self._known = False
 
     def initialize(self, pose: PoseWithCovariance | None) -> None:
@@ -44,41 +54,42 @@ class DeadReckoning:
             self._origin, self._known = pose.pose.xyyaw(), True
             cov = np.asarray(pose.covariance).reshape(6, 6)
             self._variance = np.array([cov[0, 0], cov[1, 1], cov[5, 5]])
-        self._odom_start = self._odom_last
+        latest = self.odometry.latest()
+        self._odom_start = None if latest is None else latest.pose
 
     def on_odometry(self, msg: Odometry) -> None:
-        now = msg.pose.pose.xyyaw()
+        previous = self.odometry.latest()
+        if not self.odometry.add(msg):
+            return  # older than the latest: the buffer drops it
+        now = self.odometry.latest().pose
         if self._odom_start is None:
             self._odom_start = now
-        if self._odom_last is not None:
-            step = math.hypot(now[0] - self._odom_last[0], now[1] - self._odom_last[1])
-            turn = abs(math.atan2(math.sin(now[2] - self._odom_last[2]), math.cos(now[2] - self._odom_last[2])))
+        if previous is not None:
+            last = previous.pose
+            step = math.hypot(now[0] - last[0], now[1] - last[1])
+            turn = abs(wrap_angle(now[2] - last[2]))
             self._variance = self._variance + np.array([step, step, 0.0]) * self.params["variance_per_metre"] \
                 + np.array([0.0, 0.0, turn]) * self.params["heading_variance_per_radian"]
-        self._odom_last = now
-        self._odom_stamp = msg.header.stamp
 
     def on_scan(self, msg: LaserScan) -> PoseEstimate | None:
-        if self._odom_last is None:
+        latest = self.odometry.at(msg.header.stamp.to_seconds(), ODOMETRY_RULE)
+        if latest is None:
             return None
-        x, y, yaw = self._pose()
+        x, y, yaw = self._pose(latest.pose)
         cov = np.zeros((6, 6))
         cov[0, 0], cov[1, 1], cov[5, 5] = self._variance
         cov[2, 2] = cov[3, 3] = cov[4, 4] = 1e6
         # the pose is the odometry's latest, so the estimate carries that time, not the scan's
-        return PoseEstimate(stamp=self._odom_stamp, pose=PoseWithCovariance(Pose.from_xyyaw(x, y, yaw), cov.ravel()),
+        return PoseEstimate(stamp=Time.from_seconds(latest.stamp), pose=PoseWithCovariance(Pose.from_xyyaw(x, y, yaw), cov.ravel()),
                             hypotheses=1 if self._known else 0)
 
     def on_image(self, image, info) -> None:
         pass  # dead reckoning has no use for the camera
 
-    def _pose(self) -> tuple[float, float, float]:
-        sx, sy, syaw = self._odom_start
-        ox, oy, oyaw = self._odom_last
-        # the odometry motion since the start, expressed in the start's odometry frame
-        c, s = math.cos(-syaw), math.sin(-syaw)
-        dx, dy = c * (ox - sx) - s * (oy - sy), s * (ox - sx) + c * (oy - sy)
-        x0, y0, yaw0 = self._origin
-        c0, s0 = math.cos(yaw0), math.sin(yaw0)
-        yaw = yaw0 + oyaw - syaw
-        return x0 + c0 * dx - s0 * dy, y0 + s0 * dx + c0 * dy, math.atan2(math.sin(yaw), math.cos(yaw))
+    def _pose(self, last: tuple[float, float, float]) -> tuple[float, float, float]:
+        start = self._odom_start
+        # the odometry motion since the start, expressed in the start's frame, applied to the origin
+        dx, dy, _ = relative(start, last)
+        x, y = transform_point(self._origin, dx, dy)
+        # the heading summed in this order (origin + last - start), as the results were measured
+        return x, y, wrap_angle(self._origin[2] + last[2] - start[2])

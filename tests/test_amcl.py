@@ -18,11 +18,13 @@ from stack.amcl.clusters import cluster
 from stack.amcl.filter import Amcl
 from stack.amcl.likelihood_field import (LikelihoodField, LikelihoodFieldModel, LikelihoodFieldProbModel,
                                          likelihood_factor_reference)
-from stack.amcl.motion_model import DifferentialMotionModel, wrap
+from stack.amcl.motion_model import DifferentialMotionModel
 from stack.amcl.params import NAV2_PARAMETERS, defaults, load_nav2_yaml, resolve_params
 from stack.amcl.recovery import AugmentedMcl, FreeSpaceSampler
-from stack.amcl.resampling import AdaptiveResampler, ResampleInterval, low_variance_indices
+from stack.amcl.resampling import AdaptiveResampler, low_variance_indices
 from stack.amcl.scan import beam_indices, scan_beams
+from stack.core.se2 import wrap_angle_mod as wrap
+from stack.core.update_policy import EveryN
 from stack.localizer import StackConfigError, create_localizer, methods
 from stack.maps import OccupancyGrid, cast_rays
 from stack.msgs import Header, LaserScan, Odometry, Pose, PoseWithCovariance, Time, TwistWithCovariance
@@ -268,7 +270,7 @@ def test_low_variance_resampling_keeps_the_weights_distribution():
 
 
 def test_resample_interval_counts_updates():
-    policy = ResampleInterval(3)
+    policy = EveryN(3)
     assert [policy.due() for _ in range(7)] == [False, False, True, False, False, True, False]
 
 

@@ -13,7 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from stack.grid.belief import GridBelief, ModeRule, _blur_heading, _blur_xy, _gaussian_kernel
+from stack.core.modes import ModeRule
+from stack.grid.belief import GridBelief, _blur_heading, _blur_xy, _gaussian_kernel
 from stack.grid.histogram import (angle_histogram, box_sum, fold_heading, folded_histogram, part_lengths,
                                   pieces_from_points, scan_pieces, valid_beams)
 from stack.grid.histogram_tables import (ScanGeometry, build_state_grid, cast_lattice_fans, fan_angles, fan_layout,
@@ -321,18 +322,20 @@ def test_both_methods_are_registered():
 
 
 @pytest.mark.parametrize("method,params,match", [
-    ("sfml", {"cell_sizee": 0.1}, "unknown"),
-    ("sfml", {"cell_size": "0.1"}, "must be float"),
+    ("sfml", {"cell_sizee": 0.1}, "stack.params.cell_sizee: unknown parameter for method 'sfml'"),
+    ("sfml", {"cell_size": "0.1"}, "cell_size: must be a number"),
     ("sfml", {"cell_size": -0.1}, "cell_size: must be a positive number"),
     ("sfml", {"heading_step_deg": 7.0}, "heading_step_deg: must be a divisor of 360"),
     ("sfml", {"heading_window_deg": 50.0}, "heading_window_deg: must be in"),
     ("sfml", {"likelihood_floor": 0.0}, "likelihood_floor"),
     ("sfml", {"sigma_min_range": 0.0}, "sigma_min_range"),
-    ("sfml", {"lowpass_half_window": 2.5}, "must be int"),
+    ("sfml", {"lowpass_half_window": 2.5}, "lowpass_half_window: must be an integer"),
     ("sfml", {"peaks": 4}, "unknown"),  # a basic-method parameter
     ("angle_histogram", {"peaks": 0}, "peaks"),
     ("angle_histogram", {"heading_window_deg": 10.0}, "unknown"),  # an SFML parameter
     ("angle_histogram", {"alpha1": -0.1}, "alpha1"),
+    ("sfml", {"min_travel_angle": -0.1}, "min_travel_angle: must be a number >= 0"),
+    ("sfml", {"update_min_a": 0.1}, "update_min_a: unknown parameter"),  # nav2's key, not the grid's
 ])
 def test_parameters_are_validated(small_map, method, params, match):
     with pytest.raises(StackConfigError, match=match):
@@ -423,7 +426,7 @@ def test_on_scan_gates_updates_on_odometry_and_extrapolates_to_the_scan(small_ma
     assert first is not None  # the first scan always updates
     assert sfml.on_scan(sick_scan(small_map, (*truth, 0.0), laser=(0.18, 0.0), stamp=0.05)) is None  # no motion
     sfml.on_odometry(odom(0.1, 2 * DEG, 0.5))  # turning at 0.5 rad/s
-    # update_min_a defaults to the heading step (4 deg). Extrapolated with the odometry's
+    # min_travel_angle defaults to the heading step (4 deg). Extrapolated with the odometry's
     # twist to the scan's stamp, the robot has turned 2 deg + 0.05 s x 0.5 rad/s = 3.4 deg at
     # 0.15 s (no update yet) and 2 deg + 0.1 s x 0.5 rad/s = 4.9 deg at 0.2 s
     assert sfml.on_scan(sick_scan(small_map, (*truth, 3.4 * DEG), laser=(0.18, 0.0), stamp=0.15)) is None
@@ -448,10 +451,10 @@ def test_the_laser_mount_comes_from_tf_static_unless_the_parameters_give_it(smal
     loc = create_localizer("sfml", small_map, {}, np.random.default_rng(0))
     loc.on_static_transform("base_footprint", "laser_link", 0.18, 0.0, 0.0)
     loc.on_static_transform("base_footprint", "camera_link", 0.1, 0.0, 0.3)  # not the laser
-    assert loc.laser_pose == (0.18, 0.0, 0.0)
+    assert loc.laser.pose == (0.18, 0.0, 0.0)
     given = create_localizer("sfml", small_map, {"laser_x": 0.1}, np.random.default_rng(0))
     given.on_static_transform("base_footprint", "laser_link", 0.18, 0.0, 0.0)
-    assert given.laser_pose == (0.1, 0.0, 0.0)
+    assert given.laser.pose == (0.1, 0.0, 0.0)
 
 
 def test_run_metrics_after_convergence_and_the_best_probability():

@@ -225,15 +225,15 @@ def test_lookup_table_is_the_beam_mixture(grid):
         exp_r = cast_rays(grid, np.array([[x, y, h * loc.heading_step]]), scan.angles()[beams.index], 4.0)[0]
         total = 0.0
         for z, mx, e in zip(beams.ranges, beams.is_max, exp_r):
-            sig, lam = p["sigma_hit"], p["lambda_short"]
+            sig, lam = p["beam_sigma_hit"], p["beam_lambda_short"]
             if mx:
                 hit = 1.0 if math.isinf(e) else 0.5 * math.erfc((4.0 - e) / (sig * math.sqrt(2)))
-                pz = p["z_hit"] * hit + p["z_max"]
+                pz = p["beam_z_hit"] * hit + p["beam_z_max"]
             else:
                 hit = 0.0 if math.isinf(e) else math.exp(-0.5 * ((z - e) / sig) ** 2) / (sig * math.sqrt(2 * math.pi))
                 re = min(e, 4.0)
                 short = lam * math.exp(-lam * z) / (1 - math.exp(-lam * re)) if z < re else 0.0
-                pz = p["z_hit"] * hit + p["z_short"] * short + p["z_rand"] / 4.0
+                pz = p["beam_z_hit"] * hit + p["beam_z_short"] * short + p["beam_z_rand"] / 4.0
             total += math.log(pz)
         # the table rounds expected ranges to 1 cm: per beam |d log p| <= 0.005 * |z - r| / sigma^2
         assert loglik[h, c] == pytest.approx(total, abs=0.02 * len(beams.ranges) * 0.005 / 0.04 + 1e-3)
@@ -291,7 +291,7 @@ def test_global_localization_converges(grid, sensor, mount):
                  truth[1] + mount[0] * math.sin(yaw) + mount[1] * math.cos(yaw), yaw)
         loc.on_odometry(odometry((odom0[0], odom0[1], odom0[2] + step * 0.25), stamp=step))
         est = loc.on_scan(make_scan(grid, laser, sensor, noise=0.005, rng=rng, stamp=step))
-        assert est is not None  # every 0.25 rad > update_min_a
+        assert est is not None  # every 0.25 rad > min_travel_angle
         estimates.append(est)
     est = estimates[-1]
     assert est.hypotheses == 1
@@ -322,12 +322,14 @@ def test_initial_pose_gaussian(grid):
 
 # ---------------------------------------------------------------------- parameters
 @pytest.mark.parametrize("params,named", [
-    ({"sigma_hitt": 0.2}, "sigma_hitt"),
+    ({"beam_sigma_hitt": 0.2}, "beam_sigma_hitt"),
+    ({"sigma_hit": 0.2}, "sigma_hit: unknown parameter for method 'markov' \\(did you mean 'beam_sigma_hit'"),
     ({"max_particles": 500}, "max_particles"),
     ({"heading_step_deg": 7.0}, "heading_step_deg"),
     ({"cell_size": -0.1}, "cell_size"),
     ({"max_beams": 2.5}, "max_beams"),
-    ({"z_rand": "a lot"}, "z_rand"),
+    ({"beam_z_rand": "a lot"}, "beam_z_rand: must be a number"),
+    ({"beam_z_hit": 0.0, "beam_z_short": 0.0, "beam_z_max": 0.0, "beam_z_rand": 0.0}, "beam_z_hit"),
 ])
 def test_bad_params_are_refused_naming_the_param(grid, params, named):
     with pytest.raises(StackConfigError, match=f"stack.params.{named}"):

@@ -9,7 +9,7 @@ small parts in the manner of beluga.
 | `likelihood_field` | the map's distance transform and the likelihood-field models (`likelihood_field`, `likelihood_field_prob`) |
 | `beam_model` | the beam model, expected ranges ray-cast for all particles x beams |
 | `kld` | KLD-sampling: the particle count from the occupied histogram bins |
-| `resampling` | low-variance resampling, `resample_interval`, the KLD-sized resampler |
+| `resampling` | low-variance resampling, the KLD-sized resampler |
 | `recovery` | augmented MCL (w_slow / w_fast) and uniform poses over free space |
 | `clusters` | nav2's particle clusters and their statistics |
 | `filter` | the `Localizer` registered as method `amcl` |

@@ -2,11 +2,12 @@
 
 One scan (`on_scan`) goes through what `AmclNode::laserReceived` does:
 
-1. the odometry pose at the scan's stamp (interpolated, as TF would);
+1. the odometry pose at the scan's stamp (interpolated, as TF would; outside the buffer the
+   nearest message held: `ODOMETRY_RULE`, `stack.core.odometry_buffer`);
 2. the first scan after `initialize` always updates (no motion step); later ones only when
    the odometry moved more than `update_min_d` in x or in y (odom frame, nav2's test) or
-   turned more than `update_min_a` since the last update, else the scan is skipped
-   (`None`: not an iteration);
+   turned more than `update_min_a` since the last update (`stack.core.update_policy.Nav2MotionGate`),
+   else the scan is skipped (`None`: not an iteration);
 3. motion update of every particle (`motion_model`), sensor update (`likelihood_field` or
    `beam_model`), weights normalised and fed to the recovery averages (`recovery`);
 4. every `resample_interval`-th update: KLD-sized low-variance resampling with random
@@ -33,11 +34,15 @@ import numpy as np
 from stack.amcl.beam_model import BeamModel
 from stack.amcl.clusters import Clusters, cluster
 from stack.amcl.likelihood_field import LikelihoodField, LikelihoodFieldModel, LikelihoodFieldProbModel
-from stack.amcl.motion_model import DifferentialMotionModel, odometry_delta, wrap
+from stack.amcl.motion_model import DifferentialMotionModel
 from stack.amcl.params import AmclParams, resolve_params
 from stack.amcl.recovery import AugmentedMcl, FreeSpaceSampler
-from stack.amcl.resampling import AdaptiveResampler, ResampleInterval
-from stack.amcl.scan import OdometryHistory, beam_indices, range_limits, relative_poses, scan_beams
+from stack.amcl.resampling import AdaptiveResampler
+from stack.amcl.scan import beam_indices, range_limits, scan_beams
+from stack.core.mount import SensorMount
+from stack.core.odometry_buffer import OdometryBuffer, Rule
+from stack.core.se2 import relative, wrap_angle_mod
+from stack.core.update_policy import EveryN, Nav2MotionGate
 from stack.localizer import PoseEstimate, StackConfigError, register
 from stack.maps import OccupancyGrid
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance
@@ -45,26 +50,24 @@ from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance
 # nav2 AmclNode::initOdometry: the covariance of a pose given without one (set_initial_pose)
 DEFAULT_INITIAL_COV = (0.5 ** 2, 0.5 ** 2, (math.pi / 12.0) ** 2)
 CONVERGED_DISTANCE = 0.5  # m; nav2 pf_alloc's dist_threshold, for beam skipping
-
-
-def moved_enough(p: AmclParams, old, new) -> bool:
-    """nav2's update gate: the odometry moved more than update_min_d in x or in y (odom
-    frame) or turned more than update_min_a since `old`."""
-    dx, dy, dyaw = odometry_delta(old, new)
-    return abs(dx) > p.update_min_d or abs(dy) > p.update_min_d or abs(dyaw) > p.update_min_a
+ODOMETRY_RULE = Rule.INTERPOLATE_OR_HOLD  # the odometry at a scan's stamp (stack.core.odometry_buffer)
 
 
 @register("amcl")
 def _create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> "Amcl":
-    amcl = Amcl(grid, resolve_params(params), rng)
-    amcl.mount_from_params = "base_to_laser" in params
-    return amcl
+    return Amcl(grid, resolve_params(params), rng, mount_given="base_to_laser" in params)
 
 
 class Amcl:
     name = "amcl"
 
-    def __init__(self, grid: OccupancyGrid, params: AmclParams | dict | None, rng: np.random.Generator):
+    def __init__(self, grid: OccupancyGrid, params: AmclParams | dict | None, rng: np.random.Generator,
+                 mount_given: bool | None = None):
+        """`mount_given`: the parameters named `base_to_laser`, so /tf_static does not
+        override it (default: whether a parameter dict has the key; resolved AmclParams
+        count as given)."""
+        if mount_given is None:
+            mount_given = isinstance(params, AmclParams) or "base_to_laser" in (params or {})
         self.params = p = params if isinstance(params, AmclParams) else resolve_params(params)
         self.grid, self.rng = grid, rng
         self.motion = DifferentialMotionModel(p.alpha1, p.alpha2, p.alpha3, p.alpha4)
@@ -85,16 +88,17 @@ class Amcl:
         self.recovery = AugmentedMcl(p.recovery_alpha_slow, p.recovery_alpha_fast)
         self.resampler = AdaptiveResampler(p.min_particles, p.max_particles, p.pf_err, p.pf_z, self.recovery,
                                            self.free_space)
-        self.interval = ResampleInterval(p.resample_interval)
-        self.odometry = OdometryHistory()
+        self.interval = EveryN(p.resample_interval)
+        self.gate = Nav2MotionGate(p.update_min_d, p.update_min_a)
+        self.laser = SensorMount(p.base_to_laser, given=mount_given)
+        self.odometry = OdometryBuffer()
         self.particles = np.zeros((0, 3))
         self.weights = np.zeros(0)
         self.clusters: Clusters | None = None
         self.converged = False
-        self._pf_odom_pose: np.ndarray | None = None
+        self._pf_odom_pose: tuple[float, float, float] | None = None
         self._pf_init = False  # nav2's pf_init_: False until the first scan after initialize
         self._indices_cache: dict[tuple[int, str], np.ndarray] = {}
-        self.mount_from_params = True  # the factory clears it when the parameters gave none
 
     # ------------------------------------------------------------------ interface
     def initialize(self, pose: PoseWithCovariance | None) -> None:
@@ -137,11 +141,16 @@ class Amcl:
     def on_static_transform(self, parent: str, child: str, x: float, y: float, yaw: float) -> None:
         """The laser's mount from /tf_static (what nav2 reads from TF), unless the
         parameters gave `base_to_laser`."""
-        if child.startswith("laser") and not self.mount_from_params:
-            self.params = dataclasses.replace(self.params, base_to_laser=(float(x), float(y), float(yaw)))
+        if self.laser.on_static_transform(parent, child, x, y, yaw):
+            self.params = dataclasses.replace(self.params, base_to_laser=self.laser.pose)
 
     def on_odometry(self, msg: Odometry) -> None:
-        self.odometry.add(msg.header.stamp.to_seconds(), msg.pose.pose.xyyaw())
+        self.odometry.add(msg)
+
+    def odometry_at(self, stamp: float) -> tuple[float, float, float] | None:
+        """The odometry pose at `stamp` [s] by AMCL's rule (ODOMETRY_RULE); None without odometry."""
+        at = self.odometry.at(stamp, ODOMETRY_RULE)
+        return None if at is None else at.pose
 
     def on_image(self, image, info) -> None:
         pass  # AMCL does not use the camera
@@ -153,13 +162,13 @@ class Amcl:
             self.initialize(None)
         p = self.params
         t_scan = msg.header.stamp.to_seconds()
-        pose = self.odometry.pose_at(t_scan)
+        pose = self.odometry_at(t_scan)
         if not self._pf_init:
             self._pf_odom_pose = pose
             self._pf_init = True
             self.interval.reset()
         else:
-            if not moved_enough(p, self._pf_odom_pose, pose):
+            if not self.gate.moved(self._pf_odom_pose, pose):
                 return None
             self.particles = self.motion.sample(self.particles, self._pf_odom_pose, pose, self.rng)
         self._sensor_update(msg, pose, t_scan)
@@ -187,8 +196,8 @@ class Amcl:
         offsets = None
         if p.scan_deskew and msg.time_increment > 0 and pose is not None:
             beam_times = t_scan + msg.time_increment * indices
-            offsets = relative_poses(pose, self.odometry.at(beam_times))
-        return scan_beams(msg, indices, p.base_to_laser, range_max, range_min, offsets)
+            offsets = relative(pose, self.odometry.poses_at(beam_times), wrap=None)
+        return scan_beams(msg, indices, self.laser.pose, range_max, range_min, offsets)
 
     def scan_likelihoods(self, poses: np.ndarray, msg: LaserScan) -> np.ndarray:
         """The sensor model's likelihood of a scan taken standing still at each of `poses`
@@ -232,5 +241,5 @@ class Amcl:
         values, vectors = np.linalg.eigh(cov)
         z = self.rng.standard_normal((n, 3)) * np.sqrt(np.maximum(values, 0.0))
         poses = mean + z @ vectors.T
-        poses[:, 2] = wrap(poses[:, 2])
+        poses[:, 2] = wrap_angle_mod(poses[:, 2])
         return poses

@@ -22,17 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stack.core.se2 import odometry_delta, wrap_angle_mod
+
 MIN_TRANS_FOR_BEARING = 0.01  # m; nav2: below it, a turn on the spot, rot1 = 0
-
-
-def wrap(a):
-    """Angles wrapped to [-pi, pi)."""
-    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def odometry_delta(old, new) -> tuple[float, float, float]:
-    """nav2's `delta`: (dx, dy) in the odom frame and the wrapped heading change."""
-    return new[0] - old[0], new[1] - old[1], float(wrap(new[2] - old[2]))
 
 
 @dataclass(frozen=True)
@@ -57,10 +49,10 @@ class DifferentialMotionModel:
         standard deviations of their noise."""
         dx, dy, dyaw = odometry_delta(old, new)
         trans = math.hypot(dx, dy)
-        rot1 = 0.0 if trans < MIN_TRANS_FOR_BEARING else float(wrap(math.atan2(dy, dx) - old[2]))
-        rot2 = float(wrap(dyaw - rot1))
-        rot1n = min(abs(float(wrap(rot1))), abs(float(wrap(rot1 - math.pi))))
-        rot2n = min(abs(float(wrap(rot2))), abs(float(wrap(rot2 - math.pi))))
+        rot1 = 0.0 if trans < MIN_TRANS_FOR_BEARING else wrap_angle_mod(math.atan2(dy, dx) - old[2])
+        rot2 = wrap_angle_mod(dyaw - rot1)
+        rot1n = min(abs(wrap_angle_mod(rot1)), abs(wrap_angle_mod(rot1 - math.pi)))
+        rot2n = min(abs(wrap_angle_mod(rot2)), abs(wrap_angle_mod(rot2 - math.pi)))
         a1, a2, a3, a4 = self.alpha1, self.alpha2, self.alpha3, self.alpha4
         return OdometryMotion(
             rot1, trans, rot2,
@@ -72,9 +64,9 @@ class DifferentialMotionModel:
         """(rot1_hat, trans_hat, rot2_hat), each (n,): the noisy motions of n particles."""
         m = self.decompose(old, new)
         noise = rng.standard_normal((3, n))
-        rot1 = wrap(m.rot1 - m.sigma_rot1 * noise[0])
+        rot1 = wrap_angle_mod(m.rot1 - m.sigma_rot1 * noise[0])
         trans = m.trans - m.sigma_trans * noise[1]
-        rot2 = wrap(m.rot2 - m.sigma_rot2 * noise[2])
+        rot2 = wrap_angle_mod(m.rot2 - m.sigma_rot2 * noise[2])
         return rot1, trans, rot2
 
     def sample(self, particles: np.ndarray, old, new, rng: np.random.Generator) -> np.ndarray:
@@ -85,5 +77,5 @@ class DifferentialMotionModel:
         out = np.empty_like(particles)
         out[:, 0] = particles[:, 0] + trans * np.cos(heading)
         out[:, 1] = particles[:, 1] + trans * np.sin(heading)
-        out[:, 2] = wrap(heading + rot2)
+        out[:, 2] = wrap_angle_mod(heading + rot2)
         return out

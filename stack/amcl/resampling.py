@@ -1,4 +1,5 @@
-"""Low-variance (systematic) resampling and nav2's `resample_interval` policy.
+"""Low-variance (systematic) resampling and the KLD-sized resampler (nav2's
+`resample_interval` is `stack.core.update_policy.EveryN`).
 
 Low-variance resampling (Probabilistic Robotics, table 4.4): one random offset r in
 [0, 1/n) and the n equally spaced pointers r + i/n walk the cumulative weights, so a
@@ -27,21 +28,6 @@ def low_variance_indices(weights: np.ndarray, n: int, rng: np.random.Generator) 
     pointers = (rng.random() + np.arange(n)) * (total / n)
     idx = np.searchsorted(cumulative, pointers, side="right")
     return np.minimum(idx, len(weights) - 1)
-
-
-@dataclass
-class ResampleInterval:
-    """nav2: resample on every `interval`-th filter update (counting from the first)."""
-
-    interval: int = 1
-    count: int = 0
-
-    def reset(self) -> None:
-        self.count = 0
-
-    def due(self) -> bool:
-        self.count += 1
-        return self.count % self.interval == 0
 
 
 @dataclass

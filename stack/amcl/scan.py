@@ -14,12 +14,12 @@ taken at its stamp.
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from stack.core.se2 import transform_point
 from stack.msgs import LaserScan
 
 
@@ -69,62 +69,5 @@ def scan_beams(scan: LaserScan, indices: np.ndarray, base_to_laser, range_max: f
     if beam_offsets is None:
         origins = np.broadcast_to(np.array([lx, ly]), (len(indices), 2))
         return ScanBeams(ranges, angles, origins, range_max, same_origin=True)
-    bx, by, byaw = beam_offsets[:, 0], beam_offsets[:, 1], beam_offsets[:, 2]
-    c, s = np.cos(byaw), np.sin(byaw)
-    origins = np.column_stack([bx + c * lx - s * ly, by + s * lx + c * ly])
-    return ScanBeams(ranges, angles + byaw, origins, range_max, same_origin=False)
-
-
-class OdometryHistory:
-    """The recent odometry poses, interpolated at any time (as TF would)."""
-
-    def __init__(self, keep_seconds: float = 2.0):
-        self.keep = keep_seconds
-        self.t: list[float] = []
-        self.poses: list[tuple[float, float, float]] = []
-        self._arrays: tuple[np.ndarray, np.ndarray] | None = None
-
-    def add(self, t: float, pose: tuple[float, float, float]) -> None:
-        if self.t and t < self.t[-1]:
-            return  # out of order: TF keeps the newest
-        self.t.append(t)
-        self.poses.append(pose)
-        self._arrays = None
-        while len(self.t) > 2 and self.t[0] < t - self.keep:
-            self.t.pop(0)
-            self.poses.pop(0)
-
-    def __bool__(self) -> bool:
-        return bool(self.t)
-
-    def pose_at(self, t: float) -> np.ndarray:
-        """(3,) the odom pose at time t, as `at` but for one time (plain Python, no arrays)."""
-        ts = self.t
-        i = bisect.bisect_left(ts, t)
-        if i == 0 or i == len(ts):
-            return np.array(self.poses[0 if i == 0 else -1], dtype=np.float64)
-        t0, t1 = ts[i - 1], ts[i]
-        (x0, y0, a0), (x1, y1, a1) = self.poses[i - 1], self.poses[i]
-        f = (t - t0) / (t1 - t0) if t1 > t0 else 1.0
-        da = math.atan2(math.sin(a1 - a0), math.cos(a1 - a0))
-        return np.array([x0 + f * (x1 - x0), y0 + f * (y1 - y0), a0 + f * da])
-
-    def at(self, times) -> np.ndarray:
-        """(len(times), 3) odom poses at `times`, linearly interpolated (heading unwrapped),
-        held at the first / last pose outside the history."""
-        if self._arrays is None:
-            p = np.asarray(self.poses)
-            p[:, 2] = np.unwrap(p[:, 2])
-            self._arrays = (np.asarray(self.t), p)
-        t, p = self._arrays
-        times = np.atleast_1d(np.asarray(times, dtype=np.float64))
-        return np.column_stack([np.interp(times, t, p[:, 0]), np.interp(times, t, p[:, 1]),
-                                np.interp(times, t, p[:, 2])])
-
-
-def relative_poses(reference, poses: np.ndarray) -> np.ndarray:
-    """`poses` (M, 3) expressed in the frame of `reference` (x, y, yaw)."""
-    x0, y0, yaw0 = reference
-    c, s = math.cos(yaw0), math.sin(yaw0)
-    dx, dy = poses[:, 0] - x0, poses[:, 1] - y0
-    return np.column_stack([c * dx + s * dy, -s * dx + c * dy, poses[:, 2] - yaw0])
+    origins = np.column_stack(transform_point(beam_offsets, lx, ly))
+    return ScanBeams(ranges, angles + beam_offsets[:, 2], origins, range_max, same_origin=False)

@@ -26,17 +26,18 @@ the folded histogram's heading (``sigma_heading_deg``; an addition to the paper:
 it the belief drifts a step or two in heading while the robot turns, since part lengths
 hardly depend on small heading changes). Every likelihood is floored at
 ``likelihood_floor`` times the best state's, so one bad scan cannot erase the true state.
-Updates happen when the odometry (extrapolated to the scan's stamp with its twist) has
-moved ``update_min_d`` or turned ``update_min_a`` (nav2's names; defaults one cell and one
-heading step), and always on the first scan. Heading: the estimate's yaw is the histogram's heading
+Updates happen when the odometry (extrapolated to the scan's stamp with its twist:
+`stack.core.odometry_buffer.Rule.EXTRAPOLATE`) has travelled ``min_travel_distance`` or
+turned ``min_travel_angle`` (`stack.core.update_policy.TravelGate`; defaults one cell and
+one heading step), and always on the first scan. Heading: the estimate's yaw is the histogram's heading
 (the fitted direction, finer than the heading grid) resolved to the copy nearest the best
 state's heading; when the scan shows no walls, the best state's heading.
 
 The laser's mounting in the base frame comes from the robot's static transforms
 (`on_static_transform`, base_footprint -> laser_link, as the harness and `twin replay`
 deliver /tf_static), or from ``laser_x``, ``laser_y``, ``laser_yaw_deg`` when given (they
-win). Parameters are checked when the method is created; see DEFAULTS_* below for names,
-meanings and defaults.
+win). Parameters are checked when the method is created; see COMMON, BASIC and SFML below
+for names, units, meanings, defaults and checks (`stack.core.params`).
 """
 
 from __future__ import annotations
@@ -46,93 +47,84 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stack.grid.belief import BeliefSummary, GridBelief, ModeRule
+from stack.core.modes import ModeRule
+from stack.core.mount import SensorMount
+from stack.core.odometry_buffer import OdometryBuffer, Rule
+from stack.core.params import NON_NEGATIVE, POSITIVE, Check, Param, at_least, between, param_error, resolve
+from stack.core.se2 import relative, wrap_angle
+from stack.core.update_policy import TravelGate
+from stack.grid.belief import BeliefSummary, GridBelief
 from stack.grid.histogram import (N_PARTS, Pieces, angle_histogram, box_sum, fold_heading, part_lengths,
                                   scan_pieces)
 from stack.grid.histogram_tables import (BasicTable, ScanGeometry, SfmlTable, StateGrid, TableConfigError,
                                          build_basic_table, build_sfml_table, build_state_grid, cached_table,
                                          state_validity)
-from stack.localizer import PoseEstimate, StackConfigError, check_params, register
+from stack.localizer import PoseEstimate, register
 from stack.maps import OccupancyGrid
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance
 
 UNUSED_AXIS_VARIANCE = 1e6  # z, roll, pitch: not estimated (as stack.dead_reckoning)
+ODOMETRY_RULE = Rule.EXTRAPOLATE  # the latest odometry moved by its twist to the scan's stamp
 MAX_EXTRAPOLATION = 0.2  # s: odometry is extrapolated to the scan's stamp at most this far
 
-# name: (default, type, meaning). nav2 AMCL names where the concept is the same.
-DEFAULTS_COMMON = {
-    "laser_x": (0.0, float, "laser position in the base frame, x [m] (default: from /tf_static)"),
-    "laser_y": (0.0, float, "laser position in the base frame, y [m] (default: from /tf_static)"),
-    "laser_yaw_deg": (0.0, float, "laser yaw in the base frame [deg] (default: from /tf_static)"),
-    "jump_distance": (0.2, float, "consecutive scan points further apart are not one surface [m]"),
-    "lowpass_half_window": (2, int, "low-pass filter: mean over +-this many neighbouring points"),
-    "sigma_length": (0.1, float, "std of a histogram length difference [m]"),
-    "likelihood_floor": (1e-3, float, "smallest likelihood of a state, relative to the best"),
-    "sigma_heading_deg": (2.0, float, "std of the histogram's heading against a state's heading [deg]"),
-    "update_min_d": (None, float, "translation that triggers an update [m] (default: cell_size)"),
-    "update_min_a": (None, float, "rotation that triggers an update [rad] (default: the heading step)"),
-    # odometry noise, nav2's differential model: variance = alpha x (motion)^2. Rotation
-    # noise must cover a systematic rotation error (1.2 % on KARA's twin): spread over the
-    # ~90 updates of a full turn a bias needs sqrt(alpha1) of about 0.1 or more.
-    "alpha1": (0.05, float, "rotation noise from rotation"),
-    "alpha2": (0.01, float, "rotation noise from translation [rad^2/m^2]"),
-    "alpha3": (0.01, float, "translation noise from translation"),
-    "alpha4": (0.005, float, "translation noise from rotation [m^2/rad^2]"),
-    "mode_fraction": (0.1, float, "a state is significant above this fraction of the best state"),
-    "mode_separation": (0.3, float, "significant cells closer than this are one mode [m]"),
-    "mode_heading_gap_deg": (12.0, float, "significant headings further apart are separate modes [deg]"),
-    "mode_max_extent": (0.6, float, "a mode wider than this is an unresolved region [m] (about 4.3 std)"),
+MOUNT_KEYS = ("laser_x", "laser_y", "laser_yaw_deg")
+HEADING_STEP = Check(lambda v: v > 0 and abs(360.0 / v - round(360.0 / v)) < 1e-6 and round(360.0 / v) >= 4,
+                     "a divisor of 360 of at most 90 degrees")
+# Odometry noise, nav2's differential model: variance = alpha x (motion)^2. Rotation noise
+# must cover a systematic rotation error (1.2 % on KARA's twin): spread over the ~90
+# updates of a full turn a bias needs sqrt(alpha1) of about 0.1 or more.
+COMMON: dict[str, Param] = {
+    "laser_x": Param(0.0, unit="m", doc="laser position in the base frame, x (default: from /tf_static)"),
+    "laser_y": Param(0.0, unit="m", doc="laser position in the base frame, y (default: from /tf_static)"),
+    "laser_yaw_deg": Param(0.0, unit="deg", doc="laser yaw in the base frame (default: from /tf_static)"),
+    "jump_distance": Param(0.2, unit="m", doc="consecutive scan points further apart are not one surface",
+                           check=POSITIVE),
+    "lowpass_half_window": Param(2, doc="low-pass filter: mean over +-this many neighbouring points",
+                                 check=at_least(0, "an integer >= 0")),
+    "sigma_length": Param(0.1, unit="m", doc="std of a histogram length difference", check=POSITIVE),
+    "likelihood_floor": Param(1e-3, doc="smallest likelihood of a state, relative to the best",
+                              check=between(0, 1, open_lo=True, open_hi=True)),
+    "sigma_heading_deg": Param(2.0, unit="deg", doc="std of the histogram's heading against a state's heading",
+                               check=POSITIVE),
+    "min_travel_distance": Param(None, float, unit="m", doc="distance travelled that triggers an update "
+                                 "(stack.core.update_policy.TravelGate; default: cell_size)", check=NON_NEGATIVE),
+    "min_travel_angle": Param(None, float, unit="rad", doc="rotation that triggers an update (default: the "
+                              "heading step)", check=NON_NEGATIVE),
+    "alpha1": Param(0.05, doc="rotation noise from rotation", check=NON_NEGATIVE),
+    "alpha2": Param(0.01, unit="rad^2/m^2", doc="rotation noise from translation", check=NON_NEGATIVE),
+    "alpha3": Param(0.01, doc="translation noise from translation", check=NON_NEGATIVE),
+    "alpha4": Param(0.005, unit="m^2/rad^2", doc="translation noise from rotation", check=NON_NEGATIVE),
+    "mode_fraction": Param(0.1, doc="a state is significant above this fraction of the best state",
+                           check=between(0, 1, open_lo=True)),
+    "mode_separation": Param(0.3, unit="m", doc="significant cells closer than this are one mode",
+                             check=NON_NEGATIVE),
+    "mode_heading_gap_deg": Param(12.0, unit="deg", doc="significant headings further apart are separate modes",
+                                  check=NON_NEGATIVE),
+    "mode_max_extent": Param(0.6, unit="m", doc="a mode wider than this is an unresolved region (about 4.3 std)",
+                             check=NON_NEGATIVE),
 }
-DEFAULTS_BASIC = {
-    "cell_size": (0.2, float, "grid cell [m] (paper 000 sec. 5.1: 20 cm)"),
-    "heading_step_deg": (1.0, float, "heading step = histogram bin [deg] (paper: 1 degree)"),
-    "peaks": (4, int, "reference histogram peaks compared per state (paper: 4)"),
-    "peak_halfwidth_deg": (8.0, float, "a peak's length is the histogram summed over +-this [deg]"),
-    "sigma_length": (0.2, float, "std of a histogram length difference [m] (the basic lengths are "
-                     "noisier: paper sec. 4.2)"),
-    "lowpass_half_window": (3, int, "low-pass filter: mean over +-this many neighbouring points"),
+BASIC: dict[str, Param] = {
+    "cell_size": Param(0.2, unit="m", doc="grid cell (paper 000 sec. 5.1: 20 cm)", check=POSITIVE),
+    "heading_step_deg": Param(1.0, unit="deg", doc="heading step = histogram bin (paper: 1 degree)",
+                              check=HEADING_STEP),
+    "peaks": Param(4, doc="reference histogram peaks compared per state (paper: 4)",
+                   check=at_least(1, "an integer >= 1")),
+    "peak_halfwidth_deg": Param(8.0, unit="deg", doc="a peak's length is the histogram summed over +-this",
+                                check=NON_NEGATIVE),
+    "sigma_length": Param(0.2, unit="m", doc="std of a histogram length difference (the basic lengths are "
+                          "noisier: paper sec. 4.2)", check=POSITIVE),
+    "lowpass_half_window": Param(3, doc="low-pass filter: mean over +-this many neighbouring points",
+                                 check=at_least(0, "an integer >= 0")),
 }
-DEFAULTS_SFML = {
-    "cell_size": (0.1, float, "grid cell [m] (paper 000 sec. 5.1: 10 cm)"),
-    "heading_step_deg": (4.0, float, "heading step [deg] (paper: 4 degrees)"),
-    "heading_window_deg": (10.0, float, "epsilon: headings kept around each folded heading [deg]"),
-    "part_halfwidth_deg": (45.0, float, "pieces within this of a part's direction belong to it [deg]"),
-    "sigma_min_range": (0.05, float, "std of the minimum-range difference [m]"),
+SFML: dict[str, Param] = {
+    "cell_size": Param(0.1, unit="m", doc="grid cell (paper 000 sec. 5.1: 10 cm)", check=POSITIVE),
+    "heading_step_deg": Param(4.0, unit="deg", doc="heading step (paper: 4 degrees)", check=HEADING_STEP),
+    "heading_window_deg": Param(10.0, unit="deg", doc="epsilon: headings kept around each folded heading",
+                                check=between(0, 45, open_hi=True)),
+    "part_halfwidth_deg": Param(45.0, unit="deg", doc="pieces within this of a part's direction belong to it",
+                                check=between(0, 45, open_lo=True)),
+    "sigma_min_range": Param(0.05, unit="m", doc="std of the minimum-range difference", check=POSITIVE),
 }
-
-
-def _resolve(method: str, params: dict, table: dict) -> dict:
-    check_params(method, params, {k: t for k, (_, t, _) in table.items()})
-    out = {k: d for k, (d, _, _) in table.items()}
-    out.update(params)
-    out["_mount_given"] = any(k in params for k in ("laser_x", "laser_y", "laser_yaw_deg"))
-    return out
-
-
-def _require(method: str, ok: bool, key: str, what: str, value) -> None:
-    if not ok:
-        raise StackConfigError(f"stack.params.{key}: must be {what}, got {value!r} (method {method!r})")
-
-
-def _validate_common(method: str, p: dict) -> None:
-    for key in ("cell_size", "heading_step_deg", "jump_distance", "sigma_length", "mode_fraction",
-                "sigma_heading_deg"):
-        _require(method, math.isfinite(p[key]) and p[key] > 0, key, "a positive number", p[key])
-    n = 360.0 / p["heading_step_deg"]
-    _require(method, abs(n - round(n)) < 1e-6 and round(n) >= 4, "heading_step_deg",
-             "a divisor of 360 of at most 90 degrees", p["heading_step_deg"])
-    _require(method, 0 < p["likelihood_floor"] < 1, "likelihood_floor", "in (0, 1)", p["likelihood_floor"])
-    _require(method, p["mode_fraction"] <= 1, "mode_fraction", "in (0, 1]", p["mode_fraction"])
-    _require(method, p["lowpass_half_window"] >= 0, "lowpass_half_window", "an integer >= 0",
-             p["lowpass_half_window"])
-    for key in ("alpha1", "alpha2", "alpha3", "alpha4", "mode_separation", "mode_heading_gap_deg",
-                "mode_max_extent"):
-        _require(method, math.isfinite(p[key]) and p[key] >= 0, key, "a number >= 0", p[key])
-    for key in ("update_min_d", "update_min_a"):
-        if p[key] is not None:
-            _require(method, math.isfinite(p[key]) and p[key] >= 0, key, "a number >= 0", p[key])
-    for key in ("laser_x", "laser_y", "laser_yaw_deg"):
-        _require(method, math.isfinite(p[key]), key, "a finite number", p[key])
 
 
 @dataclass(frozen=True)
@@ -143,14 +135,6 @@ class UpdateInfo:
     headings: int  # heading states compared
     features: int  # comparisons per state (basic: peaks; SFML: 4 parts + 1 minimum range)
     table_bytes: int  # precomputed reference table
-
-
-def _relative(a, b) -> tuple[float, float, float]:
-    """Pose b expressed in the frame of pose a (x, y, yaw)."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    d = b[2] - a[2]
-    return c * dx + s * dy, -s * dx + c * dy, math.atan2(math.sin(d), math.cos(d))
 
 
 class _HistogramGridLocalizer:
@@ -166,20 +150,21 @@ class _HistogramGridLocalizer:
         try:
             self.sg: StateGrid = build_state_grid(grid, params["cell_size"], n_theta)
         except TableConfigError as err:
-            raise StackConfigError(f"stack.params.cell_size: {err} (method {self.name!r})") from None
+            raise param_error("cell_size", str(err)) from None
         self.belief = GridBelief(self.sg)
         self.belief.set_uniform()
         self.mode_rule = ModeRule(params["mode_fraction"], params["mode_separation"],
                                   math.radians(params["mode_heading_gap_deg"]), params["mode_max_extent"])
-        self.update_min_d = params["update_min_d"] if params["update_min_d"] is not None else params["cell_size"]
-        self.update_min_a = params["update_min_a"] if params["update_min_a"] is not None else self.sg.step
-        self.laser_pose = (params["laser_x"], params["laser_y"], math.radians(params["laser_yaw_deg"]))
-        self.mount_from_params = bool(params.get("_mount_given"))
+        distance, angle = params["min_travel_distance"], params["min_travel_angle"]
+        self.gate = TravelGate(params["cell_size"] if distance is None else distance,
+                               self.sg.step if angle is None else angle)
+        self.laser = SensorMount((params["laser_x"], params["laser_y"], math.radians(params["laser_yaw_deg"])),
+                                 given=any(k in getattr(params, "given", ()) for k in MOUNT_KEYS))
         self.geometry: ScanGeometry | None = None
         self.table = None
         self.alpha = 0.0
         self.last_update: UpdateInfo | None = None
-        self._odom: tuple[float, tuple[float, float, float], float, float] | None = None  # t, pose, v, w
+        self.odometry = OdometryBuffer(max_extrapolation=MAX_EXTRAPOLATION)
         self._applied: tuple[float, float, float] | None = None  # odometry pose the belief is at
         self._updates = 0
         self._fold_bins = max(4, int(round(90.0 / params["heading_step_deg"])))
@@ -198,8 +183,7 @@ class _HistogramGridLocalizer:
         self._updates = 0
 
     def on_odometry(self, msg: Odometry) -> None:
-        tw = msg.twist.twist
-        self._odom = (msg.header.stamp.to_seconds(), msg.pose.pose.xyyaw(), tw.linear.x, tw.angular.z)
+        self.odometry.add(msg)
 
     def on_image(self, image, info) -> None:
         pass  # the angle histogram uses the laser only
@@ -207,15 +191,14 @@ class _HistogramGridLocalizer:
     def on_static_transform(self, parent: str, child: str, x: float, y: float, yaw: float) -> None:
         """The laser's mount (base -> laser_link) from /tf_static, unless the parameters
         gave one; the reference table follows it at the next scan."""
-        if child.startswith("laser") and not self.mount_from_params:
-            self.laser_pose = (float(x), float(y), float(yaw))
+        if self.laser.on_static_transform(parent, child, x, y, yaw):
             self.geometry = None
 
     def prepare(self, scan: LaserScan) -> None:
         """Build (or fetch from the cache) the reference table for this scan's geometry;
         on_scan does it on the first scan."""
         geo = ScanGeometry(scan.angle_min, scan.angle_increment, len(scan.ranges), scan.range_max,
-                           *self.laser_pose)
+                           *self.laser.pose)
         if geo != self.geometry or self.table is None:
             self.geometry = geo
             self.table = self._build_table(geo)
@@ -224,9 +207,10 @@ class _HistogramGridLocalizer:
 
     def on_scan(self, msg: LaserScan) -> PoseEstimate | None:
         self.prepare(msg)
-        now = self._odom_at(msg.header.stamp.to_seconds())
-        delta = (0.0, 0.0, 0.0) if (now is None or self._applied is None) else _relative(self._applied, now)
-        if self._updates and math.hypot(delta[0], delta[1]) < self.update_min_d and abs(delta[2]) < self.update_min_a:
+        at = self.odometry.at(msg.header.stamp.to_seconds(), ODOMETRY_RULE)
+        now = None if at is None else at.pose
+        delta = (0.0, 0.0, 0.0) if (now is None or self._applied is None) else relative(self._applied, now)
+        if self._updates and not self.gate.moved(delta):
             return None
         self._predict(delta)
         self._applied = now
@@ -239,20 +223,12 @@ class _HistogramGridLocalizer:
         belief and normalise. `last_update` then says what it cost."""
         self.prepare(scan)
         pieces = scan_pieces(scan, jump_distance=self.params["jump_distance"],
-                             half_window=self.params["lowpass_half_window"], laser_pose=self.laser_pose)
+                             half_window=self.params["lowpass_half_window"], laser_pose=self.laser.pose)
         self._fold = fold_heading(pieces.directions, pieces.lengths, self._fold_bins)
         self._update(pieces, self._fold)
         self._updates += 1
 
     # -------------------------------------------------------------- parts
-    def _odom_at(self, t: float):
-        if self._odom is None:
-            return None
-        t0, (x, y, yaw), v, w = self._odom
-        dt = max(-MAX_EXTRAPOLATION, min(MAX_EXTRAPOLATION, t - t0))
-        mid = yaw + 0.5 * w * dt
-        return (x + v * math.cos(mid) * dt, y + v * math.sin(mid) * dt, yaw + w * dt)
-
     def _predict(self, delta) -> None:
         dx, dy, dth = delta
         d2, a2 = dx * dx + dy * dy, dth * dth
@@ -284,7 +260,7 @@ class _HistogramGridLocalizer:
             # the copy (fine + i * 90 deg) nearest the best state's heading
             quarter = math.pi / 2
             yaw = fine + round((yaw - fine) / quarter) * quarter
-        yaw = math.atan2(math.sin(yaw), math.cos(yaw))
+        yaw = wrap_angle(yaw)
         cov = np.zeros((6, 6))
         idx = [0, 1, 5]
         cov[np.ix_(idx, idx)] = s.covariance
@@ -481,20 +457,9 @@ class SfmlLocalizer(_HistogramGridLocalizer):
 # ---------------------------------------------------------------------------- registry
 @register("angle_histogram")
 def _create_basic(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> AngleHistogramLocalizer:
-    p = _resolve("angle_histogram", params, {**DEFAULTS_COMMON, **DEFAULTS_BASIC})
-    _validate_common("angle_histogram", p)
-    _require("angle_histogram", p["peaks"] >= 1, "peaks", "an integer >= 1", p["peaks"])
-    _require("angle_histogram", math.isfinite(p["peak_halfwidth_deg"]) and p["peak_halfwidth_deg"] >= 0,
-             "peak_halfwidth_deg", "a number >= 0", p["peak_halfwidth_deg"])
-    return AngleHistogramLocalizer(grid, p)
+    return AngleHistogramLocalizer(grid, resolve("angle_histogram", {**COMMON, **BASIC}, params))
 
 
 @register("sfml")
 def _create_sfml(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> SfmlLocalizer:
-    p = _resolve("sfml", params, {**DEFAULTS_COMMON, **DEFAULTS_SFML})
-    _validate_common("sfml", p)
-    _require("sfml", 0 <= p["heading_window_deg"] < 45, "heading_window_deg", "in [0, 45)", p["heading_window_deg"])
-    _require("sfml", 0 < p["part_halfwidth_deg"] <= 45, "part_halfwidth_deg", "in (0, 45]", p["part_halfwidth_deg"])
-    _require("sfml", math.isfinite(p["sigma_min_range"]) and p["sigma_min_range"] > 0, "sigma_min_range",
-             "a positive number", p["sigma_min_range"])
-    return SfmlLocalizer(grid, p)
+    return SfmlLocalizer(grid, resolve("sfml", {**COMMON, **SFML}, params))

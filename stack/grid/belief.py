@@ -24,7 +24,8 @@ motion noise of nav2's differential model (alpha1..alpha4): a kernel of exactly 
 accumulated variance (3 taps while it is small), applied once it reaches
 BLUR_MIN_VARIANCE.
 
-Modes (``summary``), the rule behind ``hypotheses``:
+Modes (``summary``, counted by `stack.core.modes.count_separated_modes`), the rule behind
+``hypotheses``:
 
 1. significant states: probability >= ``mode_fraction`` x that of the best state;
 2. their cells, dilated by ``mode_separation`` (cells closer than that belong together),
@@ -48,6 +49,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from stack.core.modes import ModeRule, count_separated_modes
+from stack.core.se2 import rotate, wrap_angle
 from stack.grid.histogram_tables import StateGrid
 
 BLUR_MIN_VARIANCE = 0.25  # cells^2 (steps^2): motion noise is applied once its std reaches half a
@@ -56,14 +59,6 @@ SMALL_VARIANCE = 0.5  # up to this variance the blur is the 3-tap kernel of exac
 RESCALE_BELOW = 1e-150  # a slice whose largest entry sinks below this is rescaled to 1
 TINY = 1e-250  # probabilities below this (relative to the largest) count as zero
 MAX_REPORTED_STATES = 2000  # significant states handed out as weighted "particles"
-
-
-@dataclass(frozen=True)
-class ModeRule:
-    fraction: float  # relative to the best state's probability
-    separation: float  # m
-    heading_gap: float  # rad
-    max_extent: float  # m
 
 
 @dataclass(frozen=True)
@@ -215,7 +210,7 @@ class GridBelief:
         sg = self.sg
         gx = np.exp(-0.5 * ((sg.xs - x) / max(sx, 0.5 * sg.cell)) ** 2)
         gy = np.exp(-0.5 * ((sg.ys - y) / max(sy, 0.5 * sg.cell)) ** 2)
-        d = np.angle(np.exp(1j * (sg.headings - yaw)))
+        d = wrap_angle(sg.headings - yaw)
         gt = np.exp(-0.5 * (d / max(syaw, 0.5 * sg.step)) ** 2)
         self.p[:] = gt[:, None, None] * gy[None, :, None] * gx[None, None, :] * self._valid
         if not self.p.any():  # the given pose is off the free space: fall back to global
@@ -306,8 +301,7 @@ class GridBelief:
         sg = self.sg
         changed = False
         if dx != 0.0 or dy != 0.0:
-            c, s = np.cos(sg.headings), np.sin(sg.headings)
-            move = np.column_stack([c * dx - s * dy, s * dx + c * dy]) / sg.cell
+            move = np.column_stack(rotate(sg.headings, dx, dy)) / sg.cell
             total = self.residual_xy + move
             whole = np.rint(total).astype(np.int64)
             self.residual_xy = total - whole
@@ -386,7 +380,7 @@ class GridBelief:
         weights = sub[ks, js, is_].astype(np.float64) * np.exp(self.log_scale[slices][ks])
         ks = slices[ks]
         xs, ys, ths = sg.xs[is_], sg.ys[js], sg.headings[ks]
-        hypotheses = self._count_modes(ks, js, is_, weights, rule)
+        hypotheses = count_separated_modes(ks, js, is_, weights, rule, self.p.shape, sg.cell, sg.step)
         # position: probability-weighted mean of the best state's 3 x 3 cells over its heading +-1
         nb_k = (k + np.arange(-1, 2)) % sg.n_theta
         j0, j1, i0, i1 = max(0, j - 1), min(sg.ny, j + 2), max(0, i - 1), min(sg.nx, i + 2)
@@ -398,7 +392,7 @@ class GridBelief:
         if ks.size > MAX_REPORTED_STATES:
             top = np.argpartition(-weights, MAX_REPORTED_STATES - 1)[:MAX_REPORTED_STATES]
             xs, ys, ths, weights = xs[top], ys[top], ths[top], weights[top]
-        states = np.column_stack([xs, ys, np.angle(np.exp(1j * ths))])
+        states = np.column_stack([xs, ys, wrap_angle(ths)])
         return BeliefSummary((k, j, i), p_best, (px, py, yaw), cov, hypotheses, states, weights)
 
     def _covariance(self, xs, ys, ths, w, centre) -> np.ndarray:
@@ -406,53 +400,9 @@ class GridBelief:
         total = w.sum()
         cov = np.zeros((3, 3))
         if total > 0:
-            d = np.column_stack([xs - centre[0], ys - centre[1], np.angle(np.exp(1j * (ths - centre[2])))])
+            d = np.column_stack([xs - centre[0], ys - centre[1], wrap_angle(ths - centre[2])])
             cov = (d * (w / total)[:, None]).T @ d
         cov[0, 0] += sg.cell ** 2 / 12.0  # the grid's own quantisation
         cov[1, 1] += sg.cell ** 2 / 12.0
         cov[2, 2] += sg.step ** 2 / 12.0
         return cov
-
-    def _count_modes(self, ks, js, is_, weights, rule: ModeRule) -> int:
-        sg = self.sg
-        if ks.size == 0:
-            return 0
-        img = np.zeros((sg.ny, sg.nx), np.uint8)
-        img[js, is_] = 1
-        radius = int(math.floor(rule.separation / sg.cell / 2.0))
-        if radius > 0:
-            kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
-            img = cv2.dilate(img, kernel)
-        n_labels, labels = cv2.connectedComponents(img, connectivity=8)
-        lab = labels[js, is_].astype(np.int64)
-        # headings per component: circular runs separated by gaps wider than heading_gap
-        n = sg.n_theta
-        gap_bins = max(1, int(math.floor(rule.heading_gap / sg.step)))
-        code_of_state = lab * n + ks
-        code = np.unique(code_of_state)
-        lab_u, k_u = code // n, code % n
-        first_of_lab = np.concatenate([[True], lab_u[1:] != lab_u[:-1]])
-        starts = first_of_lab.copy()
-        starts[1:] |= np.diff(k_u) > gap_bins
-        run = np.cumsum(starts) - 1  # run id of each (component, heading)
-        # the first and last run of a component join across 0 / 360 degrees
-        last_of_lab = np.concatenate([first_of_lab[1:], [True]])
-        f_idx, l_idx = np.flatnonzero(first_of_lab), np.flatnonzero(last_of_lab)
-        join = (run[l_idx] != run[f_idx]) & ((k_u[f_idx] + n - k_u[l_idx]) <= gap_bins)
-        for f, l in zip(f_idx[join], l_idx[join]):  # one per wrapping component (a few)
-            run[(run == run[l])] = run[f]
-        mode = run[np.searchsorted(code, code_of_state)]
-        mass = np.bincount(mode, weights=weights)
-        kept = mass >= rule.fraction * mass.max()
-        # a component wider than max_extent (bounding box of its significant cells) is a
-        # region, not a position: one extra mode
-        big = np.zeros(n_labels, dtype=bool)
-        for axis_vals in (is_, js):
-            lo = np.full(n_labels, np.iinfo(np.int64).max)
-            hi = np.full(n_labels, -1)
-            np.minimum.at(lo, lab, axis_vals)
-            np.maximum.at(hi, lab, axis_vals)
-            big |= (hi - lo + 1) * sg.cell > rule.max_extent + 1e-9
-        mode_lab = np.zeros(mass.size, np.int64)
-        mode_lab[mode] = lab
-        return int(kept.sum() + big[np.unique(mode_lab[kept])].sum())

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stack.core.se2 import wrap_angle
 from stack.msgs import LaserScan
 
 QUARTER = math.pi / 2  # orthogonal buildings: the histogram repeats every 90 degrees
@@ -158,7 +159,7 @@ def fold_heading(directions: np.ndarray, lengths: np.ndarray, n_bins: int) -> Fo
     peak = int(np.argmax(box_sum(hist, 1)))
     centre = peak * (2 * math.pi / n_bins)  # on the 4x circle
     quad = np.mod(d, QUARTER) * 4.0
-    off = np.angle(np.exp(1j * (quad - centre)))
+    off = wrap_angle(quad - centre)
     near = np.abs(off) <= 1.5 * (2 * math.pi / n_bins)
     z = np.sum(w[near] * np.exp(1j * quad[near]))
     direction = float(np.angle(z) / 4.0) if abs(z) > 0 else centre / 4.0
@@ -177,7 +178,7 @@ def part_lengths(vectors: np.ndarray, direction: float, half_width: float = QUAR
         return out
     ang = np.arctan2(v[:, 1], v[:, 0]) - direction
     part = np.mod(np.floor(ang / QUARTER + 0.5).astype(np.int64), N_PARTS)
-    off = np.angle(np.exp(1j * (ang - part * QUARTER)))
+    off = wrap_angle(ang - part * QUARTER)
     axis = direction + part * QUARTER
     proj = v[:, 0] * np.cos(axis) + v[:, 1] * np.sin(axis)
     inside = np.abs(off) <= half_width + 1e-12

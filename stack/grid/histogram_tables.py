@@ -49,6 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stack.core.se2 import rotate
 from stack.grid.histogram import N_PARTS, QUARTER, fold_heading
 from stack.maps import OccupancyGrid
 from stack.maps.occupancy_grid import OCCUPIED
@@ -428,9 +429,7 @@ def state_validity(sg: StateGrid, geo: ScanGeometry) -> np.ndarray:
 
 def laser_shift(sg: StateGrid, geo: ScanGeometry) -> np.ndarray:
     """(n_theta, 2) laser position relative to the base, per heading, in cells (x, y)."""
-    th = sg.headings
-    return np.column_stack([np.cos(th) * geo.laser_x - np.sin(th) * geo.laser_y,
-                            np.sin(th) * geo.laser_x + np.cos(th) * geo.laser_y]) / sg.cell
+    return np.column_stack(rotate(sg.headings, geo.laser_x, geo.laser_y)) / sg.cell
 
 
 def to_base_states_bilinear(laser_feat: np.ndarray, sg: StateGrid, geo: ScanGeometry) -> np.ndarray:

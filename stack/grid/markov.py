@@ -5,8 +5,9 @@ The belief is a probability per state (x, y, theta) on a regular grid: lattice c
 ``stack.maps.expected_ranges.StateLattice``) times ``360 / heading_step_deg`` headings.
 Each filter update is Fox's three parts:
 
-* **prediction**: the odometry accumulated since the last update (the update happens
-  once it exceeds ``update_min_d`` or ``update_min_a``, as in nav2 AMCL) moves the belief
+* **prediction**: the odometry accumulated since the last update (the latest odometry
+  message; the update happens once the robot has travelled ``min_travel_distance`` or
+  turned ``min_travel_angle``: `stack.core.update_policy.TravelGate`) moves the belief
   as a convolution on the grid. Each heading layer is shifted by the motion rotated into
   that heading (a bilinear split of the fractional shift over the four neighbouring
   integer shifts; layers with the same integer shift are moved by one array operation),
@@ -16,10 +17,12 @@ Each filter update is Fox's three parts:
   rot1 / trans / rot2; theta blur wraps around). Mass moved onto non-free cells or off
   the map is dropped (a robot cannot be there);
 * **update**: the full per-beam beam model, the mixture of hit (Gaussian around the
-  expected range, ``sigma_hit``), short (exponential, ``lambda_short``, truncated at the
-  expected range), max (point mass at range_max) and random (uniform) with weights
-  ``z_hit``, ``z_short``, ``z_max``, ``z_rand``, multiplied over EVERY used beam for EVERY
-  state, in log space: the Nx * Ny * Ntheta * Ndata evaluations paper 000 charges it;
+  expected range, ``beam_sigma_hit``), short (exponential, ``beam_lambda_short``,
+  truncated at the expected range), max (point mass at range_max) and random (uniform)
+  with weights ``beam_z_hit``, ``beam_z_short``, ``beam_z_max``, ``beam_z_rand`` (nav2's
+  mixture, normalised and with max readings explained as below, hence not nav2's keys),
+  multiplied over EVERY used beam for EVERY state, in log space: the
+  Nx * Ny * Ntheta * Ndata evaluations paper 000 charges it;
 * **normalisation**.
 
 How the update's N x B evaluations are done fast, without changing the model: the
@@ -34,7 +37,7 @@ and beam (one gather and one add each), float32, chunked over cells.
 Two deliberate choices beyond nav2's beam model:
 
 * a max-range reading (``+inf`` or >= range_max) is explained by the max component AND by
-  the hit component's mass beyond range_max (1 - Phi((range_max - r) / sigma_hit)), so a
+  the hit component's mass beyond range_max (1 - Phi((range_max - r) / beam_sigma_hit)), so a
   max reading says "no obstacle within range" (the SICK's 4 m sees nothing down most of
   the 25 m corridor) instead of being uninformative;
 * the state is the pose of the LASER (where the table's rays start); the laser mount
@@ -70,71 +73,79 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
-from stack.localizer import PoseEstimate, StackConfigError, check_params, register
+from stack.core.modes import BinnedModeRule, count_binned_modes
+from stack.core.mount import SensorMount
+from stack.core.odometry_buffer import OdometryBuffer, Rule
+from stack.core.params import NON_NEGATIVE, POSITIVE, Check, Param, at_least, param_error, resolve
+from stack.core.se2 import compose, inverse, rotate, wrap_angle_mod
+from stack.core.update_policy import TravelGate
+from stack.localizer import PoseEstimate, register
 from stack.maps import OccupancyGrid
 from stack.maps.expected_ranges import (ExpectedRangeTable, beam_direction_offsets, direction_subdivision,
                                         expected_range_table, state_lattice)
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance, Time
 
-# Defaults: paper 000's corridor grid (10 cm, 4 degrees); nav2 AMCL's names and defaults
-# for the motion model, the update thresholds and the beam model; all beams (paper 000's
-# full ML count Nx * Ny * Ntheta * Ndata).
-DEFAULTS: dict = {
-    "cell_size": 0.10,             # m, paper 000 corridor: 250 x 70 cells of 10 cm
-    "heading_step_deg": 4.0,       # paper 000 corridor: 4 degree heading grid
-    "alpha1": 0.2, "alpha2": 0.2, "alpha3": 0.2, "alpha4": 0.2,  # nav2 AMCL defaults
-    "update_min_d": 0.25,          # m, nav2 AMCL
-    "update_min_a": 0.2,           # rad, nav2 AMCL
-    "sigma_hit": 0.2,              # m, nav2 AMCL
-    "lambda_short": 0.1,           # 1/m, nav2 AMCL
-    "z_hit": 0.5, "z_short": 0.05, "z_max": 0.05, "z_rand": 0.5,  # nav2 AMCL
-    "max_beams": None,             # None: every beam (nav2's default is 60)
-    "laser_x": 0.0, "laser_y": 0.0, "laser_yaw_deg": 0.0,  # base -> laser mount (URDF)
-    "table_range_resolution": 0.01,    # m per code of the expected-range table
-    "beam_angle_tolerance_deg": 0.25,  # max rounding of a beam direction onto the table
-    "table_cache_dir": "",         # "" = cache tables in memory only
-    "estimate_window": 1,          # cells / heading steps around the argmax averaged
-    "mode_threshold": 0.01,        # states >= this x the best state's probability form modes
-    "mode_bin_size": 0.5,          # m; clusters are joined in bins of this size (nav2's pf kd-tree)
-    "mode_bin_angle_deg": 10.0,    # deg; likewise in heading (rounded to whole heading steps)
-    "mode_min_mass": 0.05,         # a component with at least this mass is a mode
-    "mode_max_std": 0.5,           # m; a wider mode is an unresolved region
-    "mode_max_heading_std_deg": 30.0,  # deg; likewise in heading
+DIVIDES_360 = Check(lambda v: v > 0 and abs(360.0 / v - round(360.0 / v)) <= 1e-6, "a positive divisor of 360")
+MOTION_NOISE = "variance per squared motion, nav2's differential model (default nav2's)"
+# Defaults: paper 000's corridor grid (10 cm, 4 degrees); nav2 AMCL's values for the motion
+# noise and the travel gate; all beams (paper 000's full ML count Nx * Ny * Ntheta * Ndata).
+# The beam model is nav2's mixture, normalised and with max readings explained (module
+# docstring), so its keys are its own (beam_*), not nav2's z_hit, sigma_hit, ...
+PARAMS: dict[str, Param] = {
+    "cell_size": Param(0.10, unit="m", doc="lattice cell (paper 000 corridor: 250 x 70 cells of 10 cm)",
+                       check=POSITIVE),
+    "heading_step_deg": Param(4.0, unit="deg", doc="heading grid step (paper 000 corridor: 4 degrees)",
+                              check=DIVIDES_360),
+    "alpha1": Param(0.2, doc=f"rotation noise from rotation: {MOTION_NOISE}", check=NON_NEGATIVE),
+    "alpha2": Param(0.2, doc=f"rotation noise from translation: {MOTION_NOISE}", check=NON_NEGATIVE),
+    "alpha3": Param(0.2, doc=f"translation noise from translation: {MOTION_NOISE}", check=NON_NEGATIVE),
+    "alpha4": Param(0.2, doc=f"translation noise from rotation: {MOTION_NOISE}", check=NON_NEGATIVE),
+    "min_travel_distance": Param(0.25, unit="m", doc="update once the robot has travelled this far "
+                                 "(stack.core.update_policy.TravelGate)", check=NON_NEGATIVE),
+    "min_travel_angle": Param(0.2, unit="rad", doc="update once the robot has turned this far", check=NON_NEGATIVE),
+    "beam_sigma_hit": Param(0.2, unit="m", doc="std of the hit component", check=POSITIVE),
+    "beam_lambda_short": Param(0.1, unit="1/m", doc="decay of the short component", check=POSITIVE),
+    "beam_z_hit": Param(0.5, doc="weight of the hit component", check=NON_NEGATIVE),
+    "beam_z_short": Param(0.05, doc="weight of the short component", check=NON_NEGATIVE),
+    "beam_z_max": Param(0.05, doc="weight of the max-range component", check=NON_NEGATIVE),
+    "beam_z_rand": Param(0.5, doc="weight of the random component", check=NON_NEGATIVE),
+    "max_beams": Param(None, int, doc="beams used per scan, picked evenly (default: every beam; nav2's is 60)",
+                       check=at_least(1, "an integer >= 1")),
+    "laser_x": Param(0.0, unit="m", doc="laser position in the base frame, x (default: from /tf_static)"),
+    "laser_y": Param(0.0, unit="m", doc="laser position in the base frame, y (default: from /tf_static)"),
+    "laser_yaw_deg": Param(0.0, unit="deg", doc="laser yaw in the base frame (default: from /tf_static)"),
+    "table_range_resolution": Param(0.01, unit="m", doc="per code of the expected-range table", check=POSITIVE),
+    "beam_angle_tolerance_deg": Param(0.25, unit="deg", doc="largest rounding of a beam direction onto the table",
+                                      check=POSITIVE),
+    "table_cache_dir": Param("", doc="folder caching the expected-range tables ('': in memory only)"),
+    "estimate_window": Param(1, doc="cells / heading steps around the argmax averaged into the estimate",
+                             check=at_least(0, "an integer >= 0")),
+    "mode_threshold": Param(0.01, doc="states >= this x the best state's probability form modes",
+                            check=NON_NEGATIVE),
+    "mode_bin_size": Param(0.5, unit="m", doc="modes are joined in bins of this size (nav2's pf kd-tree)",
+                           check=POSITIVE),
+    "mode_bin_angle_deg": Param(10.0, unit="deg", doc="likewise in heading (rounded to whole heading steps)",
+                                check=POSITIVE),
+    "mode_min_mass": Param(0.05, doc="a component with at least this mass is a mode", check=NON_NEGATIVE),
+    "mode_max_std": Param(0.5, unit="m", doc="a wider mode is an unresolved region", check=POSITIVE),
+    "mode_max_heading_std_deg": Param(30.0, unit="deg", doc="likewise in heading", check=POSITIVE),
 }
-PARAM_TYPES: dict[str, type] = {k: float for k in DEFAULTS}
-PARAM_TYPES.update(max_beams=int, estimate_window=int, table_cache_dir=str)
 
 STATES_PER_CHUNK = 1_500_000  # states (headings x cells) whose log-likelihoods are summed at once
 LOG_FLOOR = 1e-30  # p below this is taken as this in the beam model's log (z weights of 0)
 COV_UNUSED = 1e6  # variance reported for z, roll and pitch (a planar estimate)
 SIGMA_NEGLIGIBLE = 1e-3  # a blur below this many cells / heading steps is skipped
 MIN_TRANS_FOR_ROT1 = 0.01  # m; nav2: below this the motion is a pure rotation (rot1 = 0)
+ODOMETRY_RULE = Rule.LATEST  # the motion step is all the odometry received since the last update
+MOUNT_KEYS = ("laser_x", "laser_y", "laser_yaw_deg")
 
 
 @register("markov")
 def _create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> "GridMarkov":
-    check_params("markov", params, PARAM_TYPES)
-    markov = GridMarkov(grid, {**DEFAULTS, **params})
-    markov.mount_from_params = any(k in params for k in ("laser_x", "laser_y", "laser_yaw_deg"))
-    return markov
-
-
-def _wrap(a):
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
-
-
-def _compose(a, b):
-    """SE(2) a * b for (x, y, yaw) tuples."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], float(_wrap(a[2] + b[2])))
-
-
-def _inverse(a):
-    c, s = math.cos(a[2]), math.sin(a[2])
-    return (-(c * a[0] + s * a[1]), s * a[0] - c * a[1], -a[2])
+    p = resolve("markov", PARAMS, params)
+    return GridMarkov(grid, p, mount_given=any(k in p.given for k in MOUNT_KEYS))
 
 
 @dataclass(frozen=True)
@@ -168,55 +179,40 @@ class GridMarkov:
 
     name = "markov"
 
-    def __init__(self, grid: OccupancyGrid, params: dict):
+    def __init__(self, grid: OccupancyGrid, params: dict, mount_given: bool = True):
+        """`params`: every entry of PARAMS, resolved and checked (the factory does it)."""
         self.params = p = params
         self.grid = grid
-        for key in ("cell_size", "heading_step_deg", "sigma_hit", "lambda_short", "table_range_resolution",
-                    "beam_angle_tolerance_deg", "mode_max_std", "mode_max_heading_std_deg", "mode_bin_size",
-                    "mode_bin_angle_deg"):
-            if not (math.isfinite(p[key]) and p[key] > 0):
-                raise StackConfigError(f"stack.params.{key}: must be a positive number, got {p[key]!r}")
-        for key in ("alpha1", "alpha2", "alpha3", "alpha4", "update_min_d", "update_min_a",
-                    "z_hit", "z_short", "z_max", "z_rand", "mode_threshold", "mode_min_mass"):
-            if not (math.isfinite(p[key]) and p[key] >= 0):
-                raise StackConfigError(f"stack.params.{key}: must be a number >= 0, got {p[key]!r}")
-        if p["z_hit"] + p["z_short"] + p["z_max"] + p["z_rand"] <= 0:
-            raise StackConfigError("stack.params.z_hit: z_hit + z_short + z_max + z_rand must be > 0")
-        if p["max_beams"] is not None and p["max_beams"] < 1:
-            raise StackConfigError(f"stack.params.max_beams: must be >= 1, got {p['max_beams']!r}")
-        if p["estimate_window"] < 0:
-            raise StackConfigError(f"stack.params.estimate_window: must be >= 0, got {p['estimate_window']!r}")
+        z = ("beam_z_hit", "beam_z_short", "beam_z_max", "beam_z_rand")
+        if sum(p[k] for k in z) <= 0:
+            raise param_error("beam_z_hit", f"{' + '.join(z)} must be > 0")
         n_headings = 360.0 / p["heading_step_deg"]
-        if abs(n_headings - round(n_headings)) > 1e-6:
-            raise StackConfigError(f"stack.params.heading_step_deg: must divide 360, got {p['heading_step_deg']!r}")
         try:
             self.lattice = state_lattice(grid, p["cell_size"])
         except ValueError as e:
-            raise StackConfigError(f"stack.params.cell_size: {e}") from e
+            raise param_error("cell_size", str(e)) from e
         if self.lattice.n_cells == 0:
-            raise StackConfigError("stack.params.cell_size: the map has no free cell at this cell size")
+            raise param_error("cell_size", "the map has no free cell at this cell size")
         self.n_headings = int(round(n_headings))
         self.heading_step = 2.0 * math.pi / self.n_headings
         self.headings = np.arange(self.n_headings) * self.heading_step
-        self.mount = (p["laser_x"], p["laser_y"], math.radians(p["laser_yaw_deg"]))
-        self.mount_from_params = True
+        self.laser = SensorMount((p["laser_x"], p["laser_y"], math.radians(p["laser_yaw_deg"])), given=mount_given)
+        self.gate = TravelGate(p["min_travel_distance"], p["min_travel_angle"])
+        self.odometry = OdometryBuffer()
         lat = self.lattice
         self._free = lat.free
         self._flat_free = (lat.cells[:, 1] * lat.nx + lat.cells[:, 0]).astype(np.intp)
         self.belief: np.ndarray | None = None  # (n_headings, ny, nx) float32, sums to 1
         self.table: ExpectedRangeTable | None = None
         self._table_k: int | None = None
-        self._odom_last: tuple[float, float, float] | None = None
-        self._odom_stamp: Time | None = None
-        self._odom_ref: tuple[float, float, float] | None = None
+        self._odom_ref: tuple[float, float, float] | None = None  # odometry pose the belief is at
         self._updated = False
         self.last_operation_count = 0  # states x beams evaluated by the last update
 
     # ------------------------------------------------------------------ interface
     def on_static_transform(self, parent: str, child: str, x: float, y: float, yaw: float) -> None:
         """The laser's mount from /tf_static, unless the parameters gave one."""
-        if child.startswith("laser") and not self.mount_from_params:
-            self.mount = (float(x), float(y), float(yaw))
+        self.laser.on_static_transform(parent, child, x, y, yaw)
 
     def initialize(self, pose: PoseWithCovariance | None) -> None:
         lat = self.lattice
@@ -229,37 +225,36 @@ class GridMarkov:
             cov = cov + np.diag([lat.cell_size ** 2 / 12, lat.cell_size ** 2 / 12, self.heading_step ** 2 / 12])
             info = np.linalg.inv(cov)
             bx, by = self._base_positions()  # (N, ny, nx) each
-            dth = _wrap(self.headings - self.mount[2] - yaw)  # base heading = laser heading - mount yaw
+            dth = wrap_angle_mod(self.headings - self.laser.pose[2] - yaw)  # base heading = laser heading - mount yaw
             d = np.stack([bx - x, by - y, np.broadcast_to(dth[:, None, None], shape)])
             m = np.einsum("i...,ij,j...->...", d, info, d)
             bel = np.exp(-0.5 * (m - m.min())).astype(np.float32) * self._free[None]
             total = float(bel.sum(dtype=np.float64))
             self.belief = bel / np.float32(total) if total > 0 else self._uniform()
-        self._odom_ref = self._odom_last
+        latest = self.odometry.latest()
+        self._odom_ref = None if latest is None else latest.pose
         self._updated = False
 
     def on_odometry(self, msg: Odometry) -> None:
-        self._odom_last = msg.pose.pose.xyyaw()
-        self._odom_stamp = msg.header.stamp
+        self.odometry.add(msg)
         if self._odom_ref is None:
-            self._odom_ref = self._odom_last
+            self._odom_ref = self.odometry.latest().pose
 
     def on_scan(self, msg: LaserScan) -> PoseEstimate | None:
         if self.belief is None:
             self.initialize(None)
         motion = None
-        if self._odom_ref is not None and self._odom_last is not None:
-            motion = _compose(_inverse(self._odom_ref), self._odom_last)
-            moved = math.hypot(motion[0], motion[1]) >= self.params["update_min_d"] or \
-                abs(motion[2]) >= self.params["update_min_a"]
-            if self._updated and not moved:
+        now = self.odometry.at(msg.header.stamp.to_seconds(), ODOMETRY_RULE)
+        if self._odom_ref is not None and now is not None:
+            motion = compose(inverse(self._odom_ref), now.pose, wrap=wrap_angle_mod)
+            if self._updated and not self.gate.moved(motion):
                 return None
         beams = usable_beams(msg, self.params["max_beams"])
         if beams.index.size == 0:
             return None  # nothing to update with; the odometry keeps accumulating
         if motion is not None:
             self.predict(motion)
-            self._odom_ref = self._odom_last
+            self._odom_ref = now.pose
         self.update(msg, beams)
         self._updated = True
         return self.estimate(msg.header.stamp)
@@ -275,17 +270,19 @@ class GridMarkov:
         dx, dy, dth = (float(v) for v in delta)
         trans = math.hypot(dx, dy)
         rot1 = math.atan2(dy, dx) if trans >= MIN_TRANS_FOR_ROT1 else 0.0
-        rot2 = float(_wrap(dth - rot1))
+        rot2 = wrap_angle_mod(dth - rot1)
         # nav2's diff model: rotations near +-pi count as small (driving backwards)
-        rot1_n = min(abs(float(_wrap(rot1))), abs(float(_wrap(rot1 - math.pi))))
-        rot2_n = min(abs(float(_wrap(rot2))), abs(float(_wrap(rot2 - math.pi))))
+        rot1_n = min(abs(wrap_angle_mod(rot1)), abs(wrap_angle_mod(rot1 - math.pi)))
+        rot2_n = min(abs(wrap_angle_mod(rot2)), abs(wrap_angle_mod(rot2 - math.pi)))
         var_rot1 = p["alpha1"] * rot1_n ** 2 + p["alpha2"] * trans ** 2
         var_rot2 = p["alpha1"] * rot2_n ** 2 + p["alpha2"] * trans ** 2
         var_trans = p["alpha3"] * trans ** 2 + p["alpha4"] * (rot1_n ** 2 + rot2_n ** 2)
         sigma_pos = math.sqrt(var_trans + trans ** 2 * var_rot1)  # along- plus cross-track, isotropic
         sigma_th = math.sqrt(var_rot1 + var_rot2)
         # the state is the laser's pose: its motion in its own frame is mount^-1 * delta * mount
-        lx, ly, _ = _compose(_compose(_inverse(self.mount), (dx, dy, dth)), self.mount)
+        mount = self.laser.pose
+        in_laser = compose(inverse(mount), (dx, dy, dth), wrap=wrap_angle_mod)
+        lx, ly, _ = compose(in_laser, mount)
         bel = self._shift_layers(self.belief, lx, ly)
         bel = self._rotate_headings(bel, dth / self.heading_step)
         bel = self._blur(bel, sigma_pos / self.lattice.cell_size, sigma_th / self.heading_step)
@@ -296,9 +293,9 @@ class GridMarkov:
     def _shift_layers(self, bel: np.ndarray, lx: float, ly: float) -> np.ndarray:
         """Layer h moved by R(theta_h) (lx, ly) / cell_size cells, bilinearly."""
         n, ny, nx = bel.shape
-        c, s = np.cos(self.headings), np.sin(self.headings)
-        sx = (c * lx - s * ly) / self.lattice.cell_size
-        sy = (s * lx + c * ly) / self.lattice.cell_size
+        rx, ry = rotate(self.headings, lx, ly)
+        sx = rx / self.lattice.cell_size
+        sy = ry / self.lattice.cell_size
         fx, fy = np.floor(sx), np.floor(sy)
         ax, ay = sx - fx, sy - fy
         fx, fy = fx.astype(np.int64), fy.astype(np.int64)
@@ -361,19 +358,19 @@ class GridMarkov:
         r = table.code_ranges()[None, :]  # (1, Q); inf = no hit within range_max
         z = beams.ranges[:, None]
         is_max = beams.is_max[:, None]
-        sig = p["sigma_hit"]
+        sig = p["beam_sigma_hit"]
         with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
             hit = np.where(np.isfinite(r), np.exp(-0.5 * ((z - r) / sig) ** 2) / (sig * math.sqrt(2 * math.pi)), 0.0)
             erfc = np.vectorize(math.erfc, otypes=[float])
             hit_beyond = np.where(np.isfinite(r), 0.5 * erfc((range_max - np.minimum(r, range_max)) / (sig * math.sqrt(2))),
                                   1.0)
-            lam = p["lambda_short"]
+            lam = p["beam_lambda_short"]
             r_short = np.minimum(r, range_max)
             norm = -np.expm1(-lam * r_short)
             short = np.where((z < r_short) & (norm > 0), lam * np.exp(-lam * z) / np.where(norm > 0, norm, 1.0), 0.0)
         pz = np.where(is_max,
-                      p["z_hit"] * hit_beyond + p["z_max"],
-                      p["z_hit"] * hit + p["z_short"] * short + p["z_rand"] / range_max)
+                      p["beam_z_hit"] * hit_beyond + p["beam_z_max"],
+                      p["beam_z_hit"] * hit + p["beam_z_short"] * short + p["beam_z_rand"] / range_max)
         return np.log(np.maximum(pz, LOG_FLOOR)).astype(np.float32)
 
     def log_likelihood(self, scan: LaserScan, beams: UsableBeams | None = None) -> np.ndarray:
@@ -437,8 +434,8 @@ class GridMarkov:
         dh = (np.arange(-w, w + 1) * self.heading_step)[:, None, None]
         ex = float((block * lx).sum() / mass)
         ey = float((block * ly).sum() / mass)
-        eth = float(_wrap(self.headings[h] + (block * dh).sum() / mass))
-        base = _compose((ex, ey, eth), _inverse(self.mount))  # laser pose -> base pose
+        eth = wrap_angle_mod(self.headings[h] + (block * dh).sum() / mass)
+        base = compose((ex, ey, eth), inverse(self.laser.pose), wrap=wrap_angle_mod)  # laser pose -> base pose
         cov = self._covariance(base)
         pose = PoseWithCovariance(Pose.from_xyyaw(*base), cov.ravel())
         return PoseEstimate(stamp=stamp, pose=pose, hypotheses=self.count_modes(), best_probability=best_p)
@@ -449,9 +446,8 @@ class GridMarkov:
         with positions taken relative to ``base`` (no cancellation for a sharp belief)."""
         bel = self.belief
         lat = self.lattice
-        mx, my, myaw = self.mount
-        c, s = np.cos(self.headings - myaw), np.sin(self.headings - myaw)  # base heading per layer
-        ox, oy = c * mx - s * my, s * mx + c * my  # base = laser cell centre - (ox, oy)
+        mx, my, myaw = self.laser.pose
+        ox, oy = rotate(self.headings - myaw, mx, my)  # base = laser cell centre - (ox, oy), per layer
         xr = lat.x_centres() - base[0]
         yr = lat.y_centres() - base[1]
         p_hx = bel.sum(axis=1, dtype=np.float64)  # (N, nx)
@@ -461,7 +457,7 @@ class GridMarkov:
         p_hx, p_hy, p_h = p_hx / total, p_hy / total, p_h / total
         dx = xr[None, :] - ox[:, None]  # (N, nx): base x - estimate
         dy = yr[None, :] - oy[:, None]
-        dt = _wrap(self.headings - myaw - base[2])
+        dt = wrap_angle_mod(self.headings - myaw - base[2])
         sxx, syy, stt = (p_hx * dx ** 2).sum(), (p_hy * dy ** 2).sum(), (p_h * dt ** 2).sum()
         sxt, syt = (p_hx * dx * dt[:, None]).sum(), (p_hy * dy * dt[:, None]).sum()
         a_h = (bel @ xr.astype(np.float32)).astype(np.float64) @ yr / total  # (N,): sum of p x' y' per layer
@@ -475,41 +471,15 @@ class GridMarkov:
         return cov
 
     def count_modes(self) -> int:
-        """Number of pose hypotheses; see the module docstring."""
+        """Number of pose hypotheses; see the module docstring (`stack.core.modes.count_binned_modes`)."""
         p = self.params
-        bel = self.belief
-        n, ny, nx = bel.shape
-        flat = np.flatnonzero(bel >= np.float32(p["mode_threshold"]) * bel.max())
-        wgt = bel.ravel()[flat].astype(np.float64)
-        hh, rem = np.divmod(flat, ny * nx)
-        jj, ii = np.divmod(rem, nx)
         # AMCL-style clusters: the states' bins of mode_bin_size x mode_bin_size x
         # mode_bin_angle_deg (rounded to whole heading steps), joined when neighbours
-        cells_per_bin = p["mode_bin_size"] / self.lattice.cell_size
-        steps_per_bin = max(1, int(round(p["mode_bin_angle_deg"] / p["heading_step_deg"])))
-        bi = (ii / cells_per_bin).astype(np.int64)
-        bj = (jj / cells_per_bin).astype(np.int64)
-        bh = hh // steps_per_bin
-        shape = (-(-n // steps_per_bin), int(bj.max()) + 1, int(bi.max()) + 1)
-        occupied = np.zeros(shape, dtype=bool)
-        occupied[bh, bj, bi] = True
-        labels, count = label_wrapped(occupied)
-        comp = labels[bh, bj, bi] - 1
-        m = np.bincount(comp, wgt, count)
-        modes = np.flatnonzero(m >= p["mode_min_mass"] * float(bel.sum(dtype=np.float64)))
-        if modes.size == 0:
-            return 0
-
-        def mean(v):
-            return np.bincount(comp, wgt * v, count)[modes] / m[modes]
-
-        x, y = self.lattice.x_centres()[ii], self.lattice.y_centres()[jj]
-        var = mean(x * x) - mean(x) ** 2 + mean(y * y) - mean(y) ** 2
-        resultant = np.hypot(mean(np.cos(self.headings)[hh]), mean(np.sin(self.headings)[hh]))
-        heading_std = np.sqrt(-2.0 * np.log(np.clip(resultant, 1e-12, 1.0)))
-        spread = (np.sqrt(np.maximum(var, 0.0)) > p["mode_max_std"]) | \
-            (heading_std > math.radians(p["mode_max_heading_std_deg"]))
-        return 0 if spread.any() else int(modes.size)
+        rule = BinnedModeRule(p["mode_threshold"], p["mode_bin_size"] / self.lattice.cell_size,
+                              max(1, int(round(p["mode_bin_angle_deg"] / p["heading_step_deg"]))),
+                              p["mode_min_mass"], p["mode_max_std"], math.radians(p["mode_max_heading_std_deg"]))
+        return count_binned_modes(self.belief, rule, self.lattice.x_centres(), self.lattice.y_centres(),
+                                  self.headings)
 
     # ------------------------------------------------------------------ helpers
     def _uniform(self) -> np.ndarray:
@@ -521,10 +491,10 @@ class GridMarkov:
     def _base_positions(self) -> tuple[np.ndarray, np.ndarray]:
         """(N, ny, nx) world x and y of the base for every state (laser at the cell centre)."""
         lat = self.lattice
-        mx, my, myaw = self.mount
-        c, s = np.cos(self.headings - myaw), np.sin(self.headings - myaw)
-        bx = lat.x_centres()[None, None, :] - (c * mx - s * my)[:, None, None]
-        by = lat.y_centres()[None, :, None] - (s * mx + c * my)[:, None, None]
+        mx, my, myaw = self.laser.pose
+        ox, oy = rotate(self.headings - myaw, mx, my)  # base heading = laser heading - mount yaw
+        bx = lat.x_centres()[None, None, :] - ox[:, None, None]
+        by = lat.y_centres()[None, :, None] - oy[:, None, None]
         shape = (self.n_headings, lat.ny, lat.nx)
         return np.broadcast_to(bx, shape), np.broadcast_to(by, shape)
 
@@ -561,57 +531,3 @@ def _convolve_axis(a: np.ndarray, kernel: np.ndarray, axis: int, wrap: bool) -> 
             out[tuple(lo)] += wk * a[tuple(hi)]
             out[tuple(hi)] += wk * a[tuple(lo)]
     return out
-
-
-def label_wrapped(mask: np.ndarray) -> tuple[np.ndarray, int]:
-    """Connected components of a 3-D bool ``mask`` (axis 0 wraps around, as headings do),
-    26-connected: neighbouring cells in the same or the adjacent layer. Returns labels
-    (int64, 0 = not in the mask, else 1..count) and count. Each layer is labelled by
-    OpenCV (8-connected); labels of adjacent layers are then joined where a cell of one
-    touches a cell of the next (union-find over the layers' labels)."""
-    n, ny, nx = mask.shape
-    padded = np.zeros((n, ny + 2, nx + 2), dtype=np.int32)  # a zero ring: neighbours without bounds checks
-    counts = np.zeros(n, dtype=np.int64)
-    pixels = {}
-    for h in np.flatnonzero(mask.reshape(n, -1).any(axis=1)):
-        c, lab = cv2.connectedComponents(np.ascontiguousarray(mask[h]).view(np.uint8), connectivity=8,
-                                         ltype=cv2.CV_32S)
-        counts[h] = c - 1
-        padded[h, 1:-1, 1:-1] = lab
-        jj, ii = np.nonzero(lab)
-        pixels[h] = (jj, ii, lab[jj, ii])
-    first = np.concatenate([[1], 1 + np.cumsum(counts)])  # global id of layer h's label 1
-    parent = np.arange(int(first[-1]))  # 0 = background
-
-    def root(a: int) -> int:
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-
-    for h, (jj, ii, la) in pixels.items():
-        h2 = (h + 1) % n
-        if h2 == h or h2 not in pixels:
-            continue
-        width = int(counts[h2]) + 1
-        seen = np.zeros((int(counts[h]) + 1) * width, dtype=bool)
-        same = padded[h2, jj + 1, ii + 1]
-        seen[la * width + same] = True
-        # where the next layer is set at the same cell, its set neighbours carry that same
-        # label (they are 8-connected to it): only the other cells need their 8 neighbours
-        edge = same == 0
-        je, ie, le = jj[edge], ii[edge], la[edge]
-        for dj, di in ((0, 0), (0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1), (2, 2)):
-            seen[le * width + padded[h2, je + dj, ie + di]] = True
-        pairs = np.flatnonzero(seen)
-        for la_, lb_ in zip(pairs // width, pairs % width):
-            if lb_:
-                ra, rb = root(int(first[h] + la_ - 1)), root(int(first[h2] + lb_ - 1))
-                if ra != rb:
-                    parent[max(ra, rb)] = min(ra, rb)
-    roots = np.array([root(k) for k in range(parent.size)], dtype=np.int64)
-    _, dense = np.unique(roots, return_inverse=True)  # 0 stays 0 (background is its own root)
-    local = padded[:, 1:-1, 1:-1].astype(np.int64)
-    ids = np.where(local > 0, first[:-1, None, None] + local - 1, 0)
-    labels = dense.ravel()[ids]
-    return labels, int(dense.max())

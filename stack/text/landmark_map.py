@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from stack.core.se2 import transform_point, wrap_angle
 from stack.msgs import LaserScan
 from stack.text.doorplate_reader import vote
 from stack.text.room_numbers import decode
@@ -65,12 +66,11 @@ class TextLandmarkMap:
         if meaning is None or front_range is None or not math.isfinite(front_range):
             return None
         x, y, yaw = robot_pose
-        lx = x + laser_offset[0] * math.cos(yaw) - laser_offset[1] * math.sin(yaw)
-        ly = y + laser_offset[0] * math.sin(yaw) + laser_offset[1] * math.cos(yaw)
+        lx, ly = transform_point(robot_pose, *laser_offset)
         if facing_yaw is None:
             facing_yaw = yaw + math.pi
         lm = TextLandmark(text, meaning.floor, meaning.kind, lx + front_range * math.cos(yaw),
-                          ly + front_range * math.sin(yaw), math.atan2(math.sin(facing_yaw), math.cos(facing_yaw)))
+                          ly + front_range * math.sin(yaw), wrap_angle(facing_yaw))
         self.landmarks[text] = lm
         return lm
 
@@ -110,7 +110,7 @@ def front_range(scan: LaserScan) -> float | None:
     """Median range of the beams straight ahead of the laser."""
     r = np.asarray(scan.ranges, dtype=float)
     a = scan.angle_min + scan.angle_increment * np.arange(len(r))
-    sel = (np.abs(np.arctan2(np.sin(a), np.cos(a))) <= FRONT_WINDOW) & np.isfinite(r)
+    sel = (np.abs(wrap_angle(a)) <= FRONT_WINDOW) & np.isfinite(r)
     return float(np.median(r[sel])) if sel.any() else None
 
 
@@ -124,7 +124,7 @@ def front_wall(scan: LaserScan) -> tuple[float, float] | None:
         return None
     r = np.asarray(scan.ranges, dtype=float)
     a = scan.angle_min + scan.angle_increment * np.arange(len(r))
-    a = np.arctan2(np.sin(a), np.cos(a))
+    a = wrap_angle(a)
     sel = (np.abs(a) <= WALL_FIT_WINDOW) & np.isfinite(r)
     sel &= np.abs(r * np.cos(a) - ahead) <= WALL_FIT_BAND
     if sel.sum() < WALL_FIT_MIN_BEAMS:

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stack.core.se2 import wrap_angle
 from stack.msgs import LaserScan
 
 SIDE_WINDOW = math.radians(3.0)  # beams within this of +-90 deg from the axis measure a side
@@ -44,7 +45,7 @@ class InvalidArea:
 
     @property
     def centre(self) -> float:
-        return math.atan2(math.sin(self.start + self.width / 2), math.cos(self.start + self.width / 2))
+        return wrap_angle(self.start + self.width / 2)
 
 
 @dataclass(frozen=True)
@@ -99,7 +100,7 @@ def analyse(scan: LaserScan, model: CorridorModel) -> AreaReading:
     along = False
     if len(fitting) >= 2:
         a, b = sorted(fitting, key=lambda x: -x.width)[:2]
-        gap = abs(math.atan2(math.sin(a.centre - b.centre), math.cos(a.centre - b.centre)))
+        gap = abs(wrap_angle(a.centre - b.centre))
         if abs(gap - math.pi) < math.radians(10):
             along = True
             axis = math.atan2(math.sin(a.centre) - math.sin(b.centre), math.cos(a.centre) - math.cos(b.centre))
@@ -129,7 +130,7 @@ def _side_distance(scan: LaserScan, direction: float) -> float | None:
     SIDE_WINDOW of it, each projected onto it."""
     r = np.asarray(scan.ranges, dtype=float)
     angles = scan.angle_min + scan.angle_increment * np.arange(len(r))
-    off = np.arctan2(np.sin(angles - direction), np.cos(angles - direction))
+    off = wrap_angle(angles - direction)
     sel = (np.abs(off) <= SIDE_WINDOW) & np.isfinite(r)
     if not sel.any():
         return None

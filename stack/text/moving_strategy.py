@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from stack.core.se2 import wrap_angle
 from stack.msgs import LaserScan, Odometry
 from stack.text.laser_areas import CorridorModel, analyse
 
@@ -82,10 +83,10 @@ class MovingStrategy:
                 return Command(0.0, p.turn_rate, note="looking for the corridor")
             axes = [reading.axis, reading.axis + math.pi] if reading.along_corridor else [reading.axis]
             local = axes[int(self.rng.integers(len(axes)))] if len(axes) > 1 else axes[0]
-            s.direction = _wrap(yaw + local)
+            s.direction = wrap_angle(yaw + local)
             s.mode = "cruise"
         if s.mode in ("face", "back", "turn_around"):
-            error = _wrap(s.target_yaw - yaw)
+            error = wrap_angle(s.target_yaw - yaw)
             if abs(error) > math.radians(1.0):
                 return Command(0.0, math.copysign(min(p.turn_rate, max(0.2, 2.0 * abs(error))), error), note=s.mode)
             if s.mode == "face":
@@ -94,7 +95,7 @@ class MovingStrategy:
                 s.mode = "cruise"
                 self.doors_visited += 1  # a visit ends facing the way on again
             else:
-                s.direction, s.mode = _wrap(s.direction + math.pi), "cruise"
+                s.direction, s.mode = wrap_angle(s.direction + math.pi), "cruise"
         if s.mode == "capture":
             if s.settle > 0:
                 s.settle -= 1
@@ -102,7 +103,7 @@ class MovingStrategy:
             self.captures_done += 1
             s.captures_left.pop(0)
             if s.captures_left:
-                s.target_yaw = _wrap(s.target_yaw + math.radians(p.capture_offsets_deg[-len(s.captures_left)]
+                s.target_yaw = wrap_angle(s.target_yaw + math.radians(p.capture_offsets_deg[-len(s.captures_left)]
                                                                  - p.capture_offsets_deg[-len(s.captures_left) - 1]))
                 s.mode = "face"
             else:
@@ -111,15 +112,15 @@ class MovingStrategy:
             return Command(0.0, 0.0, capture=True, note="capture")
         # cruise / centre: keep parallel and in the middle, watch for doors and the end
         if reading.axis is not None:
-            axis_odom = _wrap(yaw + reading.axis)
-            if abs(_wrap(axis_odom - s.direction)) > math.pi / 2:
-                axis_odom = _wrap(axis_odom + math.pi)
+            axis_odom = wrap_angle(yaw + reading.axis)
+            if abs(wrap_angle(axis_odom - s.direction)) > math.pi / 2:
+                axis_odom = wrap_angle(axis_odom + math.pi)
             s.direction = axis_odom  # re-anchor the direction on the walls each scan
-        ahead = _range_at(scan, _wrap(s.direction - yaw))
+        ahead = _range_at(scan, wrap_angle(s.direction - yaw))
         if ahead is not None and ahead < p.end_distance:
-            s.target_yaw, s.mode = _wrap(s.direction + math.pi), "turn_around"
+            s.target_yaw, s.mode = wrap_angle(s.direction + math.pi), "turn_around"
             return Command(0.0, p.turn_rate, note="corridor end")
-        heading_error = _wrap(s.direction - yaw)
+        heading_error = wrap_angle(s.direction - yaw)
         lateral = 0.0
         if reading.kind == "corridor" and reading.d_left is not None:
             left, right = (reading.d_left, reading.d_right) if _same_sense(reading.axis, s.direction - yaw) \
@@ -127,11 +128,11 @@ class MovingStrategy:
             lateral = (left - right) / 2  # > 0: the middle is to the left
         omega = p.heading_gain * heading_error + p.centring_gain * lateral
         if reading.kind in ("door", "elevator") and not self._recently_captured(x, y):
-            side, offset = _recess(scan, _wrap(s.direction - yaw), self.model)
+            side, offset = _recess(scan, wrap_angle(s.direction - yaw), self.model)
             if side != 0:
                 if abs(offset) <= p.centre_tolerance:
                     s.door_side = side
-                    s.target_yaw = _wrap(s.direction + side * math.pi / 2 + math.radians(p.capture_offsets_deg[0]))
+                    s.target_yaw = wrap_angle(s.direction + side * math.pi / 2 + math.radians(p.capture_offsets_deg[0]))
                     s.captures_left = list(p.capture_offsets_deg)
                     s.mode = "face"
                     return Command(0.0, 0.0, note="at a door")
@@ -146,18 +147,14 @@ class MovingStrategy:
         return last is not None and math.hypot(x - last[0], y - last[1]) < self.p.revisit_distance
 
 
-def _wrap(a: float) -> float:
-    return math.atan2(math.sin(a), math.cos(a))
-
-
 def _same_sense(axis: float, direction: float) -> bool:
-    return abs(_wrap(axis - direction)) < math.pi / 2
+    return abs(wrap_angle(axis - direction)) < math.pi / 2
 
 
 def _range_at(scan: LaserScan, angle: float, half_width: float = math.radians(5)) -> float | None:
     r = np.asarray(scan.ranges, dtype=float)
     a = scan.angle_min + scan.angle_increment * np.arange(len(r))
-    sel = (np.abs(np.arctan2(np.sin(a - angle), np.cos(a - angle))) <= half_width) & np.isfinite(r)
+    sel = (np.abs(wrap_angle(a - angle)) <= half_width) & np.isfinite(r)
     return float(np.min(r[sel])) if sel.any() else None
 
 

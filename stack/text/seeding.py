@@ -21,22 +21,31 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stack.core.params import NON_NEGATIVE, POSITIVE, at_least, param
+from stack.core.se2 import wrap_angle
 from stack.text.landmark_map import TextLandmark
 
 
 @dataclass(frozen=True)
 class SeedingParams:
-    particles: int = 100  # paper 001
-    long_axis: float = 0.90  # m, full length along the corridor: about the door width
-    short_axis: float = 0.46  # m, full length across: about a quarter of the 1.85 m corridor
-    sigma_along: float = 0.20  # m
-    sigma_across: float = 0.10  # m (< sigma_along, as the paper has sigma_x < sigma_y)
-    heading_spread_deg: float = 5.0  # facing the plate, when the laser did not measure the angle
-    measured_heading_spread_deg: float = 1.0  # around the laser-measured heading
+    particles: int = param(100, doc="particles seeded at a read plate (paper 001)",
+                           check=at_least(1, "an integer >= 1"))
+    long_axis: float = param(0.90, unit="m", doc="the ellipse's full length along the corridor: about the door "
+                             "width", check=POSITIVE)
+    short_axis: float = param(0.46, unit="m", doc="the ellipse's full length across: about a quarter of the "
+                              "1.85 m corridor", check=POSITIVE)
+    sigma_along: float = param(0.20, unit="m", doc="the Gaussian weight's std along the corridor", check=POSITIVE)
+    sigma_across: float = param(0.10, unit="m", doc="the Gaussian weight's std across (< sigma_along, as the "
+                                "paper has sigma_x < sigma_y)", check=POSITIVE)
+    heading_spread_deg: float = param(5.0, unit="deg", doc="headings facing the plate +-this, when the laser did "
+                                      "not measure the angle", check=NON_NEGATIVE)
+    measured_heading_spread_deg: float = param(1.0, unit="deg", doc="headings +-this around the laser-measured "
+                                               "heading", check=NON_NEGATIVE)
     # Candidates drawn in the ellipse and weighed by the laser scan at the plate before the
     # `particles` are resampled from them; 0 = paper 001 as written (the particles drawn
     # directly). See TextMcl._seed for why.
-    laser_candidates: int = 5000
+    laser_candidates: int = param(5000, doc="candidates weighed by the scan at the plate (0: paper 001 as written)",
+                                  check=at_least(0, "an integer >= 0"))
 
 
 def observation_point(landmark: TextLandmark, distance: float) -> tuple[float, float, float]:
@@ -69,4 +78,4 @@ def seed_particles(landmark: TextLandmark, distance: float, params: SeedingParam
     yaw = facing + np.radians(rng.uniform(-spread, spread, n))
     weights = np.exp(-(along ** 2 / (2 * params.sigma_along ** 2) + across ** 2 / (2 * params.sigma_across ** 2)))
     weights /= weights.sum()
-    return np.column_stack([x, y, np.arctan2(np.sin(yaw), np.cos(yaw))]), weights
+    return np.column_stack([x, y, wrap_angle(yaw)]), weights

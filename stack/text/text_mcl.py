@@ -19,9 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from stack.amcl.filter import Amcl, moved_enough
+from stack.amcl.filter import Amcl
 from stack.amcl.resampling import low_variance_indices
 from stack.amcl.params import resolve_params
+from stack.core.params import PATH, POSITIVE, Param, at_least, param_error, params_table, resolve
+from stack.core.update_policy import Nav2MotionGate
 from stack.localizer import PoseEstimate, StackConfigError, register
 from stack.maps import OccupancyGrid
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance
@@ -33,45 +35,45 @@ from stack.text.seeding import SeedingParams, seed_particles
 VISIT_GAP = 2.0  # s: captures further apart than this belong to different door visits
 CAPTURES_PER_VISIT = 3
 UNKNOWN_VARIANCE = 1e4  # m^2 reported before the first plate
-OWN = {"landmarks", "visit_gap", "captures_per_visit", "amcl"} | {f.name for f in fields(SeedingParams)}
+PARAMS: dict[str, Param] = {
+    "landmarks": Param(None, PATH, required=True, doc="the text landmark map (landmarks.yaml from `twin world "
+                                                      "export` or `twin map-text`)"),
+    "visit_gap": Param(VISIT_GAP, unit="s", doc="captures further apart belong to different door visits",
+                       check=POSITIVE),
+    "captures_per_visit": Param(CAPTURES_PER_VISIT, doc="captures voted on per door visit",
+                                check=at_least(1, "an integer >= 1")),
+    "amcl": Param({}, dict, doc="AMCL's own parameters (stack.amcl.params; min_particles and max_particles "
+                               "default to `particles`)"),
+    **params_table(SeedingParams),
+}
 
 
 @register("text_mcl")
 def _create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> "TextMcl":
-    unknown = sorted(set(params) - OWN)
-    if unknown:
-        raise StackConfigError(f"stack.params.{unknown[0]}: unknown for method 'text_mcl'; "
-                               f"allowed: {', '.join(sorted(OWN))} (AMCL's own under 'amcl')")
-    if "landmarks" not in params:
-        raise StackConfigError("stack.params.landmarks: required for text_mcl: the text landmark map "
-                               "(landmarks.yaml from `twin world export` or `twin map-text`)")
+    p = resolve("text_mcl", PARAMS, params, note=" (AMCL's own under 'amcl')")
     try:
-        landmarks = TextLandmarkMap.load(Path(params["landmarks"]))
+        landmarks = TextLandmarkMap.load(Path(p["landmarks"]))
     except LandmarkMapError as err:
-        raise StackConfigError(f"stack.params.landmarks: {err}") from None
+        raise param_error("landmarks", str(err)) from None
     try:  # fail before the run, not at the first doorplate
         check_ocr()
     except OcrUnavailable as err:
         raise StackConfigError(f"method 'text_mcl' reads doorplates with Tesseract: {err}") from None
-    seeding = SeedingParams(**{k: params[k] for k in params if k in {f.name for f in fields(SeedingParams)}})
-    amcl_params = {"min_particles": seeding.particles, "max_particles": seeding.particles, **params.get("amcl", {})}
-    try:
-        resolved = resolve_params(amcl_params)
-    except StackConfigError as err:
-        raise StackConfigError(str(err).replace("stack.params.", "stack.params.amcl.", 1)) from None
-    tm = TextMcl(grid, landmarks, seeding, resolved, rng,
-                 visit_gap=float(params.get("visit_gap", VISIT_GAP)),
-                 captures_per_visit=int(params.get("captures_per_visit", CAPTURES_PER_VISIT)))
-    tm.amcl.mount_from_params = "base_to_laser" in amcl_params
-    return tm
+    seeding = SeedingParams(**{f.name: p[f.name] for f in fields(SeedingParams)})
+    amcl_params = {"min_particles": seeding.particles, "max_particles": seeding.particles, **p["amcl"]}
+    resolved = resolve_params(amcl_params, where="stack.params.amcl.")
+    return TextMcl(grid, landmarks, seeding, resolved, rng, visit_gap=p["visit_gap"],
+                   captures_per_visit=p["captures_per_visit"], mount_given="base_to_laser" in amcl_params)
 
 
 class TextMcl:
     name = "text_mcl"
 
     def __init__(self, grid, landmarks: TextLandmarkMap, seeding: SeedingParams, amcl_params, rng,
-                 visit_gap: float = VISIT_GAP, captures_per_visit: int = CAPTURES_PER_VISIT):
-        self.amcl = Amcl(grid, amcl_params, rng)
+                 visit_gap: float = VISIT_GAP, captures_per_visit: int = CAPTURES_PER_VISIT,
+                 mount_given: bool | None = None):
+        self.amcl = Amcl(grid, amcl_params, rng, mount_given=mount_given)
+        self.gate = Nav2MotionGate(self.amcl.params.update_min_d, self.amcl.params.update_min_a)
         self.landmarks, self.seeding, self.rng = landmarks, seeding, rng
         self.visit_gap, self.captures_per_visit = visit_gap, captures_per_visit
         self.reader: DoorplateReader | None = None  # created on the first image (Tesseract start-up)
@@ -130,11 +132,10 @@ class TextMcl:
 
     def _unlocalized(self, msg: LaserScan) -> PoseEstimate | None:
         """The 'don't know' estimate, at the cadence AMCL would update."""
-        odometry, p = self.amcl.odometry, self.amcl.params
-        if not odometry:
+        pose = self.amcl.odometry_at(msg.header.stamp.to_seconds())
+        if pose is None:
             return None
-        pose = odometry.pose_at(msg.header.stamp.to_seconds())
-        if self._gate_pose is not None and not moved_enough(p, self._gate_pose, pose):
+        if self._gate_pose is not None and not self.gate.moved(self._gate_pose, pose):
             return None
         self._gate_pose = pose
         cov = np.diag([UNKNOWN_VARIANCE, UNKNOWN_VARIANCE, 1e6, 1e6, 1e6, math.pi ** 2]).ravel()
@@ -156,7 +157,7 @@ class TextMcl:
             self._ignore(t, "no laser range to the plate")
             return
         distance, foot = self.last_front_wall
-        laser_x, _, laser_yaw = self.amcl.params.base_to_laser
+        laser_x, _, laser_yaw = self.amcl.laser.pose
         # the foot of the perpendicular lies straight ahead when the robot faces the wall square on
         turned = -(foot + laser_yaw)
         self.amcl.initialize_from_particles(*self._seed(landmark, distance + laser_x, turned))
