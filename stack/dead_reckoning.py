@@ -80,7 +80,8 @@ class DeadReckoning:
         cov[0, 0], cov[1, 1], cov[5, 5] = self._variance
         cov[2, 2] = cov[3, 3] = cov[4, 4] = 1e6
         # the pose is the odometry's latest, so the estimate carries that time, not the scan's
-        return PoseEstimate(stamp=Time.from_seconds(latest.stamp), pose=PoseWithCovariance(Pose.from_xyyaw(x, y, yaw), cov.ravel()),
+        return PoseEstimate(stamp=Time.from_seconds(latest.stamp),
+                            pose=PoseWithCovariance(Pose.from_xyyaw(x, y, yaw), cov.ravel()),
                             hypotheses=1 if self._known else 0)
 
     def on_image(self, image, info) -> None:

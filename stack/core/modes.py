@@ -42,7 +42,7 @@ def label_periodic(mask: np.ndarray, axis: int = 0) -> tuple[np.ndarray, int]:
     a, b = [], []
     for shift in np.ndindex(*(3,) * first.ndim):  # the 3^(d-1) cells of the first layer next to each cell
         src, dst = [], []
-        for s, size in zip(shift, first.shape):
+        for s, size in zip(shift, first.shape, strict=True):
             d = s - 1
             src.append(slice(max(0, -d), size - max(0, d)))
             dst.append(slice(max(0, d), size - max(0, -d)))

@@ -28,8 +28,9 @@ import dataclasses
 import difflib
 import math
 import os
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any
 
 from stack.localizer import StackConfigError
 

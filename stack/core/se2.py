@@ -21,7 +21,7 @@ another function, or None for the plain sum / difference).
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

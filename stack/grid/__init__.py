@@ -4,6 +4,7 @@ regular lattice over the map.
 | module | one job |
 |---|---|
 | `markov` | full grid Markov localization (Fox), method `markov`: paper 000's cost baseline |
+| `beam_model` | full Markov's beam model: the beams it uses, the mixture per expected-range code |
 | `angle_histogram` | paper 000's angle-histogram localizers, methods `angle_histogram` and `sfml` |
 | `histogram` | the angle-histogram maths of one observed scan |
 | `histogram_tables` | the per-state reference tables of the angle-histogram localizers |

@@ -71,7 +71,6 @@ without a pose). So the uniform start reports 0 and a belief collapsed onto one 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -81,6 +80,7 @@ from stack.core.odometry_buffer import OdometryBuffer, Rule
 from stack.core.params import NON_NEGATIVE, POSITIVE, Check, Param, at_least, param_error, resolve
 from stack.core.se2 import compose, inverse, rotate, wrap_angle_mod
 from stack.core.update_policy import TravelGate
+from stack.grid.beam_model import UsableBeams, beam_log_table, usable_beams
 from stack.localizer import PoseEstimate, register
 from stack.maps import OccupancyGrid
 from stack.maps.expected_ranges import (ExpectedRangeTable, beam_direction_offsets, direction_subdivision,
@@ -134,7 +134,6 @@ PARAMS: dict[str, Param] = {
 }
 
 STATES_PER_CHUNK = 1_500_000  # states (headings x cells) whose log-likelihoods are summed at once
-LOG_FLOOR = 1e-30  # p below this is taken as this in the beam model's log (z weights of 0)
 COV_UNUSED = 1e6  # variance reported for z, roll and pitch (a planar estimate)
 SIGMA_NEGLIGIBLE = 1e-3  # a blur below this many cells / heading steps is skipped
 MIN_TRANS_FOR_ROT1 = 0.01  # m; nav2: below this the motion is a pure rotation (rot1 = 0)
@@ -146,32 +145,6 @@ MOUNT_KEYS = ("laser_x", "laser_y", "laser_yaw_deg")
 def _create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> "GridMarkov":
     p = resolve("markov", PARAMS, params)
     return GridMarkov(grid, p, mount_given=any(k in p.given for k in MOUNT_KEYS))
-
-
-@dataclass(frozen=True)
-class UsableBeams:
-    """The beams of a scan the update uses: relative angles, ranges, max-reading flags."""
-
-    index: np.ndarray  # (B,) beam indices in the scan
-    ranges: np.ndarray  # (B,) float64; range_max for max readings
-    is_max: np.ndarray  # (B,) bool
-
-
-def usable_beams(scan: LaserScan, max_beams: int | None) -> UsableBeams:
-    """REP 117: NaN, -inf and finite readings below range_min are ignored; +inf and finite
-    readings >= range_max are max readings. ``max_beams`` picks that many beams evenly
-    over the whole scan first (as nav2 does), then drops the unusable ones."""
-    r = np.asarray(scan.ranges, dtype=np.float64)
-    n = r.size
-    idx = np.arange(n)
-    if max_beams is not None and max_beams < n:
-        idx = np.unique(np.round(np.linspace(0, n - 1, max_beams)).astype(np.int64)) if max_beams > 1 \
-            else np.array([0], dtype=np.int64)
-    z = r[idx]
-    is_max = (z == np.inf) | (np.isfinite(z) & (z >= scan.range_max))
-    ok = is_max | (np.isfinite(z) & (z >= scan.range_min))
-    z = np.where(is_max, scan.range_max, z)
-    return UsableBeams(idx[ok], z[ok], is_max[ok])
 
 
 class GridMarkov:
@@ -352,34 +325,13 @@ class GridMarkov:
             self._table_k = k
         return self.table
 
-    def beam_log_table(self, table: ExpectedRangeTable, beams: UsableBeams, range_max: float) -> np.ndarray:
-        """(B, n_codes) float32: log p(z_b | expected range of code q) of the mixture."""
-        p = self.params
-        r = table.code_ranges()[None, :]  # (1, Q); inf = no hit within range_max
-        z = beams.ranges[:, None]
-        is_max = beams.is_max[:, None]
-        sig = p["beam_sigma_hit"]
-        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-            hit = np.where(np.isfinite(r), np.exp(-0.5 * ((z - r) / sig) ** 2) / (sig * math.sqrt(2 * math.pi)), 0.0)
-            erfc = np.vectorize(math.erfc, otypes=[float])
-            hit_beyond = np.where(np.isfinite(r), 0.5 * erfc((range_max - np.minimum(r, range_max)) / (sig * math.sqrt(2))),
-                                  1.0)
-            lam = p["beam_lambda_short"]
-            r_short = np.minimum(r, range_max)
-            norm = -np.expm1(-lam * r_short)
-            short = np.where((z < r_short) & (norm > 0), lam * np.exp(-lam * z) / np.where(norm > 0, norm, 1.0), 0.0)
-        pz = np.where(is_max,
-                      p["beam_z_hit"] * hit_beyond + p["beam_z_max"],
-                      p["beam_z_hit"] * hit + p["beam_z_short"] * short + p["beam_z_rand"] / range_max)
-        return np.log(np.maximum(pz, LOG_FLOOR)).astype(np.float32)
-
     def log_likelihood(self, scan: LaserScan, beams: UsableBeams | None = None) -> np.ndarray:
         """(n_headings, C) float32: sum over the used beams of log p(z_b | state), for every
         heading and state cell (the Nx * Ny * Ntheta * Ndata evaluations)."""
         if beams is None:
             beams = usable_beams(scan, self.params["max_beams"])
         table = self.table_for(scan)
-        lut = self.beam_log_table(table, beams, float(scan.range_max))
+        lut = beam_log_table(table.code_ranges(), beams, float(scan.range_max), self.params)
         k, n = self._table_k, self.n_headings
         offsets = beam_direction_offsets(scan.angles()[beams.index], table.direction_step)
         residue, shift = np.mod(offsets, k), np.mod(np.floor_divide(offsets, k), n)
