@@ -405,6 +405,8 @@ def build_sfml_laser_features(ranges: np.ndarray, sg: StateGrid, layout: FanLayo
         vx, vy, ok = _fan_pieces(rng, angles, jump_distance)
         ang = np.arctan2(vy, vx) - np.float32(alpha)
         part = np.mod(np.floor(ang / QUARTER + 0.5), N_PARTS).astype(np.int8)
+        # the wrap in complex64 (float32 angles), not stack.core.se2.wrap_angle: the tables were
+        # built with these bits, and float32 atan2(sin, cos) differs in the last ones
         off = np.angle(np.exp(1j * (ang - part * np.float32(QUARTER)))).astype(np.float32)
         inside = ok & (np.abs(off) <= part_halfwidth + 1e-6)
         proj = np.hypot(vx, vy) * np.cos(off)
