@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import pytest
 
@@ -109,11 +110,11 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config):
     widths = [max(len(str(row[i])) for row in rows + [head]) for i in range(len(head))]
     tw = terminalreporter
     tw.write_sep("-", "twin benchmarks: medians against baselines measured in this run")
-    line = "  ".join(h.ljust(w) for h, w in zip(head, widths))
+    line = "  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True))
     tw.write_line(line)
     tw.write_line("-" * len(line))
     for row in rows:
-        tw.write_line("  ".join(str(c).ljust(w) for c, w in zip(row, widths)))
+        tw.write_line("  ".join(str(c).ljust(w) for c, w in zip(row, widths, strict=True)))
     tw.write_line("")
     tw.write_line("baselines (per group):")
     for r in _RESULTS:

@@ -70,7 +70,7 @@ def prepared_markov(grid: OccupancyGrid, scan: LaserScan, params: dict | None = 
     per-map precomputation, cached). Returns (localizer, table build seconds)."""
     import time
 
-    from stack.localizer import create_localizer
+    from stack.registry import create_localizer
 
     loc = create_localizer("markov", grid, dict(params or {}), np.random.default_rng(0))
     loc.initialize(None)

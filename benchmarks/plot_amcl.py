@@ -36,7 +36,7 @@ def table(rows: list[dict]) -> str:
     lines.append("")
     lines.append("median of the timed rounds; one update = motion model + sensor model + KLD resampling "
                  "+ clusters and estimate (`Amcl.on_scan`), one thread.")
-    lines.append(f"beluga (C++, one thread, i9-9900), likelihood field, 100 beams: "
+    lines.append("beluga (C++, one thread, i9-9900), likelihood field, 100 beams: "
                  + ", ".join(f"{n} particles {t * 1e3:.1f} ms" for n, t in BELUGA_ANCHOR.items())
                  + f"; goal here: <= {GOAL[1] * 1e3:.0f} ms at {GOAL[0]} particles with 100 beams.")
     return "\n".join(lines)

@@ -30,7 +30,7 @@ import numpy as np
 import pytest
 
 from benchmarks.grid_setup import corridor_grid_and_scan, prepared_markov, render_scan
-from stack.localizer import create_localizer
+from stack.registry import create_localizer
 from stack.maps import OccupancyGrid
 from stack.grid.markov import usable_beams
 from twin.robots import robot_profile

@@ -23,7 +23,7 @@ import pytest
 from benchmarks.amcl_setup import kobuki_corridor, odometry, primed_update
 from stack.amcl.filter import Amcl
 from stack.amcl.params import resolve_params
-from stack.localizer import create_localizer
+from stack.registry import create_localizer
 from stack.msgs import Header, Pose, PoseWithCovariance, Time
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 
 from dataclasses import dataclass
-from typing import Iterator, Protocol
+from typing import Protocol
+from collections.abc import Iterator
 
 from harness.scenario.operator import Operator, ScriptError
 from harness.scorer import PathLength

@@ -8,7 +8,8 @@ only its inputs, through the `Localizer` interface; ground truth and events neve
 from __future__ import annotations
 
 import time as wallclock
-from typing import Iterable, Protocol
+from typing import Protocol
+from collections.abc import Iterable
 
 from harness.stream import (EVENT, ESTIMATE, IMAGE, INITIAL_POSE, LOCALIZER_NOTE, ODOM, SCAN, TF_STATIC, Delivery,
                             Estimate, Event)
@@ -33,9 +34,8 @@ def pump(stream: Iterable[Delivery], localizer, subscribers: Iterable[Subscriber
         publish(d)
         topic, msg = d.topic, d.msg
         if topic == TF_STATIC:
-            hook = getattr(localizer, "on_static_transform", None)  # TODO: base class
-            for m in msg if hook else ():
-                hook(m.parent, m.child, m.xyz[0], m.xyz[1], Quaternion(*m.quaternion).yaw())
+            for m in msg:
+                localizer.on_static_transform(m.parent, m.child, m.xyz[0], m.xyz[1], Quaternion(*m.quaternion).yaw())
 
         elif topic == INITIAL_POSE:
             if not started:
@@ -55,6 +55,5 @@ def pump(stream: Iterable[Delivery], localizer, subscribers: Iterable[Subscriber
                 spent = wallclock.perf_counter() - t0
                 if estimate is not None:
                     publish(Delivery(d.time, ESTIMATE, Estimate(estimate, spent)))
-        take_notes = getattr(localizer, "take_notes", None)
-        for _, note in (take_notes() if take_notes is not None else ()):
+        for _, note in localizer.take_notes():
             publish(Delivery(d.time, EVENT, Event(LOCALIZER_NOTE, note)))

@@ -22,7 +22,8 @@ from harness.scenario.model import SuccessCriterion
 from harness.scorer import Scorer, reference_seconds
 from harness.stream import ESTIMATE, GROUND_TRUTH, Delivery
 from harness.trace.source import TraceSource, run_metadata
-from stack.localizer import StackConfigError, create_localizer
+from stack.localizer import StackConfigError
+from stack.registry import create_localizer
 from stack.maps import OccupancyGrid
 from twin.random_streams import stream
 

@@ -52,7 +52,7 @@ class TruePose:
     floor: int | None = None  # None: the source does not know floors
 
     @staticmethod
-    def at(stamp: float, x: float, y: float, yaw: float, floor: int | None = None) -> "TruePose":
+    def at(stamp: float, x: float, y: float, yaw: float, floor: int | None = None) -> TruePose:
         return TruePose(stamp, Pose.from_xyyaw(x, y, yaw), floor)
 
     @property

@@ -15,7 +15,7 @@ import numpy as np
 from stack.core.odometry_buffer import OdometryBuffer, Rule
 from stack.core.params import NON_NEGATIVE, POSITIVE, Param, resolve
 from stack.core.se2 import relative, transform_point, wrap_angle
-from stack.localizer import PoseEstimate, register
+from stack.localizer import LocalizerBase, PoseEstimate
 from stack.maps import OccupancyGrid
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance, Time
 
@@ -30,12 +30,11 @@ PARAMS: dict[str, Param] = {
 ODOMETRY_RULE = Rule.LATEST  # the latest odometry, reported at its own stamp
 
 
-@register("dead_reckoning")
-def _create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> "DeadReckoning":
+def create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> DeadReckoning:
     return DeadReckoning(resolve("dead_reckoning", PARAMS, params))
 
 
-class DeadReckoning:
+class DeadReckoning(LocalizerBase):
     name = "dead_reckoning"
 
     def __init__(self, params: dict):

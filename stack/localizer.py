@@ -1,4 +1,4 @@
-"""The one interface every localization method implements, and the method registry.
+"""The one interface every localization method implements (the registry is stack.registry).
 
 A localizer is fed messages in time order, exactly as a ROS node would receive them:
 odometry, scans, camera images. Each scan it consumes is one filter update (one
@@ -9,7 +9,8 @@ estimates and nothing else; ground truth never reaches a localizer.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Protocol, runtime_checkable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -34,7 +35,11 @@ class PoseEstimate:
     floor: int | None = None  # methods that know the building's floors (Text-MCL)
 
 
+@runtime_checkable
 class Localizer(Protocol):
+    """What the harness, `twin replay` and a robot's node call. Derive from `LocalizerBase`
+    to get the optional hooks as no-ops."""
+
     name: str
 
     def initialize(self, pose: PoseWithCovariance | None) -> None:
@@ -47,56 +52,29 @@ class Localizer(Protocol):
 
     def on_image(self, image: Image, info: CameraInfo) -> None: ...
 
-    # Optional: `on_static_transform(parent, child, x, y, yaw)`, the robot's fixed sensor
-    # mounts as /tf_static carries them (base_footprint -> laser_link). The harness and
-    # `twin replay` call it before `initialize` when the method has it; a mount given in the
-    # method's own parameters wins over it.
-    #
-    # Optional: `take_notes() -> list[tuple[float, str]]`, what the method decided since the
-    # last call, as (stamp [s], sentence) (Text-MCL: "re-seeded at 505", "ignored '555': not in
-    # the text map"). The harness logs them to the run's events and the trace's /events.
+    def on_static_transform(self, parent: str, child: str, x: float, y: float, yaw: float) -> None:
+        """A fixed sensor mount as /tf_static carries it (base_footprint -> laser_link),
+        delivered before `initialize`; a mount in the method's own parameters wins over it
+        (stack.core.mount)."""
+
+    def take_notes(self) -> list[tuple[float, str]]:
+        """What the method decided since the last call, as (stamp [s], sentence), e.g.
+        Text-MCL's "re-seeded at 505"; the harness logs them as run events and /events."""
+
+
+class LocalizerBase:
+    """The optional hooks of `Localizer` as no-ops: a method overrides what it uses."""
+
+    name = "localizer"
+
+    def on_image(self, image: Image, info: CameraInfo) -> None:
+        pass
+
+    def on_static_transform(self, parent: str, child: str, x: float, y: float, yaw: float) -> None:
+        pass
+
+    def take_notes(self) -> list[tuple[float, str]]:
+        return []
 
 
 LocalizerFactory = Callable[[OccupancyGrid, dict, np.random.Generator], Localizer]
-_METHODS: dict[str, LocalizerFactory] = {}
-
-
-def register(name: str) -> Callable[[LocalizerFactory], LocalizerFactory]:
-    def add(factory: LocalizerFactory) -> LocalizerFactory:
-        _METHODS[name] = factory
-        return factory
-    return add
-
-
-def methods() -> list[str]:
-    _load_builtin_methods()
-    return sorted(_METHODS)
-
-
-def create_localizer(method: str, grid: OccupancyGrid, params: dict | None, rng: np.random.Generator) -> Localizer:
-    _load_builtin_methods()
-    if method not in _METHODS:
-        raise StackConfigError(f"stack.method {method!r}: unknown; known methods: {', '.join(sorted(_METHODS))}")
-    return _METHODS[method](grid, dict(params or {}), rng)
-
-
-def _load_builtin_methods() -> None:
-    import stack.grid.angle_histogram  # noqa: F401  (registers angle_histogram and sfml)
-    import stack.dead_reckoning  # noqa: F401  (registers itself)
-    import stack.amcl  # noqa: F401  (registers 'amcl')
-    import stack.grid.markov  # noqa: F401
-    import stack.text.text_mcl  # noqa: F401  (registers 'text_mcl')
-
-
-def check_params(method: str, params: dict, allowed: dict[str, type]) -> dict:
-    """Refuse unknown or mistyped parameters with a message naming them."""
-    unknown = sorted(set(params) - set(allowed))
-    if unknown:
-        raise StackConfigError(f"stack.params.{unknown[0]}: unknown for method {method!r}; "
-                               f"allowed: {', '.join(sorted(allowed)) or 'none'}")
-    for key, value in params.items():
-        kind = allowed[key]
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool) if kind is float else isinstance(value, kind)
-        if not ok:
-            raise StackConfigError(f"stack.params.{key}: must be {kind.__name__}, got {value!r}")
-    return params

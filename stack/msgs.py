@@ -23,7 +23,7 @@ class Time:
     nanosec: int = 0
 
     @staticmethod
-    def from_seconds(t: float) -> "Time":
+    def from_seconds(t: float) -> Time:
         ns = int(round(t * 1e9))
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
@@ -54,7 +54,7 @@ class Quaternion:
     w: float = 1.0
 
     @staticmethod
-    def from_yaw(yaw: float) -> "Quaternion":
+    def from_yaw(yaw: float) -> Quaternion:
         return Quaternion(0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
 
     def yaw(self) -> float:
@@ -77,7 +77,7 @@ class Pose:
     orientation: Quaternion = field(default_factory=Quaternion)
 
     @staticmethod
-    def from_xyyaw(x: float, y: float, yaw: float, z: float = 0.0) -> "Pose":
+    def from_xyyaw(x: float, y: float, yaw: float, z: float = 0.0) -> Pose:
         return Pose(Point(x, y, z), Quaternion.from_yaw(yaw))
 
     def xyyaw(self) -> tuple[float, float, float]:

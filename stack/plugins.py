@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import importlib
 from importlib.metadata import entry_points
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 
 class PluginError(ValueError):

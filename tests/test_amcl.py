@@ -25,7 +25,8 @@ from stack.amcl.resampling import AdaptiveResampler, low_variance_indices
 from stack.amcl.scan import beam_indices, scan_beams
 from stack.core.se2 import wrap_angle_mod as wrap
 from stack.core.update_policy import EveryN
-from stack.localizer import StackConfigError, create_localizer, methods
+from stack.localizer import StackConfigError
+from stack.registry import create_localizer, methods
 from stack.maps import OccupancyGrid, cast_rays
 from stack.msgs import Header, LaserScan, Odometry, Pose, PoseWithCovariance, Time, TwistWithCovariance
 from harness.scenario.metrics import RunRecord, Sample, run_metrics, sweep_metrics
@@ -208,10 +209,10 @@ def test_beam_model_matches_a_loop():
     beams = scan_beams(scan, np.arange(40), (0.05, 0.0, 0.0), 3.0, 0.05)
     particles = np.array([[3.0, 2.0, 1.0], [3.2, 1.9, 1.1], [1.0, 1.0, -2.0]])
     got = model.likelihoods(particles, beams)
-    for p, value in zip(particles, got):
+    for p, value in zip(particles, got, strict=True):
         origin = (p[0] + 0.05 * math.cos(p[2]), p[1] + 0.05 * math.sin(p[2]), p[2])
         total = 1.0
-        for r, d in zip(beams.ranges, beams.directions):
+        for r, d in zip(beams.ranges, beams.directions, strict=True):
             if not np.isfinite(r):
                 continue
             exp_r = cast_rays(grid, np.array([origin]), np.array([d]), 3.0)[0, 0]

@@ -19,7 +19,8 @@ from stack.grid.histogram import (angle_histogram, box_sum, fold_heading, folded
                                   pieces_from_points, scan_pieces, valid_beams)
 from stack.grid.histogram_tables import (ScanGeometry, build_state_grid, cast_lattice_fans, fan_angles, fan_layout,
                                          fan_origins, window_min, window_sums)
-from stack.localizer import StackConfigError, create_localizer, methods
+from stack.localizer import StackConfigError
+from stack.registry import create_localizer, methods
 from stack.maps import OccupancyGrid, cast_rays
 from stack.msgs import Header, LaserScan, Time
 
@@ -38,7 +39,7 @@ def wrap90(a):
 def polyline_points(corners, spacing=0.01):
     """Points every `spacing` m along the polyline through `corners`, in order."""
     pts = []
-    for a, b in zip(corners[:-1], corners[1:]):
+    for a, b in zip(corners[:-1], corners[1:], strict=True):
         a, b = np.asarray(a, float), np.asarray(b, float)
         n = max(1, int(round(np.linalg.norm(b - a) / spacing)))
         pts.append(a + (b - a) * np.linspace(0, 1, n, endpoint=False)[:, None])

@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 import pytest
 
 from stack.text.laser_areas import CorridorModel, analyse, invalid_areas, width_bounds

@@ -42,7 +42,7 @@ def value_at(g: OccupancyGrid, x: float, y: float) -> int:
 def runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """(first, last) index of every run of True in a 1-D mask."""
     edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-    return list(zip(np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0] - 1))
+    return list(zip(np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0] - 1, strict=True))
 
 
 def recess_runs(g: OccupancyGrid) -> list[tuple[int, int]]:
@@ -73,8 +73,8 @@ def test_door_and_elevator_recesses(grid):
     found = recess_runs(grid)
     assert len(found) == 11  # ten doors and the elevator (paper 001: eleven text regions)
     depths = [free_depth_beyond_face(grid, (a + b) // 2) for a, b in found]
-    doors = [r for r, d in zip(found, depths) if d < 0.2]
-    elevators = [r for r, d in zip(found, depths) if d >= 0.2]
+    doors = [r for r, d in zip(found, depths, strict=True) if d < 0.2]
+    elevators = [r for r, d in zip(found, depths, strict=True) if d >= 0.2]
     assert len(doors) == 10 and len(elevators) == 1
     for d in depths:
         if d < 0.2:

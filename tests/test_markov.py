@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from stack.localizer import StackConfigError, create_localizer, methods
+from stack.localizer import StackConfigError
+from stack.registry import create_localizer, methods
 from stack.maps import OccupancyGrid, cast_rays
 from stack.maps.expected_ranges import (beam_direction_offsets, clear_memory_cache, direction_subdivision,
                                         expected_range_table, state_lattice)
@@ -108,7 +109,7 @@ def test_expected_range_table_equals_cast_rays(grid, sensor):
     # direct: the ray from the cell centre at heading h + the (table-rounded) beam direction
     direct = np.array([cast_rays(grid, np.array([[cx, cy, h * step]]), [o * table.direction_step],
                                  sensor["range_max"])[0, 0]
-                       for (cx, cy), h, o in zip(centres, headings, offsets)])
+                       for (cx, cy), h, o in zip(centres, headings, offsets, strict=True)])
     assert np.array_equal(np.isinf(got), np.isinf(direct))
     fin = np.isfinite(direct)
     assert np.abs(got[fin] - direct[fin]).max() <= 0.005 + 1e-9  # the 1 cm codes
@@ -224,7 +225,7 @@ def test_lookup_table_is_the_beam_mixture(grid):
         x, y = table.lattice.centres()[c]
         exp_r = cast_rays(grid, np.array([[x, y, h * loc.heading_step]]), scan.angles()[beams.index], 4.0)[0]
         total = 0.0
-        for z, mx, e in zip(beams.ranges, beams.is_max, exp_r):
+        for z, mx, e in zip(beams.ranges, beams.is_max, exp_r, strict=True):
             sig, lam = p["beam_sigma_hit"], p["beam_lambda_short"]
             if mx:
                 hit = 1.0 if math.isinf(e) else 0.5 * math.erfc((4.0 - e) / (sig * math.sqrt(2)))

@@ -52,7 +52,7 @@ def test_rosbags_reads_the_run(recorded):
     assert counts["/map"] == counts["/tf_static"] == counts["/initialpose"] == 1
     assert counts["/events"] == len(rec.events) == 1
     assert counts["/tf"] == counts["/odom"] + len(rec.samples)  # odom->base, map->odom
-    for (x, y), sample in zip(estimates, rec.samples):
+    for (x, y), sample in zip(estimates, rec.samples, strict=True):
         assert (x, y) == pytest.approx(sample.estimate[:2], abs=1e-9)
     assert truth[-1] == pytest.approx(rec.truth_path[-1][1], abs=1e-9)
 
@@ -72,7 +72,7 @@ def test_replay_gives_the_live_estimates(recorded, tmp_path):
     replayed = replay(path, OccupancyGrid.load(tmp_path / "map.yaml"), "dead_reckoning")
     live = [(s.time, s.estimate) for s in result.record.samples]
     assert len(replayed.estimates) == len(live)
-    for (t, pose, _), (t_live, pose_live) in zip(replayed.estimates, live):
+    for (t, pose, _), (t_live, pose_live) in zip(replayed.estimates, live, strict=True):
         assert t == pytest.approx(t_live, abs=1e-9)
         assert pose == pytest.approx(pose_live, abs=1e-9)
     assert _untimed(replayed.metrics) == _untimed(result.metrics)  # the same scorer: every metric equal
@@ -169,7 +169,7 @@ def test_text_mcl_replays_from_its_trace_images_included(tmp_path):
     replayed = replay(tmp_path / "tm.mcap", OccupancyGrid.load(tmp_path / "map.yaml"))  # seed 7 from the trace
     live = [(s.time, s.estimate) for s in result.record.samples]
     assert len(replayed.estimates) == len(live)
-    for (t, pose, _), (t_live, pose_live) in zip(replayed.estimates, live):
+    for (t, pose, _), (t_live, pose_live) in zip(replayed.estimates, live, strict=True):
         assert t == pytest.approx(t_live, abs=1e-9)
         assert pose == pytest.approx(pose_live, abs=1e-9)
     assert result.metrics["success"] == replayed.metrics["success"] == 1.0

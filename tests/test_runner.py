@@ -6,7 +6,6 @@ import math
 import shutil
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import pytest
@@ -90,7 +89,8 @@ def test_sweep_reports_table3_shape_and_survives_a_crash(tmp_path):
     starts = ("{named: [{name: A, x: 2.0, y: 0.925, yaw_deg: 0}, {name: B, x: 20.0, y: 0.925, yaw_deg: 0},"
               " {name: upstairs, x: 2.0, y: 0.925, yaw_deg: 0, floor: 9}], initial_pose_known: true}")
     path = scenario_file(tmp_path, start=starts, sweep="seeds: 2")
-    text = path.read_text().replace("expect:\n  run:", "expect:\n  sweep:\n    - {metric: success_rate, \">=\": 0.0, source: \"none\"}\n  run:")
+    sweep_check = "expect:\n  sweep:\n    - {metric: success_rate, \">=\": 0.0, source: \"none\"}\n  run:"
+    text = path.read_text().replace("expect:\n  run:", sweep_check)
     path.write_text(text)
     scenario = load_scenario(path)
     result = run_sweep(scenario, jobs=2)
@@ -119,11 +119,12 @@ def test_localizers_get_the_sensor_mounts_from_the_urdf():
     from harness.pump import pump
     from harness.scenario.runner import sensor_mounts
     from harness.stream import TF_STATIC, Delivery
+    from stack.localizer import LocalizerBase
     from twin.robots import robot_profile
 
     told = []
 
-    class Spy:
+    class Spy(LocalizerBase):
         def on_static_transform(self, parent, child, x, y, yaw):
             told.append((parent, child, round(x, 6), round(y, 6), round(yaw, 6)))
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stack.localizer import StackConfigError, create_localizer
-from stack.maps import OccupancyGrid
+from stack.localizer import StackConfigError
+from stack.registry import create_localizer
 from stack.msgs import Header, LaserScan, Odometry, Pose, PoseWithCovariance, Time, TwistWithCovariance
 from twin.geometry import floor_geometry
 from twin.map_export import rasterise

@@ -307,7 +307,7 @@ def test_exception_in_the_with_block_still_finishes_the_file(tmp_path, inputs):
                 w.scan(LaserScan(_header(0.1 * i, "laser_link"), -1, 1, 0.5, 0, 0.1, 0.1, 8,
                                  np.full(40, float(i), np.float32)))
             w.event(3.0, '{"kind": "about to fail"}')
-            1 / 0
+            1 / 0  # noqa: B018 (the failure under test)
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
     assert summary is not None and summary.statistics.message_count == 31
@@ -470,7 +470,7 @@ def test_sigterm_with_signal_handlers_finishes_the_file(tmp_path):
     msgs = list(it)
     assert it.complete and len(msgs) == summary.statistics.message_count >= 100
     events = [m.ros_msg.data for m in msgs if m.topic == "/events"]
-    assert events == ['{"i": %d}' % i for i in range(len(events))]
+    assert events == [f'{{"i": {i}}}' for i in range(len(events))]
 
 
 def test_a_file_cut_at_any_byte_reads_up_to_the_cut(tmp_path, inputs):

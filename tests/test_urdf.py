@@ -169,7 +169,7 @@ def test_link_names_and_joints(sim):
     table = {row[0]: row for row in joint_table(sim)}
     print(f"\n{case.file}: {len(table)} joints")
     for row in table.values():
-        print("  %-22s %-9s %-18s -> %-22s axis %s" % row)
+        print("  {:<22} {:<9} {:<18} -> {:<22} axis {}".format(*row))
     assert table["base_joint"][1:4] == ("fixed", "base_footprint", "base_link")
     for side in ("left", "right"):
         joint = table[f"wheel_{side}_joint"]

@@ -72,7 +72,7 @@ class CameraSpec:
     def fx(self) -> float:
         return (self.width / 2.0) / math.tan(self.horizontal_fov / 2.0)
 
-    def at_resolution(self, width: int, height: int) -> "CameraSpec":
+    def at_resolution(self, width: int, height: int) -> CameraSpec:
         """The same lens on a smaller sensor mode: same field of view."""
         return replace(self, width=width, height=height)
 

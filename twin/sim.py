@@ -156,7 +156,7 @@ class Simulation:
             p.disconnect(self.client)
         self.client = None
 
-    def __enter__(self) -> "Simulation":
+    def __enter__(self) -> Simulation:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -28,10 +28,10 @@ class Transform:
     r: np.ndarray
 
     @staticmethod
-    def identity() -> "Transform":
+    def identity() -> Transform:
         return Transform(np.zeros(3), np.eye(3))
 
-    def __matmul__(self, other: "Transform") -> "Transform":
+    def __matmul__(self, other: Transform) -> Transform:
         return Transform(self.t + self.r @ other.t, self.r @ other.r)
 
     def quaternion(self) -> tuple[float, float, float, float]:

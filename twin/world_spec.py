@@ -16,6 +16,7 @@ inner faces are at y = 0 and y = width, and doors are recessed into the wall on
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import MISSING, dataclass, fields, is_dataclass
 from pathlib import Path
@@ -185,9 +186,10 @@ def _validate_corridor(c: CorridorSpec, spec: WorldSpec) -> None:
         openings.append((e.position - e.width / 2, e.position + e.width / 2, "corridor.elevator"))
     for lo, hi, where in openings:
         if lo < 0 or hi > c.length:
-            raise WorldSpecError(f"field '{where}.position': the opening [{lo:.3f}, {hi:.3f}] m runs past the corridor ends [0, {c.length}] m")
+            raise WorldSpecError(f"field '{where}.position': the opening [{lo:.3f}, {hi:.3f}] m runs past "
+                                 f"the corridor ends [0, {c.length}] m")
     openings.sort()
-    for (lo1, hi1, w1), (lo2, hi2, w2) in zip(openings, openings[1:]):
+    for (lo1, hi1, w1), (lo2, hi2, w2) in itertools.pairwise(openings):
         if lo2 < hi1:
             raise WorldSpecError(f"field '{w2}.position': overlaps {w1} ([{lo1:.3f}, {hi1:.3f}] and [{lo2:.3f}, {hi2:.3f}] m)")
 

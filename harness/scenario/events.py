@@ -58,7 +58,7 @@ class Kidnap:
     duration: ClassVar[None] = None
 
     @classmethod
-    def parse(cls, f, trigger: Trigger) -> "Kidnap":
+    def parse(cls, f, trigger: Trigger) -> Kidnap:
         return cls(trigger=trigger, x=f["x"].number(), y=f["y"].number(),
                    yaw=math.radians(f["yaw_deg"].number()) if "yaw_deg" in f else 0.0,
                    floor=f["floor"].floor() if "floor" in f else None)
@@ -82,7 +82,7 @@ class LidarDropout(_Interval):
     duration: float  # s without scans
 
     @classmethod
-    def parse(cls, f, trigger: Trigger) -> "LidarDropout":
+    def parse(cls, f, trigger: Trigger) -> LidarDropout:
         return cls(trigger=trigger, duration=f["duration"].number("positive"))
 
     def start(self, run: RunControl) -> None:
@@ -102,7 +102,7 @@ class LidarNoiseBurst(_Interval):
     scale: float  # multiplies the lidar's range noise model
 
     @classmethod
-    def parse(cls, f, trigger: Trigger) -> "LidarNoiseBurst":
+    def parse(cls, f, trigger: Trigger) -> LidarNoiseBurst:
         return cls(trigger=trigger, duration=f["duration"].number("positive"), scale=f["scale"].number("positive"))
 
     def start(self, run: RunControl) -> None:
@@ -122,7 +122,7 @@ class CameraOff(_Interval):
     duration: float | None = None  # s; None: for the rest of the run
 
     @classmethod
-    def parse(cls, f, trigger: Trigger) -> "CameraOff":
+    def parse(cls, f, trigger: Trigger) -> CameraOff:
         duration = None if "duration" not in f or f["duration"].is_null else f["duration"].number("positive")
         return cls(trigger=trigger, duration=duration)
 
@@ -143,7 +143,7 @@ class OdometrySlip(_Interval):
     factor: float  # wheel odometry reads factor x true motion during the interval
 
     @classmethod
-    def parse(cls, f, trigger: Trigger) -> "OdometrySlip":
+    def parse(cls, f, trigger: Trigger) -> OdometrySlip:
         return cls(trigger=trigger, duration=f["duration"].number("positive"), factor=f["factor"].number("non_negative"))
 
     def start(self, run: RunControl) -> None:

@@ -15,20 +15,19 @@ from __future__ import annotations
 import math
 from dataclasses import fields as _fields
 from pathlib import Path
-from typing import Any, NoReturn, Sequence
 
 import yaml
-from yaml.constructor import ConstructorError, SafeConstructor
-from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
+from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 
 from twin.odometry import Calibration
 from twin.presets import PRESETS
 from twin.robots import LIDAR_OVERRIDES, PROFILES, RobotProfileError, with_lidar
+from harness.scenario.fields import Context, Field, index_lines
 from harness.scenario.model import (
-    DEFAULT_DURATION_LIMIT, DEFAULT_INITIAL_STD, DEFAULT_METHOD, DEFAULT_SEEDS, EVENT_KINDS, OPERATORS, RUN_METRICS, STEP_KINDS, SWEEP_METRICS,
-    CameraOff, DriveStep, Event, Expectation, Expectations, GotoStep, Kidnap, LidarDropout, LidarNoiseBurst,
-    NamedPose, OdometrySlip, Region, RobotRef, RotateStep, Scenario, ScenarioError, StackRef, StartSpec,
-    Step, StrategyStep, SuccessCriterion, Trigger, Variant, WaitStep, WorldRef, located_error, Metric,
+    DEFAULT_DURATION_LIMIT, DEFAULT_INITIAL_STD, DEFAULT_METHOD, DEFAULT_SEEDS, EVENT_KINDS, OPERATORS, RUN_METRICS,
+    STEP_KINDS, SWEEP_METRICS, DriveStep, Event, Expectation, Expectations, GotoStep, Kidnap, Metric, NamedPose, Region,
+    RobotRef, RotateStep, Scenario, ScenarioError, StackRef, StartSpec, Step, StrategyStep, SuccessCriterion, Trigger,
+    Variant, WaitStep, WorldRef, located_error,
 )
 
 __all__ = ["load_scenario", "ScenarioError"]
@@ -64,12 +63,12 @@ def load_scenario(path: str | Path) -> Scenario:
     if root is None:
         raise ScenarioError(f"{source}: empty file; a scenario is a mapping with at least "
                             f"{', '.join(TOP_REQUIRED)}", path=source)
-    ctx = _Context(source)
-    top = _Field(ctx, root, "", root.start_mark.line + 1)
+    ctx = Context(source)
+    top = Field(ctx, root, "", root.start_mark.line + 1)
     if not isinstance(root, MappingNode):
         top.fail(f"a scenario is a mapping of fields ({', '.join(TOP_KEYS)}), got {top.describe()}")
     lines: dict[str, int] = {}
-    _index(root, "", lines)
+    index_lines(root, "", lines)
     return _Parser(ctx, top, path, lines).scenario()
 
 
@@ -77,163 +76,11 @@ def load_scenario(path: str | Path) -> Scenario:
 FILE_PARAMS = ("params_file", "landmarks")  # stack parameters that name a file
 
 
-class _Context:
-    def __init__(self, source: str):
-        self.source = source
-        self.constructor = SafeConstructor()
-
-    def construct(self, node: Node) -> Any:
-        try:
-            return self.constructor.construct_object(node, deep=True)
-        except ConstructorError as err:
-            mark = err.problem_mark or node.start_mark
-            raise located_error(self.source, mark.line + 1, None, f"not valid YAML: {err.problem}") from None
-
-
-class _Field:
-    """One value of the file: its node, its field path and the line to report."""
-
-    def __init__(self, ctx: _Context, node: Node, path: str, line: int):
-        self.ctx, self.node, self.path, self.line = ctx, node, path, line
-
-    def fail(self, message: str, line: int | None = None, path: str | None = None) -> NoReturn:
-        raise located_error(self.ctx.source, line or self.line, path if path is not None else (self.path or None),
-                            message)
-
-    def child(self, name: str) -> str:
-        return f"{self.path}.{name}" if self.path else name
-
-    # what is there
-    def value(self) -> Any:
-        return self.ctx.construct(self.node)
-
-    @property
-    def is_null(self) -> bool:
-        return isinstance(self.node, ScalarNode) and self.node.tag == "tag:yaml.org,2002:null"
-
-    def describe(self) -> str:
-        if isinstance(self.node, MappingNode):
-            return "a mapping"
-        if isinstance(self.node, SequenceNode):
-            return "a list"
-        v = self.value()
-        return "null" if v is None else repr(v)
-
-    # structure
-    def mapping(self, allowed: Sequence[str], required: Sequence[str] = (), what: str = "") -> dict[str, "_Field"]:
-        if not isinstance(self.node, MappingNode):
-            self.fail(f"must be a mapping{what or ' with keys ' + ', '.join(allowed)}, got {self.describe()}")
-        self.ctx.constructor.flatten_mapping(self.node)  # YAML merge keys (<<)
-        out: dict[str, _Field] = {}
-        for key_node, value_node in self.node.value:
-            line = key_node.start_mark.line + 1
-            key = self.ctx.construct(key_node) if isinstance(key_node, ScalarNode) else None
-            if not isinstance(key, str):
-                self.fail(f"keys are names, got {key!r}" if key is not None else "keys are names, got a mapping or list",
-                          line=line)
-            path = self.child(key)
-            if key in out:
-                self.fail("duplicate key", line=line, path=path)
-            if key not in allowed:
-                self.fail(f"unknown key; allowed: {', '.join(allowed)}", line=line, path=path)
-            out[key] = _Field(self.ctx, value_node, path, line)
-        for key in required:
-            if key not in out:
-                self.fail("required", path=self.child(key))
-        return out
-
-    def free_mapping(self) -> dict:
-        """A mapping whose keys are checked elsewhere (overrides, params): plain data."""
-        if self.is_null:
-            return {}
-        if not isinstance(self.node, MappingNode):
-            self.fail(f"must be a mapping, got {self.describe()}")
-        value = self.value()
-        for key in value:
-            if not isinstance(key, str):
-                self.fail(f"keys are names, got {key!r}")
-        return value
-
-    def sequence(self, what: str = "a list") -> list["_Field"]:
-        if not isinstance(self.node, SequenceNode):
-            self.fail(f"must be {what}, got {self.describe()}")
-        return [_Field(self.ctx, item, f"{self.path}[{i}]", item.start_mark.line + 1)
-                for i, item in enumerate(self.node.value)]
-
-    # scalars
-    def number(self, condition: str | None = None, *, nonzero: bool = False) -> float:
-        """condition: None, 'positive' (> 0) or 'non_negative' (>= 0)."""
-        wanted = {None: "a number", "positive": "a positive number", "non_negative": "a number >= 0"}[condition]
-        if nonzero:
-            wanted = "a non-zero number"
-        v = self.value() if isinstance(self.node, ScalarNode) else None
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            self.fail(f"must be {wanted}, got {self.describe()}")
-        if not math.isfinite(v):
-            self.fail(f"must be {wanted} (finite), got {v!r}")
-        if (condition == "positive" and not v > 0) or (condition == "non_negative" and not v >= 0) \
-                or (nonzero and v == 0):
-            self.fail(f"must be {wanted}, got {v!r}")
-        return float(v)
-
-    def integer(self, minimum: int, wanted: str) -> int:
-        v = self.value() if isinstance(self.node, ScalarNode) else None
-        if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-            self.fail(f"must be {wanted}, got {self.describe()}")
-        return v
-
-    def floor(self) -> int | None:
-        if self.is_null:
-            return None
-        return self.integer(1, "a floor number (an integer >= 1)")
-
-    def text(self, choices: Sequence[str] | None = None) -> str:
-        v = self.value() if isinstance(self.node, ScalarNode) else None
-        if choices is not None:
-            if v not in choices or not isinstance(v, str):
-                self.fail(f"must be one of {', '.join(choices)}, got {self.describe()}")
-            return v
-        if not isinstance(v, str) or not v.strip():
-            self.fail(f"must be a non-empty text, got {self.describe()}")
-        return v
-
-    def boolean(self) -> bool:
-        v = self.value() if isinstance(self.node, ScalarNode) else None
-        if not isinstance(v, bool):
-            self.fail(f"must be true or false, got {self.describe()}")
-        return v
-
-    def pair(self, unit: str) -> tuple[float, float]:
-        """[a, b] with a <= b."""
-        items = self.sequence(f"a range [min, max] in {unit}") if isinstance(self.node, SequenceNode) else None
-        if items is None or len(items) != 2:
-            self.fail(f"must be a range [min, max] in {unit}, got {self.describe()}")
-        a, b = items[0].number(), items[1].number()
-        if a > b:
-            self.fail(f"the range [min, max] must have min <= max, got [{a:g}, {b:g}]")
-        return a, b
-
-
-def _index(node: Node, path: str, lines: dict[str, int]) -> None:
-    """Field path -> line of every value in the document (the key's line in a mapping)."""
-    if isinstance(node, MappingNode):
-        for key_node, value_node in node.value:
-            if isinstance(key_node, ScalarNode):
-                child = f"{path}.{key_node.value}" if path else key_node.value
-                lines.setdefault(child, key_node.start_mark.line + 1)
-                _index(value_node, child, lines)
-    elif isinstance(node, SequenceNode):
-        for i, item in enumerate(node.value):
-            child = f"{path}[{i}]"
-            lines.setdefault(child, item.start_mark.line + 1)
-            _index(item, child, lines)
-
-
 # --- the scenario, section by section ---------------------------------------------------------------
 class _Parser:
-    def __init__(self, ctx: _Context, top: _Field, path: Path, lines: dict[str, int]):
+    def __init__(self, ctx: Context, top: Field, path: Path, lines: dict[str, int]):
         self.ctx, self.top, self.path, self.lines = ctx, top, path, lines
-        self.camera_off_fields: list[_Field] = []
+        self.camera_off_fields: list[Field] = []
 
     def scenario(self) -> Scenario:
         f = self.top.mapping(TOP_KEYS, TOP_REQUIRED)
@@ -267,13 +114,13 @@ class _Parser:
                         success=success, duration_limit=duration_limit, tags=tags, variants=variants,
                         lines=dict(self.lines))
 
-    def script(self, node: _Field, robot: str, drive) -> tuple[Step, ...]:
+    def script(self, node: Field, robot: str, drive) -> tuple[Step, ...]:
         items = node.sequence("a list of steps")
         if not items:
             node.fail(f"needs at least one step ({', '.join(STEP_KINDS)})")
         return tuple(self.step(item, robot, drive) for item in items)
 
-    def compare(self, node: _Field, robot: str, drive, events) -> tuple[Variant, ...]:
+    def compare(self, node: Field, robot: str, drive, events) -> tuple[Variant, ...]:
         items = node.sequence("a list of compared stacks, each {label, stack, script?, expect?}")
         if len(items) < 2:
             node.fail(f"compare needs at least two entries (one row each), got {len(items)}")
@@ -290,7 +137,7 @@ class _Parser:
         return tuple(out)
 
     # world / robot / stack
-    def world(self, node: _Field) -> WorldRef:
+    def world(self, node: Field) -> WorldRef:
         f = node.mapping(("preset", "overrides", "spec", "floor"))
         if ("preset" in f) == ("spec" in f):
             node.fail("give exactly one of preset (a named world: " + ", ".join(sorted(PRESETS))
@@ -309,7 +156,7 @@ class _Parser:
         return WorldRef(preset=preset_name, overrides=overrides, spec=spec, floor=floor, source=self.ctx.source,
                         line=node.line, lines={k: v for k, v in self.lines.items() if k.startswith("world")})
 
-    def robot(self, node: _Field) -> RobotRef:
+    def robot(self, node: Field) -> RobotRef:
         f = node.mapping(("name", "lidar", "calibration", "camera"), ("name",))
         name = f["name"].text(sorted(PROFILES))
         lidar: dict[str, float] = {}
@@ -332,7 +179,7 @@ class _Parser:
         camera = f["camera"].boolean() if "camera" in f else False
         return RobotRef(name=name, lidar=lidar, calibration=calibration, camera=camera)
 
-    def stack(self, node: _Field) -> StackRef:
+    def stack(self, node: Field) -> StackRef:
         f = node.mapping(("method", "params"))
         method = f["method"].text() if "method" in f else DEFAULT_METHOD
         params = f["params"].free_mapping() if "params" in f else {}
@@ -351,7 +198,7 @@ class _Parser:
         return out
 
     # start
-    def start(self, node: _Field) -> StartSpec:
+    def start(self, node: Field) -> StartSpec:
         f = node.mapping(("pose", "named", "random", "initial_pose_known", "initial_covariance"))
         kinds = [k for k in ("pose", "named", "random") if k in f]
         if len(kinds) != 1:
@@ -392,14 +239,14 @@ class _Parser:
         return StartSpec(kind=kind, poses=poses, region=region, initial_pose_known=known,
                          initial_covariance=covariance)
 
-    def pose(self, node: _Field, name: str | None) -> NamedPose:
+    def pose(self, node: Field, name: str | None) -> NamedPose:
         keys = POSE_KEYS if name is not None else ("name",) + POSE_KEYS
         f = node.mapping(keys, ("x", "y") if name is not None else ("name", "x", "y"))
         return NamedPose(name=name if name is not None else f["name"].text(), x=f["x"].number(),
                          y=f["y"].number(), yaw=math.radians(f["yaw_deg"].number()) if "yaw_deg" in f else 0.0,
                          floor=f["floor"].floor() if "floor" in f else None)
 
-    def region(self, node: _Field) -> Region:
+    def region(self, node: Field) -> Region:
         f = node.mapping(POSE_KEYS, ("x", "y"))
         x_min, x_max = f["x"].pair("m")
         y_min, y_max = f["y"].pair("m")
@@ -417,7 +264,7 @@ class _Parser:
                       floor=f["floor"].floor() if "floor" in f else None)
 
     # script
-    def step(self, item: _Field, robot: str, drive) -> Step:
+    def step(self, item: Field, robot: str, drive) -> Step:
         kind, body = _one_kind(item, STEP_KINDS, "step")
         if kind == "drive":
             f = body.mapping(("distance", "speed"), ("distance", "speed"))
@@ -441,7 +288,7 @@ class _Parser:
         return StrategyStep(name=f["name"].text(), params=f["params"].free_mapping() if "params" in f else {})
 
     # events
-    def event(self, item: _Field, robot: RobotRef, duration_limit: float) -> Event:
+    def event(self, item: Field, robot: RobotRef, duration_limit: float) -> Event:
         kind, body = _one_kind(item, EVENT_KINDS, "event")
         cls = EVENT_KINDS[kind]
         f = body.mapping(TRIGGER_KEYS + cls.keys, cls.required)
@@ -458,7 +305,7 @@ class _Parser:
         return cls.parse(f, Trigger(at_time=at_time, after_distance=after))
 
     # success / expectations
-    def success(self, node: _Field) -> SuccessCriterion:
+    def success(self, node: Field) -> SuccessCriterion:
         f = node.mapping(("max_position_error", "max_heading_error_deg"))
         default = SuccessCriterion()
         return SuccessCriterion(
@@ -467,7 +314,7 @@ class _Parser:
             max_heading_error=math.radians(f["max_heading_error_deg"].number("positive"))
             if "max_heading_error_deg" in f else default.max_heading_error)
 
-    def expect(self, node: _Field, events: tuple[Event, ...]) -> Expectations:
+    def expect(self, node: Field, events: tuple[Event, ...]) -> Expectations:
         f = node.mapping(("run", "sweep"))
         out = {}
         for group, known, other in (("run", RUN_METRICS, SWEEP_METRICS), ("sweep", SWEEP_METRICS, RUN_METRICS)):
@@ -475,7 +322,7 @@ class _Parser:
             out[group] = tuple(self.expectation(item, group, known, other, events) for item in items)
         return Expectations(run=out["run"], sweep=out["sweep"])
 
-    def expectation(self, item: _Field, group: str, known: dict[str, Metric], other: dict[str, Metric],
+    def expectation(self, item: Field, group: str, known: dict[str, Metric], other: dict[str, Metric],
                     events: tuple[Event, ...]) -> Expectation:
         ops = tuple(OPERATORS)
         f = item.mapping(("metric",) + ops + ("unit", "source"), ("metric",),
@@ -512,7 +359,7 @@ class _Parser:
         return Expectation(metric=metric, op=op, value=value, unit=unit, source=source, line=item.line)
 
 
-def _one_kind(item: _Field, kinds: dict[str, type], what: str) -> tuple[str, _Field]:
+def _one_kind(item: Field, kinds: dict[str, type], what: str) -> tuple[str, Field]:
     allowed = tuple(kinds)
     f = item.mapping(allowed, what=f" with one key naming the {what} kind ({', '.join(allowed)})")
     if len(f) != 1:
@@ -522,7 +369,7 @@ def _one_kind(item: _Field, kinds: dict[str, type], what: str) -> tuple[str, _Fi
     return kind, body
 
 
-def _speed(node: _Field, robot: str, drive) -> float:
+def _speed(node: Field, robot: str, drive) -> float:
     speed = node.number("positive")
     if speed > drive.max_linear + 1e-9:
         node.fail(f"must be at most {robot}'s top speed {drive.max_linear:g} m/s, got {speed:g}")

@@ -13,7 +13,8 @@ import operator
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, ClassVar, Literal, Mapping
+from typing import Any, ClassVar, Literal
+from collections.abc import Mapping
 
 # --- defaults, each with its source ------------------------------------------------------
 DEFAULT_SEEDS = 1
@@ -329,7 +330,7 @@ class Scenario:
     label: str = ""  # the variant this scenario is, once expanded (see `expand`)
     lines: Mapping[str, int] = field(default_factory=dict, compare=False, repr=False)
 
-    def expand(self) -> list["Scenario"]:
+    def expand(self) -> list[Scenario]:
         """One scenario per compared stack (or just this one): what a run or a sweep runs."""
         if not self.variants:
             return [self]
@@ -337,7 +338,7 @@ class Scenario:
                         expect=v.expect if v.expect is not None else self.expect, variants=(), label=v.label)
                 for v in self.variants]
 
-    def variant(self, label: str) -> "Scenario":
+    def variant(self, label: str) -> Scenario:
         """The expanded scenario of one compared stack, by its label."""
         for s in self.expand():
             if s.label == label:

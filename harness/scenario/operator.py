@@ -12,7 +12,7 @@ import math
 from harness.scenario.behaviours import Behaviour, BehaviourError, create_behaviour
 from harness.scenario.model import DriveStep, GotoStep, RotateStep, StrategyStep, WaitStep
 from harness.stream import TruePose
-from twin.robot import wrap_angle  # TODO(stack core): stack.core.se2
+from stack.core.se2 import wrap_angle
 from twin.driver import WaypointFollower
 
 HEADING_HOLD_GAIN = 2.0  # omega per radian while driving straight

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -45,7 +46,7 @@ def format_run(result: RunResult) -> str:
             rows.append((name, _fmt(result.metrics[name], METRIC_UNITS.get(name, "")), "", "", ""))
     widths = [max(len(r[i]) for r in rows) for i in range(5)]
     for r in rows:
-        lines.append("  ".join(v.ljust(w) for v, w in zip(r, widths)).rstrip())
+        lines.append("  ".join(v.ljust(w) for v, w in zip(r, widths, strict=True)).rstrip())
     for e in result.record.events:
         lines.append(f"event at {e.time:7.2f} s, {e.travelled:6.2f} m: {e.kind}: {e.detail}")
     lines.append(f"verdict: {'PASS' if result.verdict else 'FAIL'}")
@@ -101,7 +102,7 @@ def write_report_png(results: RunResult | list[RunResult], path: Path) -> None:
     if rec.truth_path:
         truth = np.array(rec.truth_path)
         ax_map.plot(truth[:, 1], truth[:, 2], ".", color="tab:green", ms=1.5, label="true path")
-    for result, colour in zip(results, ROW_COLOURS):
+    for result, colour in zip(results, itertools.cycle(ROW_COLOURS), strict=False):
         if result.record.samples:
             est = np.array([s.estimate for s in result.record.samples if s.position_std < NO_ESTIMATE_STD]
                            or [[np.nan] * 3])
@@ -120,7 +121,7 @@ def write_report_png(results: RunResult | list[RunResult], path: Path) -> None:
     ax_map.legend(loc="upper right", fontsize=8, markerscale=5)
     verdicts = "  ".join(f"{r.label + ' ' if r.label else ''}{'PASS' if r.verdict else 'FAIL'}" for r in results)
     ax_map.set_title(f"{first.scenario}  seed {first.seed}  start {first.start}  verdict {verdicts}")
-    for result, colour in zip(results, ROW_COLOURS):
+    for result, colour in zip(results, itertools.cycle(ROW_COLOURS), strict=False):
         samples = [s for s in result.record.samples if s.position_std < NO_ESTIMATE_STD]
         if samples:
             d = np.array([s.travelled for s in samples])

@@ -23,7 +23,7 @@ from harness.scenario.metrics import RunRecord, run_metrics
 from harness.scenario.model import Scenario
 from harness.scorer import Scorer, reference_seconds
 from harness.stream import ESTIMATE, Delivery, SensorMount
-from stack.localizer import create_localizer
+from stack.registry import create_localizer
 from stack.maps import OccupancyGrid
 from twin.geometry import floor_geometry
 from twin.map_export import rasterise

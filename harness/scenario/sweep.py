@@ -140,7 +140,7 @@ def format_comparison(results: list[SweepResult]) -> str:
             far = f", {m['mean_recovery_distance']:.2f} m" if "mean_recovery_distance" in m else ""
             row += (f"{100 * rate:.1f} % ({round(rate * n)}/{n}){far}",)
         rows.append(row)
-    widths = [max(len(x) for x in col) for col in zip(header, *rows)]
+    widths = [max(len(x) for x in col) for col in zip(header, *rows, strict=True)]
     first = results[0].metrics
     lines = [f"sweep {results[0].scenario}: {int(first['runs'])} runs"
              + (" per row" if len(results) > 1 else "") + ", "
@@ -148,9 +148,9 @@ def format_comparison(results: list[SweepResult]) -> str:
                          f"{int(r.metrics['converged_runs'])} converged" for r in results)
              + (f"; {results[0].wall_seconds:.0f} s wall with {results[0].jobs} job(s)"
                 if math.isfinite(results[0].wall_seconds) else ""),
-             " | ".join(h.ljust(w) for h, w in zip(header, widths)),
+             " | ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)),
              "-|-".join("-" * w for w in widths)]
-    lines += [" | ".join(x.ljust(w) for x, w in zip(row, widths)) for row in rows]
+    lines += [" | ".join(x.ljust(w) for x, w in zip(row, widths, strict=True)) for row in rows]
     starts = sorted({run.start for r in results for run in r.runs})
     if len(starts) > 1:  # paper 001 Table 2's shape: successful localizations per start location
         lines.append("successes per start location (of the seeds run):")

@@ -81,5 +81,5 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["MSG_DEFINITIONS", "SEPARATOR", "STORE", "TRACE_TYPES", "definition",
+__all__ = ["MSG_DEFINITIONS",  # noqa: F822 (module __getattr__ above) "SEPARATOR", "STORE", "TRACE_TYPES", "definition",
            "dependencies", "schema_text", "typestore"]

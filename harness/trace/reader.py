@@ -18,7 +18,8 @@ import os
 import struct
 import zlib
 from pathlib import Path
-from typing import Any, Iterator, NamedTuple
+from typing import Any, NamedTuple
+from collections.abc import Iterator
 
 import cv2
 import numpy as np
@@ -127,13 +128,13 @@ class TraceIterator:
         self._gen = self._messages()
 
     # -------------------------------------------------------------- iterator protocol
-    def __iter__(self) -> "TraceIterator":
+    def __iter__(self) -> TraceIterator:
         return self
 
     def __next__(self) -> TraceMessage:
         return next(self._gen)
 
-    def __enter__(self) -> "TraceIterator":
+    def __enter__(self) -> TraceIterator:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Callable
+from collections.abc import Callable
 
-from harness.stream import (ESTIMATE, EVENT, GROUND_TRUTH, IMAGE, INITIAL_POSE, MAP, ODOM, SCAN, TF_STATIC, Delivery,
-                            TruePose)
+from harness.stream import (ESTIMATE, EVENT, GROUND_TRUTH, IMAGE, INITIAL_POSE, MAP, ODOM, SCAN, TF_STATIC, Delivery)
 
 from .writer import TraceWriter
 

@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import math
 import os
 import signal
 import threading
 import weakref
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any
+from collections.abc import Iterable, Sequence
 
 import cv2
 import numpy as np
@@ -39,6 +39,7 @@ from mcap_ros2.writer import Writer as Ros2Writer
 
 from stack.msgs import CameraInfo, Image, LaserScan, Odometry, PoseWithCovariance, Time
 
+from . import ros_dicts as ros
 from .msg_definitions import schema_text
 
 log = logging.getLogger(__name__)
@@ -112,80 +113,6 @@ def _finish(ros2_writer: Ros2Writer, raw, path: str) -> None:
         raw.close()
 
 
-# ------------------------------------------------------------------ conversions
-def _time(t: Time) -> dict:
-    return {"sec": int(t.sec), "nanosec": int(t.nanosec)}
-
-
-def _stamp_ns(t: Time) -> int:
-    ns = int(t.sec) * 1_000_000_000 + int(t.nanosec)
-    if ns < 0:
-        raise ValueError(f"negative stamp {t}: MCAP log times are unsigned")
-    return ns
-
-
-def _time_s(stamp_s: float) -> Time:
-    stamp_s = float(stamp_s)
-    if not math.isfinite(stamp_s) or stamp_s < 0.0:
-        raise ValueError(f"stamp must be a finite, non-negative time in s, got {stamp_s}")
-    return Time.from_seconds(stamp_s)
-
-
-def _header(header) -> dict:
-    return {"stamp": _time(header.stamp), "frame_id": str(header.frame_id)}
-
-
-def _header_at(stamp: Time, frame_id: str) -> dict:
-    return {"stamp": _time(stamp), "frame_id": str(frame_id)}
-
-
-def _point(p) -> dict:
-    return {"x": float(p.x), "y": float(p.y), "z": float(p.z)}
-
-
-def _quat(q) -> dict:
-    return {"x": float(q.x), "y": float(q.y), "z": float(q.z), "w": float(q.w)}
-
-
-def _pose(p) -> dict:
-    return {"position": _point(p.position), "orientation": _quat(p.orientation)}
-
-
-def _fixed(values, n: int, what: str) -> list[float]:
-    arr = np.asarray(values, dtype=np.float64).reshape(-1)
-    if arr.size != n:
-        # mcap_ros2 would silently pad or cut a fixed-size array: refuse instead
-        raise ValueError(f"{what} must have {n} values, got {arr.size}")
-    return arr.tolist()
-
-
-def _float32_list(values, what: str) -> list[float]:
-    arr = np.asarray(values, dtype=np.float32)
-    if arr.ndim != 1:
-        raise ValueError(f"{what} must be one-dimensional, got shape {arr.shape}")
-    return arr.tolist()
-
-
-def _pose_with_cov(p: PoseWithCovariance) -> dict:
-    return {"pose": _pose(p.pose), "covariance": _fixed(p.covariance, 36, "pose covariance")}
-
-
-def _image_bytes(image: Image) -> tuple[np.ndarray, int]:
-    """The image's pixels as a C-contiguous uint8 array and its channel count."""
-    data = np.ascontiguousarray(image.data)
-    if data.dtype != np.uint8:
-        raise ValueError(f"image data must be uint8, got {data.dtype}")
-    channels = {"rgb8": 3, "bgr8": 3, "mono8": 1}.get(image.encoding)
-    if channels is None:
-        raise ValueError(f"unsupported image encoding {image.encoding!r} "
-                         "(rgb8, bgr8 or mono8)")
-    expected = (image.height, image.width) + ((channels,) if channels > 1 else ())
-    if data.shape != expected and data.shape != (image.height, image.width, channels):
-        raise ValueError(f"image data has shape {data.shape}, expected {expected} "
-                         f"for {image.width}x{image.height} {image.encoding}")
-    return data, channels
-
-
 class TraceWriter:
     """Writes one trace (an MCAP file) of a run.
 
@@ -231,7 +158,7 @@ class TraceWriter:
         _OPEN_WRITERS.add(self)
 
     # ------------------------------------------------------------------ lifecycle
-    def __enter__(self) -> "TraceWriter":
+    def __enter__(self) -> TraceWriter:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
@@ -307,7 +234,7 @@ class TraceWriter:
         type_name = type_name or TOPICS.get(topic)
         if type_name is None:
             raise ValueError(f"unknown topic {topic!r}: pass type_name")
-        publish_time = _stamp_ns(stamp)
+        publish_time = ros.stamp_ns(stamp)
         log_time = publish_time if self.receive_time is None else int(round(self.receive_time * 1e9))
         with self._critical(topic):
             schema = self._schemas.get(type_name)
@@ -329,7 +256,7 @@ class TraceWriter:
     def scan(self, scan: LaserScan) -> None:
         """``/scan`` (sensor_msgs/msg/LaserScan); +inf, -inf and NaN ranges are kept."""
         msg = {
-            "header": _header(scan.header),
+            "header": ros.header(scan.header),
             "angle_min": float(scan.angle_min),
             "angle_max": float(scan.angle_max),
             "angle_increment": float(scan.angle_increment),
@@ -337,8 +264,8 @@ class TraceWriter:
             "scan_time": float(scan.scan_time),
             "range_min": float(scan.range_min),
             "range_max": float(scan.range_max),
-            "ranges": _float32_list(scan.ranges, "ranges"),
-            "intensities": _float32_list(scan.intensities, "intensities"),
+            "ranges": ros.float32_list(scan.ranges, "ranges"),
+            "intensities": ros.float32_list(scan.intensities, "intensities"),
         }
         self.write("/scan", msg, scan.header.stamp)
 
@@ -346,12 +273,12 @@ class TraceWriter:
         """``/odom`` (nav_msgs/msg/Odometry)."""
         tw = odom.twist
         msg = {
-            "header": _header(odom.header),
+            "header": ros.header(odom.header),
             "child_frame_id": str(odom.child_frame_id),
-            "pose": _pose_with_cov(odom.pose),
+            "pose": ros.pose_with_cov(odom.pose),
             "twist": {
-                "twist": {"linear": _point(tw.twist.linear), "angular": _point(tw.twist.angular)},
-                "covariance": _fixed(tw.covariance, 36, "twist covariance"),
+                "twist": {"linear": ros.point(tw.twist.linear), "angular": ros.point(tw.twist.angular)},
+                "covariance": ros.fixed(tw.covariance, 36, "twist covariance"),
             },
         }
         self.write("/odom", msg, odom.header.stamp)
@@ -360,19 +287,19 @@ class TraceWriter:
         """The image on ``/camera/image_raw/compressed`` (sensor_msgs/msg/CompressedImage,
         JPEG) or, with ``compressed=False``, ``/camera/image_raw`` (sensor_msgs/msg/Image),
         and ``info`` on ``/camera/camera_info``."""
-        data, channels = _image_bytes(image)
+        data, channels = ros.image_bytes(image)
         if compressed:
             if image.encoding == "rgb8":
                 data = cv2.cvtColor(data, cv2.COLOR_RGB2BGR)  # OpenCV encodes BGR
             ok, buf = cv2.imencode(".jpg", data, [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
             if not ok:
                 raise ValueError("cv2.imencode failed to encode the image as JPEG")
-            msg = {"header": _header(image.header), "format": "jpeg", "data": buf.tobytes()}
+            msg = {"header": ros.header(image.header), "format": "jpeg", "data": buf.tobytes()}
             self.write("/camera/image_raw/compressed", msg, image.header.stamp)
         else:
             step = image.width * channels
             msg = {
-                "header": _header(image.header),
+                "header": ros.header(image.header),
                 "height": int(image.height),
                 "width": int(image.width),
                 "encoding": image.encoding,
@@ -387,14 +314,14 @@ class TraceWriter:
     def camera_info(self, info: CameraInfo) -> None:
         """``/camera/camera_info`` (sensor_msgs/msg/CameraInfo)."""
         msg = {
-            "header": _header(info.header),
+            "header": ros.header(info.header),
             "height": int(info.height),
             "width": int(info.width),
             "distortion_model": str(info.distortion_model),
             "d": np.asarray(info.d, dtype=np.float64).reshape(-1).tolist(),
-            "k": _fixed(info.k, 9, "camera_info k"),
-            "r": _fixed(info.r, 9, "camera_info r"),
-            "p": _fixed(info.p, 12, "camera_info p"),
+            "k": ros.fixed(info.k, 9, "camera_info k"),
+            "r": ros.fixed(info.r, 9, "camera_info r"),
+            "p": ros.fixed(info.p, 12, "camera_info p"),
             "binning_x": int(info.binning_x),
             "binning_y": int(info.binning_y),
             "roi": {"x_offset": 0, "y_offset": 0, "height": 0, "width": 0,
@@ -405,37 +332,37 @@ class TraceWriter:
     def ground_truth(self, stamp_s: float, x: float, y: float, yaw: float,
                      frame_id: str = "map") -> None:
         """``/ground_truth`` (geometry_msgs/msg/PoseStamped): the true pose at ``stamp_s``."""
-        stamp = _time_s(stamp_s)
-        msg = {"header": _header_at(stamp, frame_id), "pose": _xyyaw_pose(x, y, yaw)}
+        stamp = ros.time_s(stamp_s)
+        msg = {"header": ros.header_at(stamp, frame_id), "pose": ros.xyyaw_pose(x, y, yaw)}
         self.write("/ground_truth", msg, stamp)
 
     def ground_truth_pose(self, stamp_s: float, pose, frame_id: str = "map") -> None:
         """``/ground_truth`` from a ``stack.msgs.Pose`` (its quaternion written as it is)."""
-        stamp = _time_s(stamp_s)
-        self.write("/ground_truth", {"header": _header_at(stamp, frame_id), "pose": _pose(pose)}, stamp)
+        stamp = ros.time_s(stamp_s)
+        self.write("/ground_truth", {"header": ros.header_at(stamp, frame_id), "pose": ros.pose(pose)}, stamp)
 
     def estimate(self, stamp_s: float, pose: PoseWithCovariance, frame_id: str = "map") -> None:
         """``/estimate`` (geometry_msgs/msg/PoseWithCovarianceStamped): the stack's estimate."""
-        stamp = _time_s(stamp_s)
-        msg = {"header": _header_at(stamp, frame_id), "pose": _pose_with_cov(pose)}
+        stamp = ros.time_s(stamp_s)
+        msg = {"header": ros.header_at(stamp, frame_id), "pose": ros.pose_with_cov(pose)}
         self.write("/estimate", msg, stamp)
 
     def initial_pose(self, stamp_s: float, pose: PoseWithCovariance, frame_id: str = "map") -> None:
         """``/initialpose``: the pose a localizer was started from, as RViz publishes it."""
-        stamp = _time_s(stamp_s)
-        msg = {"header": _header_at(stamp, frame_id), "pose": _pose_with_cov(pose)}
+        stamp = ros.time_s(stamp_s)
+        msg = {"header": ros.header_at(stamp, frame_id), "pose": ros.pose_with_cov(pose)}
         self.write("/initialpose", msg, stamp)
 
     def particles(self, stamp_s: float, poses, frame_id: str = "map") -> None:
         """``/particlecloud`` (geometry_msgs/msg/PoseArray) from an (N, 3) array of x, y, yaw."""
-        stamp = _time_s(stamp_s)
+        stamp = ros.time_s(stamp_s)
         poses = np.asarray(poses, dtype=np.float64)
         if poses.ndim != 2 or poses.shape[1] != 3:
             raise ValueError(f"poses must have shape (N, 3) (x, y, yaw), got {poses.shape}")
         half = poses[:, 2] / 2.0
         rows = np.column_stack([poses[:, 0], poses[:, 1], np.sin(half), np.cos(half)]).tolist()
         msg = {
-            "header": _header_at(stamp, frame_id),
+            "header": ros.header_at(stamp, frame_id),
             "poses": [{"position": {"x": x, "y": y, "z": 0.0},
                        "orientation": {"x": 0.0, "y": 0.0, "z": qz, "w": qw}}
                       for x, y, qz, qw in rows],
@@ -447,16 +374,16 @@ class TraceWriter:
                    static: bool = False) -> None:
         """``/tf`` (or ``/tf_static`` with ``static``) (tf2_msgs/msg/TFMessage) from
         ``(parent, child, (x, y, z), (qx, qy, qz, qw))`` tuples."""
-        stamp = _time_s(stamp_s)
+        stamp = ros.time_s(stamp_s)
         out = []
         for parent, child, xyz, q in transforms:
-            xyz, q = _fixed(xyz, 3, "translation"), _fixed(q, 4, "rotation")
+            xyz, q = ros.fixed(xyz, 3, "translation"), ros.fixed(q, 4, "rotation")
             out.append({
-                "header": _header_at(stamp, parent),
+                "header": ros.header_at(stamp, parent),
                 "child_frame_id": str(child),
                 "transform": {
-                    "translation": dict(zip("xyz", xyz)),
-                    "rotation": dict(zip("xyzw", q)),
+                    "translation": dict(zip("xyz", xyz, strict=True)),
+                    "rotation": dict(zip("xyzw", q, strict=True)),
                 },
             })
         self.write("/tf_static" if static else "/tf", {"transforms": out}, stamp)
@@ -464,17 +391,17 @@ class TraceWriter:
     def occupancy_map(self, stamp_s: float, grid, frame_id: str = "map") -> None:
         """``/map`` (nav_msgs/msg/OccupancyGrid) from a ``stack.maps.OccupancyGrid``
         (row 0 = smallest y, which is ROS's row-major order from cell (0, 0))."""
-        stamp = _time_s(stamp_s)
+        stamp = ros.time_s(stamp_s)
         data = np.ascontiguousarray(grid.data, dtype=np.int8)
         ox, oy, oyaw = (tuple(grid.origin) + (0.0,))[:3]
         msg = {
-            "header": _header_at(stamp, frame_id),
+            "header": ros.header_at(stamp, frame_id),
             "info": {
-                "map_load_time": _time(stamp),
+                "map_load_time": ros.time(stamp),
                 "resolution": float(grid.resolution),
                 "width": int(grid.width),
                 "height": int(grid.height),
-                "origin": _xyyaw_pose(ox, oy, oyaw),
+                "origin": ros.xyyaw_pose(ox, oy, oyaw),
             },
             "data": data.reshape(-1).tolist(),
         }
@@ -483,22 +410,16 @@ class TraceWriter:
     def localizer_status(self, stamp_s: float, text: str) -> None:
         """``/localizer/status`` (std_msgs/msg/String, JSON): the belief summary of one update
         beyond its pose and covariance: hypotheses, best-state probability, floor."""
-        self.write("/localizer/status", {"data": text}, _time_s(stamp_s))
+        self.write("/localizer/status", {"data": text}, ros.time_s(stamp_s))
 
     def event(self, stamp_s: float, text: str) -> None:
         """``/events`` (std_msgs/msg/String): a line of text, typically a JSON object."""
-        stamp = _time_s(stamp_s)
+        stamp = ros.time_s(stamp_s)
         self.write("/events", {"data": str(text)}, stamp)
 
 
-def _xyyaw_pose(x: float, y: float, yaw: float) -> dict:
-    return {"position": {"x": float(x), "y": float(y), "z": 0.0},
-            "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(float(yaw) / 2.0),
-                            "w": math.cos(float(yaw) / 2.0)}}
-
-
 # ------------------------------------------------------------------ signals
-_OPEN_WRITERS: "weakref.WeakSet[TraceWriter]" = weakref.WeakSet()
+_OPEN_WRITERS: weakref.WeakSet[TraceWriter] = weakref.WeakSet()
 
 
 class _SignalState:

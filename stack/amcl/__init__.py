@@ -6,7 +6,7 @@ small parts in the manner of beluga.
 | `params` | every nav2 AMCL parameter with nav2's default; nav2 YAML files (`amcl: ros__parameters:`) |
 | `motion_model` | the differential odometry model (alpha1..alpha4), sampled for all particles at once |
 | `scan` | a LaserScan -> the beams nav2 scores (range limits, `max_beams`, laser mounting, optional deskew) |
-| `likelihood_field` | the map's distance transform and the likelihood-field models (`likelihood_field`, `likelihood_field_prob`) |
+| `likelihood_field` | the distance transform and the likelihood-field models (`likelihood_field`, `likelihood_field_prob`) |
 | `beam_model` | the beam model, expected ranges ray-cast for all particles x beams |
 | `kld` | KLD-sampling: the particle count from the occupied histogram bins |
 | `resampling` | low-variance resampling, the KLD-sized resampler |

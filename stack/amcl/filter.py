@@ -43,7 +43,7 @@ from stack.core.mount import SensorMount
 from stack.core.odometry_buffer import OdometryBuffer, Rule
 from stack.core.se2 import relative, wrap_angle_mod
 from stack.core.update_policy import EveryN, Nav2MotionGate
-from stack.localizer import PoseEstimate, StackConfigError, register
+from stack.localizer import LocalizerBase, PoseEstimate, StackConfigError
 from stack.maps import OccupancyGrid
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance
 
@@ -53,12 +53,11 @@ CONVERGED_DISTANCE = 0.5  # m; nav2 pf_alloc's dist_threshold, for beam skipping
 ODOMETRY_RULE = Rule.INTERPOLATE_OR_HOLD  # the odometry at a scan's stamp (stack.core.odometry_buffer)
 
 
-@register("amcl")
-def _create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> "Amcl":
+def create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> Amcl:
     return Amcl(grid, resolve_params(params), rng, mount_given="base_to_laser" in params)
 
 
-class Amcl:
+class Amcl(LocalizerBase):
     name = "amcl"
 
     def __init__(self, grid: OccupancyGrid, params: AmclParams | dict | None, rng: np.random.Generator,

@@ -45,7 +45,7 @@ class Bins:
     keys: np.ndarray
     label: np.ndarray
 
-    def take(self, index: np.ndarray) -> "Bins":
+    def take(self, index: np.ndarray) -> Bins:
         """The bins of the particle set `particles[index]` (copies keep their bins)."""
         return Bins(self.keys, self.label[index])
 

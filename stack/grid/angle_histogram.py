@@ -59,7 +59,7 @@ from stack.grid.histogram import (N_PARTS, Pieces, angle_histogram, box_sum, fol
 from stack.grid.histogram_tables import (BasicTable, ScanGeometry, SfmlTable, StateGrid, TableConfigError,
                                          build_basic_table, build_sfml_table, build_state_grid, cached_table,
                                          state_validity)
-from stack.localizer import PoseEstimate, register
+from stack.localizer import LocalizerBase, PoseEstimate
 from stack.maps import OccupancyGrid
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance
 
@@ -137,7 +137,7 @@ class UpdateInfo:
     table_bytes: int  # precomputed reference table
 
 
-class _HistogramGridLocalizer:
+class _HistogramGridLocalizer(LocalizerBase):
     """The grid, odometry handling, update gating and estimate shared by both methods."""
 
     name = "angle_histogram"
@@ -455,11 +455,9 @@ class SfmlLocalizer(_HistogramGridLocalizer):
 
 
 # ---------------------------------------------------------------------------- registry
-@register("angle_histogram")
-def _create_basic(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> AngleHistogramLocalizer:
+def create_angle_histogram(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> AngleHistogramLocalizer:
     return AngleHistogramLocalizer(grid, resolve("angle_histogram", {**COMMON, **BASIC}, params))
 
 
-@register("sfml")
-def _create_sfml(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> SfmlLocalizer:
+def create_sfml(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> SfmlLocalizer:
     return SfmlLocalizer(grid, resolve("sfml", {**COMMON, **SFML}, params))

@@ -162,7 +162,9 @@ def _box_max(coef) -> tuple[float, float]:
     """Maximum of the concave quadratic a + b u + c v + d u^2 + e u v + f v^2 on the
     border of [-0.5, 0.5]^2 (where its unconstrained vertex lies outside)."""
     a, b, c, d, e, f = coef
-    q = lambda u, v: b * u + c * v + d * u * u + e * u * v + f * v * v
+    def q(u, v):
+        return b * u + c * v + d * u * u + e * u * v + f * v * v
+
     best = None
     for side in (-0.5, 0.5):
         u = float(np.clip(-(b + e * side) / (2 * d), -0.5, 0.5))  # along v = side

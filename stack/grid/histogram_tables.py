@@ -585,7 +585,7 @@ def build_basic_table(grid: OccupancyGrid, sg: StateGrid, geo: ScanGeometry, *, 
 
 
 # ---------------------------------------------------------------------------- cache
-_MEMORY: "OrderedDict[str, object]" = OrderedDict()
+_MEMORY: OrderedDict[str, object] = OrderedDict()
 
 
 def grid_digest(grid: OccupancyGrid) -> str:

@@ -81,7 +81,7 @@ from stack.core.params import NON_NEGATIVE, POSITIVE, Check, Param, at_least, pa
 from stack.core.se2 import compose, inverse, rotate, wrap_angle_mod
 from stack.core.update_policy import TravelGate
 from stack.grid.beam_model import UsableBeams, beam_log_table, usable_beams
-from stack.localizer import PoseEstimate, register
+from stack.localizer import LocalizerBase, PoseEstimate
 from stack.maps import OccupancyGrid
 from stack.maps.expected_ranges import (ExpectedRangeTable, beam_direction_offsets, direction_subdivision,
                                         expected_range_table, state_lattice)
@@ -141,13 +141,12 @@ ODOMETRY_RULE = Rule.LATEST  # the motion step is all the odometry received sinc
 MOUNT_KEYS = ("laser_x", "laser_y", "laser_yaw_deg")
 
 
-@register("markov")
-def _create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> "GridMarkov":
+def create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> GridMarkov:
     p = resolve("markov", PARAMS, params)
     return GridMarkov(grid, p, mount_given=any(k in p.given for k in MOUNT_KEYS))
 
 
-class GridMarkov:
+class GridMarkov(LocalizerBase):
     """Grid Markov localization; see the module docstring."""
 
     name = "markov"

@@ -192,7 +192,7 @@ def table_key(grid: OccupancyGrid, cell_size: float, n_directions: int, range_ma
     return h.hexdigest()[:32]
 
 
-_MEMORY: "OrderedDict[str, ExpectedRangeTable]" = OrderedDict()
+_MEMORY: OrderedDict[str, ExpectedRangeTable] = OrderedDict()
 
 
 def clear_memory_cache() -> None:

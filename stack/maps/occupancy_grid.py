@@ -88,7 +88,7 @@ class OccupancyGrid:
 
     @classmethod
     def from_occupied(cls, mask_occ: np.ndarray, mask_free: np.ndarray | None,
-                      resolution: float, origin=(0.0, 0.0, 0.0)) -> "OccupancyGrid":
+                      resolution: float, origin=(0.0, 0.0, 0.0)) -> OccupancyGrid:
         """Grid with OCCUPIED where ``mask_occ``, FREE where ``mask_free`` and UNKNOWN
         elsewhere (masks indexed like ``data``: row 0 = smallest y). ``mask_free=None``
         means every non-occupied cell is free. Overlapping masks are an error."""
@@ -194,7 +194,7 @@ class OccupancyGrid:
         return image_path
 
     @classmethod
-    def load(cls, yaml_path: YamlPath) -> "OccupancyGrid":
+    def load(cls, yaml_path: YamlPath) -> OccupancyGrid:
         """Read a nav2 map_server YAML and its image (binary PGM, PNG or anything else
         OpenCV decodes), interpreting pixels exactly as nav2's map_io does:
 
@@ -278,7 +278,7 @@ class _MapMetadata:
             raise self.error("mode", f"must be one of {', '.join(MODES)}, got {self.mode!r}")
 
     @classmethod
-    def read(cls, yaml_path: YamlPath) -> "_MapMetadata":
+    def read(cls, yaml_path: YamlPath) -> _MapMetadata:
         try:
             with open(yaml_path, encoding="utf-8") as f:
                 doc = yaml.load(f, Loader=_MapYamlLoader)

@@ -18,6 +18,7 @@ length and probability zero for generic poses, but round-number test inputs hit 
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -187,7 +188,7 @@ def _reference_ray(grid: OccupancyGrid, x0: float, y0: float, theta: float,
             if 0.0 < t < max_range:
                 cuts.append(t)
     cuts.sort()
-    for a, b in zip(cuts, cuts[1:]):
+    for a, b in itertools.pairwise(cuts):
         if b > a:
             mid = 0.5 * (a + b)
             i = math.floor((x0 + mid * dx - ox) / res)

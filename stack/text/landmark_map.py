@@ -84,7 +84,7 @@ class TextLandmarkMap:
         Path(path).write_text(yaml.safe_dump(doc, sort_keys=False))
 
     @staticmethod
-    def load(path: Path) -> "TextLandmarkMap":
+    def load(path: Path) -> TextLandmarkMap:
         path = Path(path)
         try:
             doc = yaml.safe_load(path.read_text())

@@ -79,7 +79,7 @@ def invalid_areas(scan: LaserScan) -> list[InvalidArea]:
     edges = np.diff(np.concatenate([[0], order.astype(int), [0]]))
     starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
     areas = []
-    for s, e in zip(starts, ends):
+    for s, e in zip(starts, ends, strict=True):  # every rising edge has its falling edge
         if e - s >= MIN_AREA_BEAMS:
             first = (s + shift) % n
             areas.append(InvalidArea(scan.angle_min + first * scan.angle_increment, (e - s) * scan.angle_increment))

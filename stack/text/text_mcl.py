@@ -24,7 +24,7 @@ from stack.amcl.resampling import low_variance_indices
 from stack.amcl.params import resolve_params
 from stack.core.params import PATH, POSITIVE, Param, at_least, param_error, params_table, resolve
 from stack.core.update_policy import Nav2MotionGate
-from stack.localizer import PoseEstimate, StackConfigError, register
+from stack.localizer import LocalizerBase, PoseEstimate, StackConfigError
 from stack.maps import OccupancyGrid
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance
 from stack.text.doorplate_reader import DoorplateReader, OcrUnavailable, check_ocr, vote
@@ -48,8 +48,7 @@ PARAMS: dict[str, Param] = {
 }
 
 
-@register("text_mcl")
-def _create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> "TextMcl":
+def create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> TextMcl:
     p = resolve("text_mcl", PARAMS, params, note=" (AMCL's own under 'amcl')")
     try:
         landmarks = TextLandmarkMap.load(Path(p["landmarks"]))
@@ -66,7 +65,7 @@ def _create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> "Tex
                    captures_per_visit=p["captures_per_visit"], mount_given="base_to_laser" in amcl_params)
 
 
-class TextMcl:
+class TextMcl(LocalizerBase):
     name = "text_mcl"
 
     def __init__(self, grid, landmarks: TextLandmarkMap, seeding: SeedingParams, amcl_params, rng,
