@@ -50,13 +50,34 @@ def _floors(text: str) -> list[int]:
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="twin", description="Hardware twin for mobile-robot localization tests.")
     sub = parser.add_subparsers(dest="command", required=True)
+    _add_twin_commands(sub)
+    _add_scenario_commands(sub)
+    _add_experiment_commands(sub)
+    return parser
 
+
+def _add_twin_commands(sub) -> None:
     demo = sub.add_parser("demo", help="drive the Kobuki down paper 001's corridor and draw demo.png")
     demo.add_argument("--out", type=Path, default=Path("demo.png"), help="PNG to write (default demo.png)")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--camera", action="store_true", help="also render the camera at its frame rate")
     demo.add_argument("--lidar-range", type=float, help="RPLIDAR maximum range [m] (default 12; paper 001 used 8)")
 
+    world = sub.add_parser("world", help="world presets and map export")
+    world_sub = world.add_subparsers(dest="world_command", required=True)
+    world_sub.add_parser("list", help="list the world presets")
+    export = world_sub.add_parser("export", help="write map.yaml + map.pgm (nav2 format) and landmarks.yaml")
+    export.add_argument("preset", nargs="?", help=f"one of: {', '.join(sorted(PRESETS))}")
+    export.add_argument("--spec", type=Path, help="a world spec YAML file instead of a preset")
+    export.add_argument("--floor", type=int, help="the floor whose map to write (default: the lowest)")
+    export.add_argument("--floors", type=_floors, help="build the preset with these floors, e.g. 4,5,6")
+    export.add_argument("--resolution", type=float, default=DEFAULT_RESOLUTION, help="m per cell (default 0.05)")
+    export.add_argument("--laser-height", type=float, default=DEFAULT_LASER_HEIGHT,
+                        help="height of the slice through the world [m] (default: the Kobuki's lidar, 0.25)")
+    export.add_argument("--out", type=Path, required=True, help="directory to write into")
+
+
+def _add_scenario_commands(sub) -> None:
     run = sub.add_parser("run", help="run a scenario once and check its expectations")
     run.add_argument("scenario", type=Path)
     run.add_argument("--seed", type=int, default=0)
@@ -84,6 +105,8 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--odom-topic", default="/odom", help="the bag's Odometry topic (default /odom)")
     rep.add_argument("--json", action="store_true", help="print one JSON object and nothing else on stdout")
 
+
+def _add_experiment_commands(sub) -> None:
     tmap = sub.add_parser("map-text", help="a text-mapping run (paper 001 sec. 3.3): read every doorplate")
     tmap.add_argument("preset", help="a corridor world preset, e.g. paper001_corridor")
     tmap.add_argument("--floors", type=_floors, help="build the preset with these floors, e.g. 4,5,6")
@@ -96,20 +119,6 @@ def _parser() -> argparse.ArgumentParser:
     rec.add_argument("--seeds", type=int, default=10, help="seeds (default 10, the slow test's gate)")
     rec.add_argument("--first-seed", type=int, default=0, help="the first seed (default 0)")
     rec.add_argument("--floor", type=int, help="the floor to read (default: the lowest)")
-
-    world = sub.add_parser("world", help="world presets and map export")
-    world_sub = world.add_subparsers(dest="world_command", required=True)
-    world_sub.add_parser("list", help="list the world presets")
-    export = world_sub.add_parser("export", help="write map.yaml + map.pgm (nav2 format) and landmarks.yaml")
-    export.add_argument("preset", nargs="?", help=f"one of: {', '.join(sorted(PRESETS))}")
-    export.add_argument("--spec", type=Path, help="a world spec YAML file instead of a preset")
-    export.add_argument("--floor", type=int, help="the floor whose map to write (default: the lowest)")
-    export.add_argument("--floors", type=_floors, help="build the preset with these floors, e.g. 4,5,6")
-    export.add_argument("--resolution", type=float, default=DEFAULT_RESOLUTION, help="m per cell (default 0.05)")
-    export.add_argument("--laser-height", type=float, default=DEFAULT_LASER_HEIGHT,
-                        help="height of the slice through the world [m] (default: the Kobuki's lidar, 0.25)")
-    export.add_argument("--out", type=Path, required=True, help="directory to write into")
-    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
