@@ -17,8 +17,8 @@ from stack.core.modes import ModeRule
 from stack.grid.belief import GridBelief, _blur_heading, _blur_xy, _gaussian_kernel
 from stack.grid.histogram import (angle_histogram, box_sum, fold_heading, folded_histogram, part_lengths,
                                   pieces_from_points, scan_pieces, valid_beams)
-from stack.grid.histogram_tables import (ScanGeometry, build_state_grid, cast_lattice_fans, fan_angles, fan_layout,
-                                         fan_origins, window_min, window_sums)
+from stack.grid.lattice_fans import (ScanGeometry, build_state_grid, cast_lattice_fans, fan_angles, fan_layout,
+                                     fan_origins, window_min, window_sums)
 from stack.localizer import StackConfigError
 from stack.registry import create_localizer, methods
 from stack.maps import OccupancyGrid, cast_rays

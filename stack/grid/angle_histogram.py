@@ -56,9 +56,9 @@ from stack.core.update_policy import TravelGate
 from stack.grid.belief import BeliefSummary, GridBelief
 from stack.grid.histogram import (N_PARTS, Pieces, angle_histogram, box_sum, fold_heading, part_lengths,
                                   scan_pieces)
-from stack.grid.histogram_tables import (BasicTable, ScanGeometry, SfmlTable, StateGrid, TableConfigError,
-                                         build_basic_table, build_sfml_table, build_state_grid, cached_table,
-                                         state_validity)
+from stack.grid.histogram_tables import BasicTable, SfmlTable, build_basic_table, build_sfml_table
+from stack.grid.lattice_fans import ScanGeometry, StateGrid, TableConfigError, build_state_grid, state_validity
+from stack.grid.table_cache import cached_table
 from stack.localizer import LocalizerBase, PoseEstimate
 from stack.maps import OccupancyGrid
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance

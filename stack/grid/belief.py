@@ -51,7 +51,7 @@ import numpy as np
 
 from stack.core.modes import ModeRule, count_separated_modes
 from stack.core.se2 import rotate, wrap_angle
-from stack.grid.histogram_tables import StateGrid
+from stack.grid.lattice_fans import StateGrid
 
 BLUR_MIN_VARIANCE = 0.25  # cells^2 (steps^2): motion noise is applied once its std reaches half a
 # cell / heading step (fewer passes over the grid; smaller amounts wait, they are not lost)

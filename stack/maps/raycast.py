@@ -40,6 +40,22 @@ def cast_rays(grid: OccupancyGrid, poses, beam_angles, max_range: float) -> np.n
     working arrays, so the cost is about proportional to the number of cells crossed.
     Rays starting off the map are first advanced to where they enter it.
     """
+    poses, beams, max_range = _checked_inputs(poses, beam_angles, max_range)
+    n_beams = beams.size
+    ranges = np.full(poses.shape[0] * n_beams, np.inf)
+    # Poses in an occupied cell see 0 in every direction.
+    in_occupied = np.repeat(grid.is_occupied(grid.world_to_cell(poses[:, :2])), n_beams)
+    ranges[in_occupied] = 0.0
+    live, rays = _rays_into_map(grid, poses, beams, max_range, in_occupied)
+    t = rays[-1]  # where each ray enters the map; the traversal advances it in place
+    table, cell, crossing = _traversal_start(grid, *rays)
+    _traverse(table, live.astype(np.intp), cell, t, crossing, max_range, grid.resolution, ranges)
+    return ranges.reshape(poses.shape[0], n_beams)
+
+
+def _checked_inputs(poses, beam_angles, max_range) -> tuple[np.ndarray, np.ndarray, float]:
+    """poses (P, 3) and beam angles (B,) as float64 arrays and max_range as a float, or a
+    ValueError saying what is wrong with them."""
     poses = np.asarray(poses, dtype=np.float64)
     beams = np.asarray(beam_angles, dtype=np.float64)
     if poses.ndim != 2 or poses.shape[1] != 3:
@@ -51,46 +67,57 @@ def cast_rays(grid: OccupancyGrid, poses, beam_angles, max_range: float) -> np.n
     max_range = float(max_range)
     if not (math.isfinite(max_range) and max_range > 0.0):
         raise ValueError(f"max_range must be a positive finite number, got {max_range}")
+    return poses, beams, max_range
 
-    res, width, height = grid.resolution, grid.width, grid.height
-    n_beams = beams.size
-    ranges = np.full(poses.shape[0] * n_beams, np.inf)
 
-    # Every ray, flattened pose-major: origin in grid units (gx, gy), unit direction.
+def _rays_into_map(grid: OccupancyGrid, poses: np.ndarray, beams: np.ndarray, max_range: float,
+                   in_occupied: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    """The rays (flattened pose-major) from poses not in an occupied cell that enter the
+    map within max_range: their flat indices, and per ray its origin in grid units (gx,
+    gy), unit direction (dx, dy), distance per grid unit (rdx, rdy; inf along an axis) and
+    the distance t at which it enters the map (0 from a pose on the map)."""
+    res, n_beams = grid.resolution, beams.size
     theta = (poses[:, 2:3] + beams[np.newaxis, :]).ravel()
     dx, dy = np.cos(theta), np.sin(theta)
     gx = np.repeat((poses[:, 0] - grid.origin[0]) / res, n_beams)
     gy = np.repeat((poses[:, 1] - grid.origin[1]) / res, n_beams)
-
-    # Poses in an occupied cell see 0 in every direction.
-    in_occupied = np.repeat(grid.is_occupied(grid.world_to_cell(poses[:, :2])), n_beams)
-    ranges[in_occupied] = 0.0
     # Clip each other ray to the map rectangle; drop those never entering it within range.
-    x_lo, x_hi, rdx = _slab(gx, dx, width, res)
-    y_lo, y_hi, rdy = _slab(gy, dy, height, res)
+    x_lo, x_hi, rdx = _slab(gx, dx, grid.width, res)
+    y_lo, y_hi, rdy = _slab(gy, dy, grid.height, res)
     t_in = np.maximum(np.maximum(x_lo, y_lo), 0.0)
     enters = (t_in < np.minimum(x_hi, y_hi)) & (t_in <= max_range)
     live = np.flatnonzero(enters & ~in_occupied)
-    gx, gy, dx, dy, rdx, rdy, t = (a[live] for a in (gx, gy, dx, dy, rdx, rdy, t_in))
+    return live, tuple(a[live] for a in (gx, gy, dx, dy, rdx, rdy, t_in))
 
+
+def _traversal_start(grid: OccupancyGrid, gx, gy, dx, dy, rdx, rdy, t):
+    """The lookup table, each ray's start cell (as a flat index into it) and its crossing
+    state [t_next_x, t_next_y, t_delta_x, t_delta_y, step_x, step_y] for `_traverse`."""
+    res = grid.resolution
     # Start cell (where the ray enters the map, or the pose's own cell).
-    i = np.clip(np.floor(gx + t * dx / res), 0, width - 1)
-    j = np.clip(np.floor(gy + t * dy / res), 0, height - 1)
+    i = np.clip(np.floor(gx + t * dx / res), 0, grid.width - 1)
+    j = np.clip(np.floor(gy + t * dy / res), 0, grid.height - 1)
     # Distance along the ray at which it crosses the next x (resp. y) cell boundary, and
     # the distance between successive such crossings; inf for a ray parallel to the axis.
     # (Clamped to the entry distance against rounding where a ray enters at a corner.)
     t_next_x = np.maximum(_first_crossing(i, gx, dx, rdx), t)
     t_next_y = np.maximum(_first_crossing(j, gy, dy, rdy), t)
     t_delta_x, t_delta_y = np.abs(rdx), np.abs(rdy)
-
     # Cells are addressed by their flat index in the padded table; a step in x moves it
     # by +-1, a step in y by +-padded_width.
     table, padded_width = _lookup_table(grid)
     cell = ((j + PAD) * padded_width + (i + PAD)).astype(np.intp)
     step_x = np.where(dx > 0, 1, -1).astype(np.intp)
     step_y = np.where(dy > 0, padded_width, -padded_width).astype(np.intp)
-    ray = live.astype(np.intp)
+    return table, cell, [t_next_x, t_next_y, t_delta_x, t_delta_y, step_x, step_y]
 
+
+def _traverse(table: np.ndarray, ray: np.ndarray, cell: np.ndarray, t: np.ndarray, crossing: list,
+              max_range: float, res: float, ranges: np.ndarray) -> None:
+    """Advance every ray cell by cell until it hits (its entry distance is written to
+    ``ranges[ray]``), leaves the map or passes max_range; `t` (updated in place) is where
+    each ray entered its `cell`."""
+    t_next_x, t_next_y, t_delta_x, t_delta_y, step_x, step_y = crossing
     # Finished rays stay in the working arrays, frozen (step 0) and masked out by
     # `active`, until enough have finished to make compacting the arrays worthwhile.
     active = np.ones(ray.size, dtype=bool)
@@ -121,7 +148,6 @@ def cast_rays(grid: OccupancyGrid, poses, beam_angles, max_range: float) -> np.n
         np.add(t_next_x, t_delta_x, out=t_next_x, where=along_x)
         along_y = np.logical_not(along_x, out=along_x)
         np.add(t_next_y, t_delta_y, out=t_next_y, where=along_y)
-    return ranges.reshape(poses.shape[0], n_beams)
 
 
 def _slab(g: np.ndarray, d: np.ndarray, n: int, res: float):

@@ -17,7 +17,7 @@ import numpy as np
 
 from stack.core.se2 import wrap_angle
 from stack.msgs import LaserScan, Odometry
-from stack.text.laser_areas import CorridorModel, analyse
+from stack.text.laser_areas import AreaReading, CorridorModel, analyse
 
 ALONG_WINDOW = 1.2  # m either side of the robot in which recess points are looked for
 WALL_SAMPLE = (0.65, 1.4)  # |along| range [m] where the plain wall next to a door is sampled
@@ -73,44 +73,68 @@ class MovingStrategy:
         self.odom = msg.pose.pose.xyyaw()
 
     def on_scan(self, scan: LaserScan) -> Command:
+        """One step of Algorithm 1: the command for this scan. A step may pass through
+        several modes (a finished turn goes on to capture or cruise in the same scan)."""
         if self.odom is None:
             return Command(0.0, 0.0, note="waiting for odometry")
         x, y, yaw = self.odom
-        s, p = self.s, self.p
         reading = analyse(scan, self.model)
-        if s.mode == "start":
+        if self.s.mode == "start":
             if reading.axis is None:
-                return Command(0.0, p.turn_rate, note="looking for the corridor")
-            axes = [reading.axis, reading.axis + math.pi] if reading.along_corridor else [reading.axis]
-            local = axes[int(self.rng.integers(len(axes)))] if len(axes) > 1 else axes[0]
-            s.direction = wrap_angle(yaw + local)
+                return Command(0.0, self.p.turn_rate, note="looking for the corridor")
+            self._choose_direction(reading, yaw)
+        if self.s.mode in ("face", "back", "turn_around"):
+            turning = self._turn_step(yaw)
+            if turning is not None:
+                return turning
+        if self.s.mode == "capture":
+            return self._capture_step(x, y)
+        return self._cruise_step(scan, reading, x, y, yaw)
+
+    def _choose_direction(self, reading: AreaReading, yaw: float) -> None:
+        """Start: travel along the corridor axis, one way chosen at random when both are open."""
+        s = self.s
+        axes = [reading.axis, reading.axis + math.pi] if reading.along_corridor else [reading.axis]
+        local = axes[int(self.rng.integers(len(axes)))] if len(axes) > 1 else axes[0]
+        s.direction = wrap_angle(yaw + local)
+        s.mode = "cruise"
+
+    def _turn_step(self, yaw: float) -> Command | None:
+        """Face / back / turn around: turn toward the target heading; once there (None),
+        switch to the mode that follows the turn."""
+        s, p = self.s, self.p
+        error = wrap_angle(s.target_yaw - yaw)
+        if abs(error) > math.radians(1.0):
+            return Command(0.0, math.copysign(min(p.turn_rate, max(0.2, 2.0 * abs(error))), error), note=s.mode)
+        if s.mode == "face":
+            s.mode, s.settle = "capture", p.settle_scans
+        elif s.mode == "back":
             s.mode = "cruise"
-        if s.mode in ("face", "back", "turn_around"):
-            error = wrap_angle(s.target_yaw - yaw)
-            if abs(error) > math.radians(1.0):
-                return Command(0.0, math.copysign(min(p.turn_rate, max(0.2, 2.0 * abs(error))), error), note=s.mode)
-            if s.mode == "face":
-                s.mode, s.settle = "capture", p.settle_scans
-            elif s.mode == "back":
-                s.mode = "cruise"
-                self.doors_visited += 1  # a visit ends facing the way on again
-            else:
-                s.direction, s.mode = wrap_angle(s.direction + math.pi), "cruise"
-        if s.mode == "capture":
-            if s.settle > 0:
-                s.settle -= 1
-                return Command(0.0, 0.0, note="settling")
-            self.captures_done += 1
-            s.captures_left.pop(0)
-            if s.captures_left:
-                s.target_yaw = wrap_angle(s.target_yaw + math.radians(p.capture_offsets_deg[-len(s.captures_left)]
-                                                                 - p.capture_offsets_deg[-len(s.captures_left) - 1]))
-                s.mode = "face"
-            else:
-                s.last_capture_xy = (x, y)
-                s.target_yaw, s.mode = s.direction, "back"
-            return Command(0.0, 0.0, capture=True, note="capture")
-        # cruise / centre: keep parallel and in the middle, watch for doors and the end
+            self.doors_visited += 1  # a visit ends facing the way on again
+        else:
+            s.direction, s.mode = wrap_angle(s.direction + math.pi), "cruise"
+        return None
+
+    def _capture_step(self, x: float, y: float) -> Command:
+        """Capture: settle, take one capture, then face the next capture heading or turn back."""
+        s, p = self.s, self.p
+        if s.settle > 0:
+            s.settle -= 1
+            return Command(0.0, 0.0, note="settling")
+        self.captures_done += 1
+        s.captures_left.pop(0)
+        if s.captures_left:
+            s.target_yaw = wrap_angle(s.target_yaw + math.radians(p.capture_offsets_deg[-len(s.captures_left)]
+                                                             - p.capture_offsets_deg[-len(s.captures_left) - 1]))
+            s.mode = "face"
+        else:
+            s.last_capture_xy = (x, y)
+            s.target_yaw, s.mode = s.direction, "back"
+        return Command(0.0, 0.0, capture=True, note="capture")
+
+    def _cruise_step(self, scan: LaserScan, reading: AreaReading, x: float, y: float, yaw: float) -> Command:
+        """Cruise / centre: keep parallel and in the middle, watch for doors and the end."""
+        s, p = self.s, self.p
         if reading.axis is not None:
             axis_odom = wrap_angle(yaw + reading.axis)
             if abs(wrap_angle(axis_odom - s.direction)) > math.pi / 2:
@@ -128,19 +152,28 @@ class MovingStrategy:
             lateral = (left - right) / 2  # > 0: the middle is to the left
         omega = p.heading_gain * heading_error + p.centring_gain * lateral
         if reading.kind in ("door", "elevator") and not self._recently_captured(x, y):
-            side, offset = _recess(scan, wrap_angle(s.direction - yaw), self.model)
-            if side != 0:
-                if abs(offset) <= p.centre_tolerance:
-                    s.door_side = side
-                    s.target_yaw = wrap_angle(s.direction + side * math.pi / 2 + math.radians(p.capture_offsets_deg[0]))
-                    s.captures_left = list(p.capture_offsets_deg)
-                    s.mode = "face"
-                    return Command(0.0, 0.0, note="at a door")
-                s.mode = "centre"
-                v = math.copysign(min(p.approach_speed, max(0.03, abs(offset))), offset)
-                return Command(v, p.heading_gain * heading_error, note="centring on a door")
+            at_door = self._door_step(scan, yaw, heading_error)
+            if at_door is not None:
+                return at_door
         s.mode = "cruise"
         return Command(p.speed, max(-p.turn_rate, min(p.turn_rate, omega)), note="cruise")
+
+    def _door_step(self, scan: LaserScan, yaw: float, heading_error: float) -> Command | None:
+        """Beside a door or elevator: stop and face it once in front of its centre, else
+        creep toward the centre; None when no recess is seen."""
+        s, p = self.s, self.p
+        side, offset = _recess(scan, wrap_angle(s.direction - yaw), self.model)
+        if side == 0:
+            return None
+        if abs(offset) <= p.centre_tolerance:
+            s.door_side = side
+            s.target_yaw = wrap_angle(s.direction + side * math.pi / 2 + math.radians(p.capture_offsets_deg[0]))
+            s.captures_left = list(p.capture_offsets_deg)
+            s.mode = "face"
+            return Command(0.0, 0.0, note="at a door")
+        s.mode = "centre"
+        v = math.copysign(min(p.approach_speed, max(0.03, abs(offset))), offset)
+        return Command(v, p.heading_gain * heading_error, note="centring on a door")
 
     def _recently_captured(self, x: float, y: float) -> bool:
         last = self.s.last_capture_xy
