@@ -70,6 +70,8 @@ class TwinSource:
             raise ScriptError(f"{scenario.path}: {err}") from None
         self.path = PathLength()
         self.captures: list = []
+        self.script_finished = False  # the operator ran out of steps (else duration_limit cut it)
+        self.unfired: list = []  # events whose trigger never came
 
     def __iter__(self) -> Iterator[Delivery]:
         from twin.sim import Simulation  # the simulator loads only for a live run
@@ -88,8 +90,24 @@ class TwinSource:
                 pending = yield from self._fire_events(run, pending, active)
                 cmd = self.operator.command(sim.true_pose(), sim.time, self.path.metres)
                 if cmd is None:
+                    self.script_finished = True
                     break
                 yield from self._step(sim, cmd)
+            self.unfired = pending
+
+    def failures(self) -> list[str]:
+        """Why this run cannot be judged as scripted: a script cut short, an event that never fired."""
+        out = []
+        if not self.script_finished:
+            step = self.operator.steps[min(self.operator.index, len(self.operator.steps) - 1)]
+            out.append(f"script cut short: duration_limit {self.scenario.duration_limit:g} s reached in step "
+                       f"{self.operator.index + 1} of {len(self.operator.steps)} ({step.kind}) after "
+                       f"{self.path.metres:.2f} m")
+        for event in self.unfired:
+            trig = event.trigger
+            when = f"at_time {trig.at_time:g} s" if trig.at_time is not None else f"after_distance {trig.after_distance:g} m"
+            out.append(f"event never fired: {event.kind} {when} (the run ended at {self.path.metres:.2f} m)")
+        return out
 
     def _step(self, sim, cmd) -> Iterator[Delivery]:
         out = sim.step(*cmd)

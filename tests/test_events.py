@@ -19,6 +19,8 @@ script:
   - drive: {distance: 4.0, speed: 0.5}
 events:
 EVENTS
+expect:
+  run: [{metric: iterations, ">=": 1, source: "the run is scored"}]
 """
 
 

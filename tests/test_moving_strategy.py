@@ -20,6 +20,8 @@ start: {pose: {x: 10.0, y: 0.8, yaw_deg: 10}, initial_pose_known: true}
 script:
   - strategy: {name: paper001_moving, params: {doors: 2}}
 duration_limit: 150
+expect:
+  run: [{metric: iterations, ">=": 1, source: "the run is scored"}]
 """
 
 

@@ -174,6 +174,8 @@ start:
     - {name: B, x: 5.0, y: 1.25, yaw_deg: 180, floor: 1}
 script:
   - strategy: {name: explore, params: {radius: 2}}
+expect:
+  run: [{metric: iterations, ">=": 1, source: "goal"}]
 """
     s = load_scenario(write(tmp_path, minimal, "minimal.yaml"))
     assert s.stack.method == "dead_reckoning" and s.stack.params == {}
@@ -181,7 +183,8 @@ script:
     assert s.success.max_position_error == 0.05 and not s.start.initial_pose_known
     assert [p.name for p in s.start.poses] == ["A", "B"] and s.start.poses[1].yaw == pytest.approx(math.pi)
     assert s.script == (StrategyStep("explore", {"radius": 2}),)
-    assert s.expect.run == () and s.expect.sweep == () and s.robot.camera is False
+    assert len(s.expect.run) == 1 and s.expect.sweep == () and s.expect.min_run_pass_rate is None
+    assert s.robot.camera is False
 
     rnd = minimal.replace("""  named:
     - {name: A, x: 1.0, y: 1.25}

@@ -26,7 +26,8 @@ from harness.scenario.fields import Context, Field, index_lines
 from harness.scenario.model import (
     DEFAULT_DURATION_LIMIT, DEFAULT_INITIAL_STD, DEFAULT_METHOD, DEFAULT_SEEDS, EVENT_KINDS, OPERATORS, RUN_METRICS,
     STEP_KINDS, SWEEP_METRICS, DriveStep, Event, Expectation, Expectations, GotoStep, Kidnap, Metric, NamedPose, Region,
-    RobotRef, RotateStep, Scenario, ScenarioError, StackRef, StartSpec, Step, StrategyStep, SuccessCriterion, Trigger,
+    RobotRef, RotateStep, RunPassRate, Scenario, ScenarioError, StackRef, StartSpec, Step, StrategyStep, SuccessCriterion,
+    Trigger,
     Variant, WaitStep, WorldRef, located_error,
 )
 
@@ -109,6 +110,7 @@ class _Parser:
                           "that captures); a camera_off event would change nothing")
         if variants and "stack" in f:
             f["stack"].fail("with compare, each compared entry names its own stack; remove the top-level stack")
+        self.check_something(f, expect, variants)
         return Scenario(name=name, path=self.path, description=description, world=world, robot=robot,
                         stack=stack, start=start, script=script, events=events, seeds=seeds, expect=expect,
                         success=success, duration_limit=duration_limit, tags=tags, variants=variants,
@@ -119,6 +121,20 @@ class _Parser:
         if not items:
             node.fail(f"needs at least one step ({', '.join(STEP_KINDS)})")
         return tuple(self.step(item, robot, drive) for item in items)
+
+    def check_something(self, f, expect: Expectations, variants: tuple[Variant, ...]) -> None:
+        """A scenario that checks nothing would pass whatever happened: refuse it."""
+        hint = ("a scenario must check something: give expect.run (each run) and/or expect.sweep (the sweep), "
+                'e.g. expect: {run: [{metric: final_position_error, "<=": 0.05, unit: m, source: "goal"}]}')
+        if not variants:
+            if expect.empty:
+                (f["expect"] if "expect" in f else self.top).fail(hint)
+            return
+        for v in variants:
+            own = v.expect if v.expect is not None else expect
+            if own.empty:
+                self.top.fail(f"{hint}; compared stack {v.label!r} has none",
+                              line=self.lines.get(v.field_path), path=f"{v.field_path}.expect")
 
     def compare(self, node: Field, robot: str, drive, events) -> tuple[Variant, ...]:
         items = node.sequence("a list of compared stacks, each {label, stack, script?, expect?}")
@@ -315,12 +331,22 @@ class _Parser:
             if "max_heading_error_deg" in f else default.max_heading_error)
 
     def expect(self, node: Field, events: tuple[Event, ...]) -> Expectations:
-        f = node.mapping(("run", "sweep"))
+        f = node.mapping(("run", "sweep", "min_run_pass_rate"))
         out = {}
         for group, known, other in (("run", RUN_METRICS, SWEEP_METRICS), ("sweep", SWEEP_METRICS, RUN_METRICS)):
             items = [] if group not in f or f[group].is_null else f[group].sequence("a list of expectations")
             out[group] = tuple(self.expectation(item, group, known, other, events) for item in items)
-        return Expectations(run=out["run"], sweep=out["sweep"])
+        rate = None
+        if "min_run_pass_rate" in f:
+            r = f["min_run_pass_rate"].mapping(("value", "source"), ("value", "source"),
+                                               what=' like {value: 0.9, source: "paper ...: 90 %"}')
+            value = r["value"].number()
+            if not 0.0 <= value <= 1.0:
+                r["value"].fail(f"a fraction of runs in [0, 1] (0.9, not 90), got {value:g}")
+            if not out["run"]:
+                f["min_run_pass_rate"].fail("applies to expect.run, which is empty")
+            rate = RunPassRate(value, r["source"].text())
+        return Expectations(run=out["run"], sweep=out["sweep"], min_run_pass_rate=rate)
 
     def expectation(self, item: Field, group: str, known: dict[str, Metric], other: dict[str, Metric],
                     events: tuple[Event, ...]) -> Expectation:

@@ -284,9 +284,22 @@ class Expectation:
 
 
 @dataclass(frozen=True)
+class RunPassRate:
+    """In a sweep, the fraction of runs that may fail expect.run and still pass the sweep."""
+
+    value: float  # [0, 1]
+    source: str
+
+
+@dataclass(frozen=True)
 class Expectations:
     run: tuple[Expectation, ...] = ()
     sweep: tuple[Expectation, ...] = ()
+    min_run_pass_rate: RunPassRate | None = None  # None: in a sweep, every run must pass expect.run
+
+    @property
+    def empty(self) -> bool:
+        return not self.run and not self.sweep
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,7 @@ def format_run(result: RunResult) -> str:
              + f"   seed {result.seed}   start {result.start}"]
     if result.error:
         lines.append(f"ERROR: {result.error}")
+    lines += [f"FAIL: {reason}" for reason in result.failures]
     rows = [("metric", "measured", "expected", "source", "")]
     for c in result.checks:
         unit = c.unit or METRIC_UNITS.get(c.metric, "")
@@ -67,6 +68,7 @@ def run_json(result: RunResult) -> dict:
         "events": [{"time": e.time, "travelled": e.travelled, "kind": e.kind, "detail": e.detail}
                    for e in result.record.events],
         "error": result.error,
+        "failures": list(result.failures),
         "verdict": "pass" if result.verdict else "fail",
     }
 

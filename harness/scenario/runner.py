@@ -58,10 +58,11 @@ class RunResult:
     error: str | None = None
     captures: list = field(default_factory=list, repr=False)  # ((Image, CameraInfo), true pose)
     label: str = ""  # the compared stack's label, in a comparison
+    failures: list[str] = field(default_factory=list)  # why the run failed besides its checks
 
     @property
     def verdict(self) -> bool:
-        return self.error is None and all(c.ok for c in self.checks)
+        return self.error is None and not self.failures and all(c.ok for c in self.checks)
 
 
 _OPS = {"<=": lambda a, b: a <= b, ">=": lambda a, b: a >= b, "<": lambda a, b: a < b,
@@ -132,6 +133,7 @@ def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None,
                        scorer.record, grid, pose)
     result.captures = source.captures
     result.label = scenario.label
+    result.failures = source.failures()
     return result
 
 

@@ -28,6 +28,7 @@ class SweepRun:
     metrics: dict = field(default_factory=dict)
     verdict: bool = False
     error: str | None = None
+    failures: list[str] = field(default_factory=list)  # why the run failed: its checks, a cut script, ...
 
 
 @dataclass
@@ -41,10 +42,11 @@ class SweepResult:
     label: str = ""  # the compared stack's label, in a comparison
     wall_seconds: float = float("nan")  # the whole sweep's (every row's) wall time
     jobs: int = 1
+    failures: list[str] = field(default_factory=list)  # why the sweep fails besides its own checks
 
     @property
     def verdict(self) -> bool:
-        return all(c.ok for c in self.checks)
+        return not self.failures and all(c.ok for c in self.checks)
 
 
 def _one(path: str, label: str, start: str, seed: int) -> SweepRun:
@@ -52,7 +54,9 @@ def _one(path: str, label: str, start: str, seed: int) -> SweepRun:
     try:
         scenario = load_scenario(path)
         result = run_scenario(scenario.variant(label) if label else scenario, seed=seed, start=start)
-        return SweepRun(start, seed, result.metrics, result.verdict)
+        failed = [f"{c.metric} {'n/a' if c.measured is None else f'{c.measured:.4g}'} not {c.op} {c.expected:g}"
+                  for c in result.checks if not c.ok]
+        return SweepRun(start, seed, result.metrics, result.verdict, failures=result.failures + failed)
     except Exception as err:  # a crashed run is data, not the end of the sweep
         last = traceback.extract_tb(err.__traceback__)[-1]
         return SweepRun(start, seed, {"crashed": 1.0}, False,
@@ -112,8 +116,32 @@ def run_comparison(scenario, *, seeds: int | None = None, jobs: int = 2, on_done
         params = row.stack.params
         particles = str(params.get("max_particles", params.get("particles", "-")))
         results.append(SweepResult(row.name, row.stack.method, particles, row_runs, metrics,
-                                   evaluate(row.expect.sweep, metrics), row.label, wall, jobs))
+                                   evaluate(row.expect.sweep, metrics), row.label, wall, jobs,
+                                   sweep_failures(row.expect, row_runs)))
     return results
+
+
+def sweep_failures(expect, runs: list[SweepRun]) -> list[str]:
+    """The sweep's own verdict rules: a crashed run fails the sweep; every run must pass
+    expect.run (and be judgeable: script finished, events fired) unless the scenario
+    states the pass rate it allows (expect.min_run_pass_rate, with its source)."""
+    out = []
+    n = len(runs)
+    crashed = [r for r in runs if r.error]
+    if crashed:
+        out.append(f"{len(crashed)} of {n} runs crashed")
+    failed = [r for r in runs if not r.error and not r.verdict]
+    allowed = expect.min_run_pass_rate
+    passed = n - len(crashed) - len(failed)
+    if failed and (allowed is None or passed < allowed.value * n):
+        first = failed[0]
+        rule = ("every run must pass" if allowed is None
+                else f"at least {100 * allowed.value:.1f} % must pass [{allowed.source}]")
+        out.append(f"{len(failed)} of {n} runs failed ({rule}); first: start {first.start} seed {first.seed}: "
+                   + "; ".join(first.failures or ["verdict fail"]))
+    if n == 0:
+        out.append("no runs: the sweep has no start locations or seeds")
+    return out
 
 
 def format_sweep(result: SweepResult) -> str:
@@ -164,6 +192,9 @@ def format_comparison(results: list[SweepResult]) -> str:
         for run in r.runs:
             if run.error:
                 lines.append(f"{who}crashed: start {run.start} seed {run.seed}: {run.error}")
+            elif run.failures:
+                lines.append(f"{who}failed: start {run.start} seed {run.seed}: {'; '.join(run.failures)}")
+        lines += [f"{who}FAIL: {reason}" for reason in r.failures]
         for c in r.checks:
             measured = "n/a" if c.measured is None else f"{c.measured:.4g}"
             lines.append(f"{who}expect {c.metric} {c.op} {c.expected:g}: measured {measured}  [{c.source}]  "
@@ -180,7 +211,9 @@ def sweep_json(result: SweepResult) -> dict:
         "metrics": {k: _json_number(v) for k, v in result.metrics.items()},
         "expectations": [_check_json(c) for c in result.checks],
         "runs": [{"start": r.start, "seed": r.seed, "verdict": "pass" if r.verdict else "fail", "error": r.error,
+                  "failures": list(r.failures),
                   "metrics": {k: _json_number(v) for k, v in r.metrics.items()}} for r in result.runs],
+        "failures": list(result.failures),
         "verdict": "pass" if result.verdict else "fail",
     }
 

@@ -7,6 +7,8 @@ regular lattice over the map.
 | `beam_model` | full Markov's beam model: the beams it uses, the mixture per expected-range code |
 | `angle_histogram` | paper 000's angle-histogram localizers, methods `angle_histogram` and `sfml` |
 | `histogram` | the angle-histogram maths of one observed scan |
-| `histogram_tables` | the per-state reference tables of the angle-histogram localizers |
+| `histogram_tables` | the per-state reference tables of the angle-histogram localizers (basic, SFML) |
+| `lattice_fans` | the state lattice and the ray fans from its cell centres the tables are read from |
+| `table_cache` | the tables' memory and disk cache |
 | `belief` | the angle-histogram localizers' belief (per-slice scales, prediction, summary) |
 """

@@ -1,0 +1,95 @@
+"""Verdict rules a CI gate can trust (docs/scenarios.md, "Verdicts"): a scenario must check
+something; a run whose script was cut short or whose event never fired fails with the
+reason; a sweep fails on any crashed run and on any run that fails expect.run, unless the
+scenario states the pass rate it allows."""
+
+import json
+
+import pytest
+
+from harness.cli import main
+from harness.scenario.loader import ScenarioError, load_scenario
+from harness.scenario.runner import run_scenario
+from harness.scenario.sweep import format_comparison, run_sweep
+
+BASE = """
+name: verdicts
+world: {preset: paper001_corridor}
+robot: {name: kobuki, calibration: {wheel_radius_error: 0.01}}
+stack: {method: dead_reckoning}
+start: START
+script:
+  - drive: {distance: DIST, speed: 0.5}
+duration_limit: LIMIT
+EXTRA
+"""
+KNOWN = "{pose: {x: 2.0, y: 0.925, yaw_deg: 0}, initial_pose_known: true}"
+TWO_STARTS = ("{named: [{name: A, x: 2.0, y: 0.925, yaw_deg: 0}, {name: B, x: 10.0, y: 0.925, yaw_deg: 0}],"
+              " initial_pose_known: true}")
+LOOSE = 'expect: {run: [{metric: final_position_error, "<=": 0.5, unit: m, source: "goal"}]}'
+
+
+def scenario(tmp_path, extra=LOOSE, dist=1.0, limit=60, start=KNOWN, name="s.yaml"):
+    path = tmp_path / name
+    path.write_text(BASE.replace("START", start).replace("DIST", str(dist)).replace("LIMIT", str(limit))
+                    .replace("EXTRA", extra))
+    return path
+
+
+def test_a_scenario_that_checks_nothing_is_refused(tmp_path, capsys):
+    with pytest.raises(ScenarioError, match="must check something"):
+        load_scenario(scenario(tmp_path, extra=""))
+    with pytest.raises(ScenarioError, match="must check something"):
+        load_scenario(scenario(tmp_path, extra="expect: {run: [], sweep: []}", name="empty.yaml"))
+    assert main(["run", str(tmp_path / "s.yaml")]) == 2
+    assert "s.yaml" in capsys.readouterr().err
+
+
+def test_a_compared_stack_without_checks_is_refused(tmp_path):
+    text = scenario(tmp_path).read_text().replace("stack: {method: dead_reckoning}\n", "")
+    text = text.replace(LOOSE, "") + """
+compare:
+  - {label: A, stack: {method: dead_reckoning}, expect: {run: [{metric: iterations, ">=": 1, source: goal}]}}
+  - {label: B, stack: {method: dead_reckoning}}
+"""
+    (tmp_path / "c.yaml").write_text(text)
+    with pytest.raises(ScenarioError, match="compared stack 'B' has none") as err:
+        load_scenario(tmp_path / "c.yaml")
+    assert "compare[1].expect" in str(err.value)
+
+
+def test_a_script_cut_by_the_duration_limit_fails_with_the_reason(tmp_path, capsys):
+    result = run_scenario(load_scenario(scenario(tmp_path, dist=50.0, limit=4)), seed=0)
+    assert all(c.ok for c in result.checks), "its expectations alone would pass"
+    assert not result.verdict
+    assert "script cut short: duration_limit 4 s reached in step 1 of 1 (drive)" in result.failures[0]
+    assert main(["run", str(tmp_path / "s.yaml"), "--json"]) == 1
+    out = json.loads(capsys.readouterr().out)
+    assert out["verdict"] == "fail" and out["failures"] and "script cut short" in out["failures"][0]
+
+
+def test_an_event_that_never_fired_fails_the_run(tmp_path):
+    extra = LOOSE + "\nevents:\n  - kidnap: {after_distance: 500.0, x: 20.0, y: 0.925}\n"
+    result = run_scenario(load_scenario(scenario(tmp_path, extra=extra)), seed=0)
+    assert not result.verdict
+    assert result.failures == [f"event never fired: kidnap after_distance 500 m (the run ended at "
+                               f"{result.metrics['distance_travelled']:.2f} m)"]
+
+
+def test_a_sweep_fails_when_a_run_fails_expect_run_unless_a_rate_is_allowed(tmp_path):
+    tight = ('expect:\n  run: [{metric: final_position_error, "<=": 0.0001, unit: m, source: "goal"}]\n'
+             '  sweep: [{metric: success_rate, ">=": 0.0, source: "none"}]')
+    failing = run_sweep(load_scenario(scenario(tmp_path, extra=tight, start=TWO_STARTS)), jobs=1)
+    assert all(c.ok for c in failing.checks) and not failing.verdict
+    assert "2 of 2 runs failed (every run must pass)" in failing.failures[0]
+    assert "final_position_error" in failing.failures[0] and "FAIL: 2 of 2" in format_comparison([failing])
+    allowed = tight + '\n  min_run_pass_rate: {value: 0.0, source: "none: a test"}'
+    passing = run_sweep(load_scenario(scenario(tmp_path, extra=allowed, start=TWO_STARTS, name="a.yaml")), jobs=1)
+    assert passing.verdict and passing.failures == []
+
+
+def test_a_sweep_with_a_crashed_run_fails_even_without_sweep_checks(tmp_path):
+    starts = TWO_STARTS.replace("{name: B, x: 10.0, y: 0.925, yaw_deg: 0}",
+                                "{name: B, x: 10.0, y: 0.925, yaw_deg: 0, floor: 9}")  # no floor 9
+    result = run_sweep(load_scenario(scenario(tmp_path, start=starts)), jobs=1)
+    assert not result.verdict and "1 of 2 runs crashed" in result.failures
