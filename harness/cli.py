@@ -17,12 +17,14 @@ Exit codes: 0 success, 1 a check failed, 2 bad input (the message names the file
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
-from twin.map_export import DEFAULT_LASER_HEIGHT, DEFAULT_RESOLUTION, export_map
+from twin.map_export import DEFAULT_LASER_HEIGHT, DEFAULT_RESOLUTION, EXPORT_FILES, export_map
 from twin.presets import PRESETS, preset
 from twin.robots import RobotProfileError
 from twin.world_spec import WorldSpecError, load_world_spec
@@ -151,6 +153,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _export(args) -> int:
+    from harness.trace.outputs import OutputError, describe_os_error
+
     if (args.preset is None) == (args.spec is None):
         raise BadInput("world export: give a preset name or --spec FILE, not both")
     if args.spec is not None:
@@ -164,48 +168,136 @@ def _export(args) -> int:
     if not 0 < args.laser_height < spec.wall_height:  # outside it the slice misses every wall
         raise BadInput(f"--laser-height: must be between 0 and the wall height {spec.wall_height} m, "
                        f"got {args.laser_height}")
-    result = export_map(spec, args.out, floor=args.floor, resolution=args.resolution,
-                        laser_height=args.laser_height)
+    outputs = [("--out", args.out / name) for name in EXPORT_FILES]
+    _refuse_inputs(outputs, [("the world spec", args.spec)] if args.spec is not None else [])
+    if args.out.exists() and not args.out.is_dir():
+        raise BadInput(f"--out {args.out}: is a file; give a directory to write {', '.join(EXPORT_FILES)} into")
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise BadInput(f"--out {args.out}: cannot create the directory: {describe_os_error(err)}") from None
+    with contextlib.ExitStack() as claims:
+        for option, path in outputs:
+            claims.enter_context(_claim(option, path))
+        try:
+            result = export_map(spec, args.out, floor=args.floor, resolution=args.resolution,
+                                laser_height=args.laser_height)
+        except (OSError, OutputError) as err:
+            reason = describe_os_error(err) if isinstance(err, OSError) else str(err)
+            raise BadInput(f"--out {args.out}: cannot write the map: {reason}; "
+                           f"files already there are unchanged") from None
     g = result.grid
     print(f"{spec.name}: {g.width} x {g.height} cells at {g.resolution} m -> {result.yaml_path.parent / 'map.yaml'}, "
           f"{result.landmarks_path}")
     return EXIT_OK
 
 
-def _run(args) -> int:
-    import json
+def _claim(option: str, path: Path):
+    """This process's claim on an output file for the whole command (see
+    harness.trace.outputs.claim_output): BadInput naming the option and the path when the
+    file cannot be written there or another process is writing it."""
+    from harness.trace.outputs import OutputError, claim_output
 
-    from harness.scenario.report import format_run, run_json, write_report_png
+    try:
+        return claim_output(path)
+    except OutputError as err:
+        raise BadInput(f"{option} {err}") from None
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    if os.path.realpath(a) == os.path.realpath(b):
+        return True
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist
+        return False
+
+
+def _refuse_inputs(outputs: list[tuple[str, Path]], inputs: list[tuple[str, Path]]) -> None:
+    """BadInput when an output (or the .partial / .lock file beside it) is one of the
+    command's inputs, or two outputs are the same file."""
+    from harness.trace.outputs import lock_path, partial_path
+
+    for option, out in outputs:
+        for written in (out, partial_path(out), lock_path(out)):
+            for what, path in inputs:
+                if _same_file(written, path):
+                    via = "" if written == out else f" (its temporary file {written})"
+                    raise BadInput(f"{option} {out}: is {what} {path}{via}; refusing to overwrite an input")
+    for i, (option, out) in enumerate(outputs):
+        for other_option, other in outputs[:i]:
+            if _same_file(out, other):
+                raise BadInput(f"{option} {out}: is also {other_option} {other}; give them different files")
+
+
+def _scenario_inputs(scenario, rows) -> list[tuple[str, Path]]:
+    """The files a run reads: the scenario and the files its stacks' parameters name."""
+    from harness.scenario.loader import FILE_PARAMS
+
+    inputs = [("the scenario file", Path(scenario.path))]
+
+    def walk(params):
+        for key, value in params.items():
+            if isinstance(value, dict):
+                walk(value)
+            elif key in FILE_PARAMS and isinstance(value, str) and value:
+                inputs.append((f"the {key} file", Path(value)))
+
+    for row in rows:
+        walk(row.stack.params or {})
+    return inputs
+
+
+def _run(args) -> int:
+    """Outputs are checked and claimed before the run starts (an input named as an output,
+    an unwritable path or another writer of the same file is exit 2 at once), written as
+    <name>.partial and renamed when complete; the table / JSON is printed before the report
+    is written, so a report that fails (exit 2) loses no result."""
+    from harness.scenario.report import format_run, report_path, run_json, write_report_png
     from harness.scenario.runner import run_scenario
+    from harness.trace.outputs import OutputError
 
     scenario = load_scenario(args.scenario)
     if args.variant is not None:
         rows = [scenario.variant(args.variant)]
     else:
         rows = scenario.expand()
-    results, records = [], []
-    for row in rows:
-        record = _per_row(args.record, row.label) if args.record is not None and len(rows) > 1 else args.record
-        try:
-            results.append(run_scenario(row, seed=args.seed, start=args.start, record=record,
-                                        progress=not args.json))
-        except ValueError as err:  # e.g. an unknown --start name
-            raise BadInput(str(err)) from None
-        if record is not None:
-            records.append(record)
-    if args.report is not None:
-        write_report_png(results, args.report)
-    if args.json:
-        rows_json = [run_json(r) for r in results]
-        print(json.dumps(rows_json[0] if len(rows_json) == 1 else
-                         {"scenario": scenario.name, "rows": rows_json,
-                          "verdict": "pass" if all(r.verdict for r in results) else "fail"}))
-    else:
-        print("\n\n".join(format_run(r) for r in results))
-        for record in records:
-            print(f"wrote trace {record}")
-        if args.report is not None:
-            print(f"wrote report {args.report}")
+    records = [(_per_row(args.record, row.label) if len(rows) > 1 else args.record) if args.record is not None
+               else None for row in rows]
+    report = report_path(args.report, scenario.name) if args.report is not None else None
+    outputs = [("--record", r) for r in records if r is not None] + ([("--report", report)] if report else [])
+    _refuse_inputs(outputs, _scenario_inputs(scenario, rows))
+    with contextlib.ExitStack() as claims:
+        for option, path in outputs:
+            claims.enter_context(_claim(option, path))
+        results = []
+        for row, record in zip(rows, records, strict=True):
+            try:
+                results.append(run_scenario(row, seed=args.seed, start=args.start, record=record,
+                                            progress=not args.json))
+            except ValueError as err:  # e.g. an unknown --start name
+                raise BadInput(str(err)) from None
+            except OutputError as err:
+                raise BadInput(f"--record {err}") from None
+        if args.json:
+            rows_json = [run_json(r) for r in results]
+            print(json.dumps(rows_json[0] if len(rows_json) == 1 else
+                             {"scenario": scenario.name, "rows": rows_json,
+                              "verdict": "pass" if all(r.verdict for r in results) else "fail"}), flush=True)
+        else:
+            print("\n\n".join(format_run(r) for r in results))
+            for record in records:
+                if record is not None:
+                    print(f"wrote trace {record}")
+            sys.stdout.flush()
+        if report is not None:
+            try:
+                write_report_png(results, report)
+            except OutputError as err:
+                raise BadInput(f"--report {err} (the run's results are printed above"
+                               + (", its traces written)" if args.record is not None else ")")) from None
+            if not args.json:
+                print(f"wrote report {report}")
     return EXIT_OK if all(r.verdict for r in results) else EXIT_FAILED
 
 
@@ -248,17 +340,22 @@ def _replay(args) -> int:
     from harness.scenario.report import _json_number
     from harness.trace import TraceError
 
+    if args.params is not None and not isinstance(args.params, dict):
+        raise BadInput(f"--params: must be a JSON object of the method's parameters, e.g. '{{\"alpha1\": 0.2}}', "
+                       f"got a JSON {type(args.params).__name__}: {json.dumps(args.params)}")
     try:
         grid = OccupancyGrid.load(args.map) if args.map is not None else None
         result = replay(args.trace, grid, args.method, args.params, seed=args.seed,
                         topics={args.scan_topic: "/scan", args.odom_topic: "/odom"})
     except (MapFormatError, TraceError) as err:
         raise BadInput(str(err)) from None
+    metrics = {**result.metrics, "estimates_off_map": result.estimates_off_map}
     if args.json:
         print(json.dumps({"trace": str(result.trace), "method": result.method, "seed": result.seed,
                           "messages": result.messages,
                           "truncated": result.truncated, "scored": result.scored,
-                          "metrics": {k: _json_number(v) for k, v in sorted(result.metrics.items())},
+                          "metrics": {k: _json_number(v) for k, v in sorted(metrics.items())},
+                          "failures": result.failures,
                           "estimates": [{"t": t, "x": p[0], "y": p[1], "yaw": p[2], "hypotheses": h}
                                         for t, p, h in result.estimates]}))
         return EXIT_OK
@@ -266,11 +363,12 @@ def _replay(args) -> int:
           f"with {result.method}, seed {result.seed}"
           + (f" ({', '.join(result.from_metadata)} from the recorded run)" if result.from_metadata else "")
           + (" (trace truncated: replayed up to the damage)" if result.truncated else ""))
-    if result.scored:
-        for name in sorted(result.metrics):
-            print(f"  {name:34s} {result.metrics[name]:.4g}")
-    else:
-        print("  no /ground_truth in the trace: estimates not scored")
+    for reason in result.failures:
+        print(f"  FAIL: {reason}")
+    if not result.scored:
+        print(f"  {result.unscored}: estimates not scored")
+    for name in sorted(metrics if result.scored else ("estimates_off_map",)):
+        print(f"  {name:34s} {metrics[name]:.4g}")
     return EXIT_OK
 
 

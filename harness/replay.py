@@ -8,6 +8,12 @@ trace is read as the run's stream (`harness.trace.source`) and goes through the 
 and scorer as a live run. A twin trace stores its run (seed, method, parameters, success
 criterion, map floor): replay uses them unless told otherwise, so it reproduces the live
 estimates and metrics.
+
+A trace that cannot be replayed (not MCAP, no messages, no /scan or no /odom after the
+topic renames) raises `harness.trace.TraceError` with the reason. A replay whose estimates
+are off the map (outside its extent, or in occupied or unknown cells) for most of the run
+(more than OFF_MAP_LIMIT of them: a map that is not this trace's) is never a success:
+`estimates_off_map` says how many were, `failures` why, and the `success` metric is 0.
 """
 
 from __future__ import annotations
@@ -15,6 +21,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
 
 from harness.pump import pump
 from harness.scenario.metrics import RunRecord, run_metrics
@@ -28,6 +36,7 @@ from stack.maps import OccupancyGrid
 from twin.random_streams import stream
 
 DEFAULT_METHOD = "dead_reckoning"
+OFF_MAP_LIMIT = 0.5  # fraction of estimates off the map beyond which a replay fails ("most of the run")
 
 
 @dataclass
@@ -42,6 +51,9 @@ class ReplayResult:
     truncated: bool = False
     messages: int = 0
     from_metadata: tuple[str, ...] = ()  # what was taken from the trace's run metadata
+    estimates_off_map: float = 0.0  # fraction of the estimates outside the map or in occupied/unknown cells
+    failures: list[str] = field(default_factory=list)  # why the replay is not a success, beyond the metrics
+    unscored: str = ""  # why the estimates were not scored, when they were not
 
 
 class _Estimates:
@@ -85,6 +97,28 @@ def replay(trace: Path, grid: OccupancyGrid | None = None, method: str | None = 
         result.scored = True
     else:
         result.metrics = {"iterations": float(len(result.estimates))}
+        result.unscored = ("no /ground_truth in the trace" if not source.has(GROUND_TRUTH)
+                           else "no estimate to score against /ground_truth")
+    result.estimates_off_map = off_map_fraction(grid, result.estimates)
+    if result.estimates_off_map > OFF_MAP_LIMIT:
+        result.failures.append(
+            f"estimates off the map: {result.estimates_off_map:.0%} of {len(result.estimates)} estimates are outside "
+            f"the map ({grid.width} x {grid.height} cells of {grid.resolution} m from ({grid.origin[0]:g}, "
+            f"{grid.origin[1]:g})) or in occupied or unknown cells; is it this trace's map?")
+        if result.scored:
+            result.metrics["success"] = 0.0
     return result
+
+
+def off_map_fraction(grid: OccupancyGrid, estimates) -> float:
+    """The fraction of `estimates` ((t, (x, y, yaw), hypotheses) rows) whose position is
+    not in a free cell of `grid`: outside its extent, occupied, unknown, or not finite."""
+    if not estimates:
+        return 0.0
+    xy = np.array([pose[:2] for _, pose, _ in estimates], dtype=np.float64)
+    finite = np.isfinite(xy).all(axis=1)
+    free = np.zeros(len(xy), dtype=bool)
+    free[finite] = grid.is_free(grid.world_to_cell(xy[finite]))
+    return float(np.count_nonzero(~free)) / len(xy)
 
 

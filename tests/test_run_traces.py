@@ -122,10 +122,14 @@ def _start_run(path):
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
+def _partial(path):
+    return path.with_name(path.name + ".partial")  # where a trace is written until it is finished
+
+
 def _wait_for_data(path, proc, size=200_000, timeout=120):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.poll() is None:
-        if path.exists() and path.stat().st_size > size:
+        if _partial(path).exists() and _partial(path).stat().st_size > size:
             return
         time.sleep(0.05)
     pytest.fail(f"the run ended or stalled before writing {size} bytes")
@@ -139,6 +143,7 @@ def test_interrupted_run_finishes_its_trace(tmp_path, sig):
     os.kill(proc.pid, sig)
     proc.wait(timeout=60)
     assert proc.returncode != 0
+    assert not _partial(path).exists()  # finished, then renamed into place
     it = read_trace(path, strict=True)
     n = sum(1 for _ in it)
     assert it.complete and not it.truncated and n > 100
@@ -150,7 +155,8 @@ def test_killed_run_is_readable_up_to_its_last_chunk(tmp_path):
     _wait_for_data(path, proc)
     proc.kill()
     proc.wait(timeout=60)
-    it = read_trace(path)
+    assert not path.exists()  # never renamed into place: the partial file is what is left
+    it = read_trace(_partial(path))
     n = sum(1 for _ in it)
     assert it.truncated and n > 100
     assert math.isfinite(it.last_log_time_ns)

@@ -328,16 +328,18 @@ def test_exception_in_the_with_block_still_finishes_the_file(tmp_path, inputs):
 def test_flush_puts_the_chunk_in_progress_on_disk(tmp_path):
     path, copy = tmp_path / "open.mcap", tmp_path / "copy.mcap"
     with TraceWriter(path) as w:  # 256 kB chunks: three events stay in memory
+        assert w.partial_path == tmp_path / "open.mcap.partial"  # written there, renamed when closed
         for i in range(3):
             w.event(float(i), str(i))
-        copy.write_bytes(path.read_bytes())
-        assert list(read_trace(copy)) == []
+        copy.write_bytes(w.partial_path.read_bytes())
+        assert list(read_trace(copy)) == [] and not path.exists()
         w.flush()
-        copy.write_bytes(path.read_bytes())  # what a SIGKILL now would leave
+        copy.write_bytes(w.partial_path.read_bytes())  # what a SIGKILL now would leave
         it = read_trace(copy)
         assert [m.ros_msg.data for m in it] == ["0", "1", "2"] and it.truncated
         w.event(3.0, "3")
     assert [m.ros_msg.data for m in read_trace(path, strict=True)] == ["0", "1", "2", "3"]
+    assert not w.partial_path.exists()
 
 
 def test_signal_handlers_turn_sigint_into_keyboardinterrupt_and_are_restored(tmp_path):
@@ -439,6 +441,8 @@ def test_sigkill_leaves_a_readable_truncated_trace(tmp_path):
         assert proc.wait(10) == -signal.SIGKILL
     finally:
         proc.kill()
+    assert not path.exists()  # never renamed into place: the partial file is what is left
+    path = tmp_path / "killed.mcap.partial"
     it = read_trace(path)
     msgs = list(it)  # no exception by default
     assert it.truncated and not it.complete and it.error
@@ -446,7 +450,7 @@ def test_sigkill_leaves_a_readable_truncated_trace(tmp_path):
     scans = [m for m in msgs if m.topic == "/scan"]
     assert [m.ros_msg.ranges[0] for m in scans] == list(range(len(scans)))  # no gap
     assert it.last_log_time_ns == msgs[-1].log_time_ns
-    with pytest.raises(TraceError, match=rf"killed\.mcap: truncated after {len(msgs)} messages "
+    with pytest.raises(TraceError, match=rf"killed\.mcap\.partial: truncated after {len(msgs)} messages "
                                          rf"\(last at t=[0-9.]+ s\)"):
         list(read_trace(path, strict=True))
 

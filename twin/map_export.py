@@ -5,11 +5,18 @@ sliced at the laser's height: a cell is occupied when a solid covers any of its 
 free when its centre is on the floor area the robot can reach and nothing covers it,
 unknown otherwise (behind walls, inside closed rooms). The grid is aligned with the
 world's axes so that walls on multiples of the resolution fall on cell edges.
+
+The three files (map.yaml, map.pgm, landmarks.yaml) are written into a temporary
+directory inside the output directory, ``.map-export.partial-<pid>/``, and each is renamed
+into place (``os.replace``) only once all three are complete: an export that fails
+(a full disk, ...) removes that directory and leaves the files already there as they were.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +29,8 @@ from twin.world_spec import WorldSpec
 
 DEFAULT_RESOLUTION = 0.05  # m per cell, the usual slam_toolbox / gmapping map
 DEFAULT_LASER_HEIGHT = 0.25  # m; the Kobuki's RPLIDAR (see urdf/); KARA's SICK is at 0.35
+EXPORT_FILES = ("map.yaml", "map.pgm", "landmarks.yaml")  # what export_map writes into its directory
+PARTIAL_DIR = ".map-export.partial-{pid}"  # where they are written until all are complete
 MAP_MARGIN = 0.5  # unknown border around the building [m]
 EDGE_EPSILON = 1e-6  # a box edge exactly on a cell edge does not spill into the next cell
 
@@ -106,9 +115,6 @@ def export_map(spec: WorldSpec, out_dir: Path, *, floor: int | None = None,
     floor = spec.floors[0] if floor is None else floor
     grid = rasterise(floor_geometry(spec, floor), resolution, laser_height)
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    yaml_path = grid.save(out_dir / "map.yaml")
-    landmarks_path = out_dir / "landmarks.yaml"
     doc = {
         "world": spec.name,
         "map_floor": floor,
@@ -116,5 +122,25 @@ def export_map(spec: WorldSpec, out_dir: Path, *, floor: int | None = None,
         "note": "pose: centre of the plate projected to the floor, yaw_deg: the direction its face points",
         "landmarks": landmarks(spec),
     }
-    landmarks_path.write_text(yaml.safe_dump(doc, sort_keys=False))
-    return ExportedMap(grid=grid, yaml_path=Path(yaml_path), landmarks_path=landmarks_path)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    partial = out_dir / PARTIAL_DIR.format(pid=os.getpid())
+    shutil.rmtree(partial, ignore_errors=True)  # a previous export of this pid that died
+    partial.mkdir()
+    try:
+        image = grid.save(partial / "map.yaml")
+        (partial / "landmarks.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+        for name in (image.name, "landmarks.yaml", "map.yaml"):
+            _fsync(partial / name)
+        for name in (image.name, "landmarks.yaml", "map.yaml"):  # map.yaml last: it names the image
+            os.replace(partial / name, out_dir / name)
+    finally:
+        shutil.rmtree(partial, ignore_errors=True)
+    return ExportedMap(grid=grid, yaml_path=out_dir / image.name, landmarks_path=out_dir / "landmarks.yaml")
+
+
+def _fsync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import itertools
 import math
 from pathlib import Path
@@ -10,6 +11,7 @@ import numpy as np
 
 from harness.scenario.model import RUN_METRICS, SWEEP_METRICS
 from harness.scenario.runner import Check, RunResult
+from harness.trace.outputs import write_output
 
 # Units come from the metric list (harness/scenario/model.py); update timing is reported but not
 # a metric a scenario can gate on, so it is the one unit named here.
@@ -82,10 +84,26 @@ NO_ESTIMATE_STD = 50.0  # m: an estimate this uncertain says "don't know yet" (t
 ROW_COLOURS = ("tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:cyan")
 
 
-def write_report_png(results: RunResult | list[RunResult], path: Path) -> None:
+def report_path(path: Path, scenario: str) -> Path:
+    """Where the report for ``path`` goes: ``path`` itself, or ``path/<scenario>.png`` when
+    ``path`` is an existing directory."""
+    path = Path(path)
+    if path.is_dir():
+        slug = "".join(c if c.isalnum() or c in "-_." else "_" for c in scenario).strip("._") or "report"
+        return path / f"{slug}.png"
+    return path
+
+
+def write_report_png(results: RunResult | list[RunResult], path: Path) -> Path:
     """Map with true and estimated paths and the events; error against distance travelled
     (after paper 001's figure 14). Several results (the stacks of a comparison, same run)
-    share the picture: one estimate and one error curve each."""
+    share the picture: one estimate and one error curve each.
+
+    ``path`` is a file, or an existing directory (then ``<dir>/<scenario>.png``, see
+    :func:`report_path`). The picture is rendered in memory and written with
+    :func:`harness.trace.outputs.write_output`: as ``<name>.partial``, renamed into place
+    when complete, so a failure (:class:`~harness.trace.outputs.OutputError`, naming the
+    path) leaves neither a broken PNG nor a partial file. Returns the path written."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -139,8 +157,12 @@ def write_report_png(results: RunResult | list[RunResult], path: Path) -> None:
     ax_err.set_ylabel("position error [m]")
     ax_err.grid(True, alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    png = io.BytesIO()
+    try:
+        fig.savefig(png, dpi=100, format="png")
+    finally:
+        plt.close(fig)
+    return write_output(report_path(path, first.scenario), png.getvalue())
 
 
 def _events_of(results: list[RunResult]) -> list[tuple]:

@@ -1,7 +1,8 @@
 """Read a trace back: decoded ROS 2 messages, and converters to the stack's message types.
 
 ``read_trace(path)`` reads complete files through their index (``mcap.reader.make_reader``)
-and files without a summary (a run killed before close(), a copy cut short) linearly
+and files without a summary (a run killed before close(), which leaves its trace as
+``<name>.partial``; a copy cut short) linearly
 with ``mcap.stream_reader.StreamReader``, yielding every message up to the damage. How
 the read ended is on the returned iterator (``complete``, ``truncated``, ``error``,
 ``message_count``, ``last_log_time_ns``); ``strict=True`` raises :class:`TraceError`

@@ -5,12 +5,18 @@ live run delivered them. Outputs of the run that wrote the trace (/estimate, /tf
 /particlecloud, /localizer/status, the localizer's own notes in /events) are left out:
 replay computes them again. `run_metadata` reads back what `harness.scenario.runner`
 stored about the run (seed, method, parameters, success criterion).
+
+A trace that cannot be a run's stream is refused with :class:`~harness.trace.TraceError`
+saying why: not MCAP, no messages at all (an empty file, or cut short or damaged before its
+first message), none on a required topic (/scan and /odom by default, after the topic
+renames), or a message that is not the type its topic carries.
 """
 
 from __future__ import annotations
 
 import json
 import re
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -21,23 +27,35 @@ from harness.stream import (EVENT, GROUND_TRUTH, IMAGE, INITIAL_POSE, LOCALIZER_
 from stack.maps import OccupancyGrid
 from stack.msgs import Quaternion
 
-from .reader import read_trace, to_camera_info, to_pose, to_image, to_laser_scan, to_odometry, to_pose_with_covariance
+from .reader import TraceError, read_trace, to_camera_info, to_pose, to_image, to_laser_scan, to_odometry, to_pose_with_covariance
 from .recorder import RUN_METADATA
 
 IMAGE_TOPICS = ("/camera/image_raw", "/camera/image_raw/compressed")
 CAMERA_INFO = "/camera/camera_info"
 _FLOOR_FRAME = re.compile(r"map_(-?\d+)$")
+REQUIRED = (SCAN, ODOM)  # what a localizer needs from a trace: what TraceSource refuses to do without
+_TYPES = {SCAN: "sensor_msgs/msg/LaserScan", ODOM: "nav_msgs/msg/Odometry"}
+_RENAME_OPTION = {SCAN: "--scan-topic", ODOM: "--odom-topic"}
 
 
 class TraceSource:
     """Reads the whole trace at once (`deliveries`, `grid` from /map when it has one), then
-    iterates as a stream. `topics` renames a bag's topics to these, e.g. {"/base_scan": "/scan"}."""
+    iterates as a stream. `topics` renames a bag's topics to these, e.g. {"/base_scan": "/scan"}.
+    `require`: topics (after renaming) that must have at least one message; raises
+    TraceError naming the trace, the missing topic and the topics it does have."""
 
-    def __init__(self, path, topics: dict[str, str] | None = None) -> None:
+    def __init__(self, path, topics: dict[str, str] | None = None, require: tuple[str, ...] = REQUIRED) -> None:
         self.path = Path(path)
         rename = topics or {}
         it = read_trace(self.path)
-        messages = [m._replace(topic=rename.get(m.topic, m.topic)) for m in it]
+        raw = list(it)
+        if not raw:
+            raise TraceError(_no_messages(self.path, it))
+        messages = [m._replace(topic=rename.get(m.topic, m.topic)) for m in raw]
+        renamed = Counter(m.topic for m in messages)
+        for topic in require:
+            if not renamed[topic]:
+                raise TraceError(_missing(self.path, topic, rename, Counter(m.topic for m in raw)))
         # an image goes with the camera_info of its own stamp (a recorder may log either first),
         # else with the latest one before it
         infos = {_stamp_ns(m.ros_msg.header.stamp): to_camera_info(m.ros_msg) for m in messages
@@ -52,7 +70,11 @@ class TraceSource:
             info = infos.get(_stamp_ns(m.ros_msg.header.stamp), last_info) if m.topic in IMAGE_TOPICS else None
             if m.topic in IMAGE_TOPICS and info is None:
                 continue
-            d = _delivery(m.log_time_s, m.topic, m.ros_msg, info)
+            try:
+                d = _delivery(m.log_time_s, m.topic, m.ros_msg, info)
+            except (AttributeError, TypeError, ValueError) as err:
+                raise TraceError(f"{self.path}: the message on {m.topic} at t={m.log_time_s:.9f} s is not what the "
+                                 f"topic carries ({type(err).__name__}: {err})") from err
             if d is None:
                 continue
             if d.topic == MAP and self.grid is None:
@@ -67,6 +89,23 @@ class TraceSource:
 
     def has(self, topic: str) -> bool:
         return any(d.topic == topic for d in self.deliveries)
+
+
+def _no_messages(path: Path, it) -> str:
+    if path.stat().st_size == 0:
+        return f"{path}: an empty file (0 bytes): no messages to replay"
+    if it.truncated:
+        return f"{path}: no messages to replay: the file is cut short or damaged before its first message ({it.error})"
+    return f"{path}: the trace holds no messages"
+
+
+def _missing(path: Path, topic: str, rename: dict[str, str], counts: Counter) -> str:
+    sources = [k for k, v in rename.items() if v == topic and k != topic]
+    what = " or ".join(sources) + f" (read as {topic})" if sources else topic
+    have = ", ".join(f"{t} ({n})" for t, n in sorted(counts.items())) or "none"
+    hint = f"; a bag that has it under another name: {_RENAME_OPTION[topic]} NAME" if topic in _RENAME_OPTION else ""
+    kind = f" ({_TYPES[topic]})" if topic in _TYPES else ""
+    return f"{path}: no {what} messages{kind} in the trace: nothing to localize with. Its topics: {have}{hint}"
 
 
 def _stamp_ns(t) -> int:

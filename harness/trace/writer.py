@@ -5,14 +5,22 @@ encoding ``cdr``, schema encoding ``ros2msg`` with the standard ROS 2 (Humble) m
 definitions (:mod:`harness.trace.msg_definitions`). Encoding is done by
 ``mcap_ros2.writer.Writer``.
 
+A trace is written beside its target as ``<name>.partial`` and renamed into place only
+when it is finished, under the target's claim (``<name>.lock``): the rules of every
+output file, in :mod:`harness.trace.outputs`. A second writer of the same target, in this
+process or another, fails with :class:`~harness.trace.outputs.OutputError`.
+
 A trace must survive the run that writes it:
 
 - ``close()`` runs from ``__exit__`` whatever ended the block, and also when the writer
   is garbage-collected or the interpreter exits without it having been closed;
 - every finished chunk goes straight to the operating system (no user-space buffer), so
   a process killed with SIGKILL loses at most the chunk being filled (``chunk_size``
-  bytes of messages); :func:`harness.trace.reader.read_trace` reads such a file up to the
+  bytes of messages) and leaves ``<name>.partial`` (the next writer of the target
+  replaces it); :func:`harness.trace.reader.read_trace` reads such a file up to the
   damage;
+- a write that fails (ENOSPC, EIO, ...) raises :class:`OutputError` naming the target;
+  the partial file is removed and the target left as it was;
 - :func:`install_signal_handlers` turns SIGTERM and SIGINT into exceptions for the
   duration of a run, so the ``with`` block still finishes the file.
 
@@ -41,6 +49,7 @@ from stack.msgs import CameraInfo, Image, LaserScan, Odometry, PoseWithCovarianc
 
 from . import ros_dicts as ros
 from .msg_definitions import schema_text
+from .outputs import OutputError, claim_output, describe_os_error, unlink_quietly, write_all
 
 log = logging.getLogger(__name__)
 
@@ -73,44 +82,88 @@ class TraceClosedError(RuntimeError):
     """A message was written to a :class:`TraceWriter` that is already closed."""
 
 
-class _UnbufferedStream:
-    """What the MCAP writer writes to: every write goes straight to the file descriptor.
+class _PartialFile:
+    """What the MCAP writer writes to: ``<name>.partial`` under the target's claim, every
+    write straight to the file descriptor, renamed to the target by :func:`_finish`.
 
     mcap's Writer hands the stream one record group at a time (the header, then each
     finished chunk and its message indexes, then the summary), so this costs a few
     system calls per chunk and leaves nothing in user-space buffers for a SIGKILL to
     lose. Deliberately not an ``io.RawIOBase``: mcap would wrap one in a BufferedWriter.
+    A failed write raises :class:`OutputError` and marks the file ``failed``.
     """
 
-    def __init__(self, raw):
-        self._raw = raw
+    def __init__(self, path: Path):
+        self.path = path
+        self.claim = claim_output(path)
+        try:
+            if self.claim.writing:
+                raise OutputError(f"{path}: already being written by this process")
+            try:
+                self.fd = os.open(self.claim.partial, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_CLOEXEC, 0o644)
+            except OSError as err:
+                raise OutputError(f"{path}: cannot create {self.claim.partial}: {describe_os_error(err)}") from err
+        except BaseException:
+            self.claim.release()
+            raise
+        self.claim.writing = True
+        self.failed: OSError | None = None
+        self.closed = False
 
     def write(self, data) -> int:
-        view = memoryview(data)
-        while view:
-            n = self._raw.write(view)
-            if n is None:  # pragma: no cover - non-blocking fd, not ours
-                continue
-            view = view[n:]
+        try:
+            write_all(self.fd, data)
+        except OSError as err:
+            self.failed = err
+            raise OutputError(f"{self.path}: cannot write the trace: {describe_os_error(err)}") from err
         return len(data)
 
     def tell(self) -> int:
-        return self._raw.tell()
+        return os.lseek(self.fd, 0, os.SEEK_CUR)
 
     def flush(self) -> None:
         pass
 
     def fsync(self) -> None:
-        os.fsync(self._raw.fileno())
+        os.fsync(self.fd)
+
+    def end(self, complete: bool) -> None:
+        """Close the file; rename it into place when ``complete``, else remove it when a
+        write failed (an unfinished but undamaged file stays as ``<name>.partial``);
+        release the claim."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            try:
+                if complete:
+                    os.fsync(self.fd)
+            finally:
+                os.close(self.fd)
+            if complete:
+                os.replace(self.claim.partial, self.claim.target)
+            elif self.failed is not None:
+                unlink_quietly(self.claim.partial)
+        except OSError as err:
+            unlink_quietly(self.claim.partial)
+            raise OutputError(f"{self.path}: cannot finish the trace: {describe_os_error(err)}") from err
+        finally:
+            self.claim.writing = False
+            self.claim.release()
 
 
-def _finish(ros2_writer: Ros2Writer, raw, path: str) -> None:
-    """Finish the MCAP (summary, indexes, footer) and close the file; used by close() and,
-    for a writer never closed, by its finalizer (garbage collection, interpreter exit)."""
+def _finish(ros2_writer: Ros2Writer, file: _PartialFile) -> None:
+    """Finish the MCAP (summary, indexes, footer), close the file and rename it into place;
+    used by close() and, for a writer never closed, by its finalizer (garbage collection,
+    interpreter exit). After a failed write nothing more is written and the partial file
+    is removed; if finishing raises anything else the file stays as ``<name>.partial``."""
+    complete = False
     try:
-        ros2_writer.finish()
+        if file.failed is None:
+            ros2_writer.finish()
+            complete = True
     finally:
-        raw.close()
+        file.end(complete)
 
 
 class TraceWriter:
@@ -119,8 +172,10 @@ class TraceWriter:
     >>> with install_signal_handlers(), TraceWriter("run.mcap") as trace:   # doctest: +SKIP
     ...     trace.scan(scan); trace.odometry(odom); trace.event(0.0, '{"kind": "start"}')
 
-    ``chunk_size`` bounds what a SIGKILL can lose (messages are buffered in memory until
-    a chunk of that many bytes is complete). ``compression`` is "zstd" (default, what
+    The file is written at ``partial_path`` (``<path>.partial``) and renamed to ``path``
+    by close(); opening raises :class:`OutputError` when ``path`` cannot be written or is
+    being written by another writer. ``chunk_size`` bounds what a SIGKILL can lose
+    (messages are buffered in memory until a chunk of that many bytes is complete). ``compression`` is "zstd" (default, what
     ``ros2 bag`` uses), "lz4" or "none". ``jpeg_quality`` applies to compressed images.
     """
 
@@ -138,13 +193,14 @@ class TraceWriter:
         self._finishing = False  # close() is writing the summary right now
         self._busy_thread: int | None = None  # thread inside write() or close()
         self._deferred: BaseException | None = None  # a signal's exception, raised after write()
-        self._raw = open(self.path, "wb", buffering=0)
+        self._stream = _PartialFile(self.path)  # OutputError when the path cannot be written
+        self.partial_path = self._stream.claim.partial
         try:
-            self._stream = _UnbufferedStream(self._raw)
             self._writer = Ros2Writer(self._stream, chunk_size=chunk_size,
                                       compression=_COMPRESSION[compression])
         except BaseException:
-            self._raw.close()
+            self._stream.end(complete=False)
+            unlink_quietly(self.partial_path)
             raise
         self._schemas: dict[str, Any] = {}
         self._sequence: dict[str, int] = {}
@@ -153,8 +209,7 @@ class TraceWriter:
         # header stamp, as a recorder logs them; a scan's stamp is its first beam, 100 ms
         # before the driver delivers it, and replay must deliver it when it was delivered.
         self.receive_time: float | None = None
-        self._finalizer = weakref.finalize(self, _finish, self._writer, self._raw,
-                                           str(self.path))
+        self._finalizer = weakref.finalize(self, _finish, self._writer, self._stream)
         _OPEN_WRITERS.add(self)
 
     # ------------------------------------------------------------------ lifecycle
@@ -178,8 +233,10 @@ class TraceWriter:
         return sum(self.message_counts.values())
 
     def close(self) -> None:
-        """Finish the file (last chunk, summary, indexes, footer) and close it. Safe to
-        call more than once; later calls do nothing."""
+        """Finish the file (last chunk, summary, indexes, footer), close it and rename it
+        from ``partial_path`` to ``path``. Safe to call more than once; later calls do
+        nothing. Raises :class:`OutputError` when the file cannot be finished (the
+        partial file is then removed and ``path`` left as it was)."""
         with self._lock:
             if self._closing:
                 return
@@ -489,4 +546,4 @@ def install_signal_handlers(*writers: TraceWriter,
         raise _exception_for(state.received)
 
 
-__all__ = ["TOPICS", "TraceClosedError", "TraceWriter", "install_signal_handlers"]
+__all__ = ["TOPICS", "OutputError", "TraceClosedError", "TraceWriter", "install_signal_handlers"]

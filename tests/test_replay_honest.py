@@ -1,0 +1,197 @@
+"""Replay is honest (issue 11, item 4): a trace that cannot be a run's stream (not MCAP, no
+messages, no /scan or no /odom after the topic renames) is exit 2 with the reason, and a
+replay whose estimates are off the map for most of the run is never scored a success."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+from harness.cli import main
+from harness.replay import OFF_MAP_LIMIT, off_map_fraction, replay
+from harness.scenario.loader import load_scenario
+from harness.scenario.runner import run_scenario
+from harness.trace import TraceError, TraceWriter
+from harness.trace.source import TraceSource
+from stack.maps import OccupancyGrid
+
+BAD_INPUT = 2
+
+SHORT = """
+name: short_drive
+world: {preset: paper001_corridor}
+robot: {name: kobuki, calibration: {wheel_radius_error: 0.01}}
+stack: {method: dead_reckoning}
+start: {pose: {x: 2.0, y: 0.925, yaw_deg: 0}, initial_pose_known: true}
+script:
+  - drive: {distance: 2.0, speed: 0.5}
+expect:
+  run:
+    - {metric: final_position_error, "<=": 0.1, unit: m, source: "goal"}
+"""
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    out = tmp_path_factory.mktemp("honest")
+    (out / "s.yaml").write_text(SHORT)
+    result = run_scenario(load_scenario(out / "s.yaml"), seed=0, record=out / "run.mcap")
+    assert result.metrics["success"] == 1.0
+    return out, result
+
+
+def copy_trace(src: Path, dst: Path, drop=(), rename=None) -> Path:
+    """The trace at `src` without the topics in `drop`, with topics renamed by `rename`."""
+    rename = rename or {}
+    with open(src, "rb") as f, open(dst, "wb") as out:
+        reader, writer = make_reader(f), Writer(out)
+        writer.start(profile="ros2", library="test")
+        summary = reader.get_summary()
+        schemas = {sid: writer.register_schema(s.name, s.encoding, s.data) for sid, s in summary.schemas.items()}
+        channels = {cid: writer.register_channel(rename.get(c.topic, c.topic), c.message_encoding,
+                                                 schemas[c.schema_id], c.metadata)
+                    for cid, c in summary.channels.items() if c.topic not in drop}
+        for record in reader.iter_metadata():
+            writer.add_metadata(record.name, record.metadata)
+        for _, channel, m in reader.iter_messages(log_time_order=False):
+            if channel.id in channels:
+                writer.add_message(channels[channel.id], m.log_time, m.data, m.publish_time, m.sequence)
+        writer.finish()
+    return dst
+
+
+def error_of(capsys) -> str:
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    return captured.err
+
+
+def tiny_map(directory: Path, origin=(100.0, 100.0)) -> Path:
+    """A 1 x 1 free map far from the corridor: the whole trace is off it."""
+    grid = OccupancyGrid.from_occupied([[False]], [[True]], 0.05, (*origin, 0.0))
+    grid.save(directory / "tiny.yaml")
+    return directory / "tiny.yaml"
+
+
+# ------------------------------------------------------------------ traces that cannot be replayed
+@pytest.mark.parametrize("content, reason", [
+    (b"", "an empty file (0 bytes): no messages to replay"),
+    (b"\x89MCAP", "no messages to replay: the file is cut short or damaged before its first message"),
+    (b"\x89MCAP0\r\n" + b"garbage" * 20, "no messages to replay: the file is cut short or damaged"),
+    (b"this is not a trace at all\n", "not an MCAP file"),
+])
+def test_a_trace_with_no_messages_or_not_mcap_is_exit_2(recorded, capsys, content, reason):
+    out, _ = recorded
+    path = out / "bad.mcap"
+    path.write_bytes(content)
+    tiny = tiny_map(out)
+    for extra in ([], ["--map", str(tiny)]):  # with or without a map: never "0 messages", exit 0
+        assert main(["replay", str(path), *extra]) == BAD_INPUT
+        err = error_of(capsys)
+        assert f"twin: error: {path}: " in err and reason in err, err
+    with pytest.raises(TraceError, match=re.escape(reason)):
+        TraceSource(path)
+
+
+def test_the_first_bytes_of_a_real_trace_are_no_trace(recorded, capsys):
+    out, _ = recorded
+    cut = out / "cut.mcap"
+    cut.write_bytes((out / "run.mcap").read_bytes()[:5])
+    assert main(["replay", str(cut)]) == BAD_INPUT
+    assert "cut short or damaged before its first message" in error_of(capsys)
+
+
+@pytest.mark.parametrize("topic", ["/scan", "/odom"])
+def test_a_trace_without_scan_or_odom_is_exit_2_naming_the_topic(recorded, capsys, topic):
+    out, _ = recorded
+    path = copy_trace(out / "run.mcap", out / f"no{topic[1:]}.mcap", drop={topic})
+    assert main(["replay", str(path)]) == BAD_INPUT
+    err = error_of(capsys)
+    assert f"{path}: no {topic} messages" in err and "Its topics: " in err and "/ground_truth" in err
+    assert "no /ground_truth" not in err
+    option = {"/scan": "--scan-topic", "/odom": "--odom-topic"}[topic]
+    assert option in err
+
+
+def test_topic_renames_are_applied_before_the_check(recorded, capsys):
+    out, result = recorded
+    path = copy_trace(out / "run.mcap", out / "bag.mcap", rename={"/scan": "/base_scan", "/odom": "/wheel/odom"})
+    assert main(["replay", str(path)]) == BAD_INPUT
+    assert "no /scan messages" in error_of(capsys)
+    assert main(["replay", str(path), "--scan-topic", "/base_scan"]) == BAD_INPUT
+    assert "no /odom messages" in error_of(capsys)
+    assert main(["replay", str(path), "--scan-topic", "/base_scan", "--odom-topic", "/odom_typo"]) == BAD_INPUT
+    assert "no /odom_typo (read as /odom) messages" in error_of(capsys)
+    assert main(["replay", str(path), "--scan-topic", "/base_scan", "--odom-topic", "/wheel/odom", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["metrics"]["success"] == 1.0 and doc["failures"] == []
+    assert len(doc["estimates"]) == len(result.record.samples)
+
+
+def test_a_message_of_the_wrong_type_is_exit_2(recorded, capsys):
+    out, _ = recorded
+    path = out / "wrong.mcap"
+    with TraceWriter(path) as w:
+        w.write("/odom", {"data": "not odometry"}, w_stamp(), type_name="std_msgs/msg/String")
+        w.write("/scan", {"data": "not a scan"}, w_stamp(), type_name="std_msgs/msg/String")
+    assert main(["replay", str(path), "--map", str(tiny_map(out))]) == BAD_INPUT
+    assert "is not what the topic carries" in error_of(capsys)
+
+
+def w_stamp():
+    from stack.msgs import Time
+
+    return Time(sec=1, nanosec=0)
+
+
+# ------------------------------------------------------------------ estimates off the map
+def test_estimates_off_the_map_are_never_a_success(recorded, capsys):
+    out, result = recorded
+    trace, tiny = out / "run.mcap", tiny_map(out)
+    own = replay(trace)  # its own /map: the live run's score
+    assert own.estimates_off_map == 0.0 and own.failures == [] and own.metrics["success"] == 1.0
+    off = replay(trace, OccupancyGrid.load(tiny))
+    assert off.estimates_off_map == 1.0 > OFF_MAP_LIMIT and off.scored
+    assert off.metrics["success"] == 0.0 and off.failures and "estimates off the map: 100%" in off.failures[0]
+
+    assert main(["replay", str(trace), "--map", str(tiny)]) == 0
+    stdout = capsys.readouterr().out
+    assert "FAIL: estimates off the map" in stdout
+    assert [line.split() for line in stdout.splitlines() if line.split()[:1] in (["success"], ["estimates_off_map"])] \
+        == [["estimates_off_map", "1"], ["success", "0"]]
+    assert main(["replay", str(trace), "--map", str(tiny), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["metrics"]["success"] == 0.0 and doc["metrics"]["estimates_off_map"] == 1.0
+    assert doc["failures"] and "off the map" in doc["failures"][0]
+
+
+def test_estimates_in_occupied_or_unknown_cells_count_as_off_the_map():
+    grid = OccupancyGrid.from_occupied([[False, True, False]], [[True, False, False]], 1.0)  # free, occupied, unknown
+    rows = [(0.0, (x, 0.5, 0.0), 1) for x in (0.5, 1.5, 2.5, 7.0, float("nan"))]
+    assert off_map_fraction(grid, rows) == pytest.approx(4 / 5)
+    assert off_map_fraction(grid, rows[:1]) == 0.0 and off_map_fraction(grid, []) == 0.0
+
+
+def test_a_trace_without_ground_truth_still_reports_estimates_off_the_map(recorded, capsys):
+    out, _ = recorded
+    path = copy_trace(out / "run.mcap", out / "no_truth.mcap", drop={"/ground_truth"})
+    assert main(["replay", str(path), "--map", str(tiny_map(out))]) == 0
+    stdout = capsys.readouterr().out
+    assert "no /ground_truth in the trace: estimates not scored" in stdout and "FAIL: estimates off the map" in stdout
+
+
+# ------------------------------------------------------------------ options
+@pytest.mark.parametrize("params", ["[1,2]", '"alpha"', "3", "null"])
+def test_params_that_are_not_a_json_object_are_exit_2(recorded, capsys, params):
+    out, _ = recorded
+    code = main(["replay", str(out / "run.mcap"), "--params", params])
+    if params == "null":  # JSON null: no parameters given, the recorded run's are used
+        assert code == 0
+        return
+    assert code == BAD_INPUT
+    assert "--params: must be a JSON object" in error_of(capsys)
