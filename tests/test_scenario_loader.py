@@ -204,16 +204,19 @@ def test_trigger_needs_exactly_one_condition():
         Trigger(at_time=1.0, after_distance=2.0)
 
 
-def _doc_examples() -> list[str]:
-    return re.findall(r"```yaml\n(.*?)```", DOCS.read_text(), re.DOTALL)
+def _doc_examples() -> list[Path]:
+    """The worked examples' files, as docs/scenarios.md names them above their blocks
+    (tests/test_doc_examples.py checks that each block is its file)."""
+    return [ROOT / name for name in re.findall(r"^`(scenarios/examples/[^`\n]+)`:\n```yaml\n", DOCS.read_text(),
+                                               re.MULTILINE)]
 
 
-def test_docs_examples_load(tmp_path):
+def test_docs_examples_load():
     examples = _doc_examples()
     assert len(examples) >= 4  # tracking, global sweep, kidnap, sensor faults
     kinds = set()
-    for i, text in enumerate(examples):
-        s = load_scenario(write(tmp_path, text, f"doc{i}.yaml"))
+    for path in examples:
+        s = load_scenario(path)  # in place: their stack.params paths are relative to the file
         s.world.build()
         kinds.add("named-sweep" if s.start.kind == "named" and s.expect.sweep else None)
         kinds.add("kidnap" if any(isinstance(e, Kidnap) for e in s.events) else None)
