@@ -324,13 +324,20 @@ def _sweep(args) -> int:
             print(f"\r{scenario.name}: {done}/{total} runs", end="" if done < total else "\n",
                   file=sys.stderr, flush=True)
 
-    if args.variant is not None:
-        scenario = scenario.variant(args.variant)
-    results = run_comparison(scenario, seeds=args.seeds, jobs=args.jobs, on_done=progress)
+    # every stack is checked before any run (a ScenarioError: exit 2); SIGINT / SIGTERM stop the
+    # sweep, which returns the finished runs
+    results = run_comparison(scenario, seeds=args.seeds, jobs=args.jobs, on_done=progress, variant=args.variant)
+    stopped = results[0].interrupted
+    if stopped and show:
+        print(file=sys.stderr)  # end the progress line
     if args.json:
         print(json.dumps(sweep_json(results[0]) if len(results) == 1 else comparison_json(results)))
+        if stopped:
+            print(f"twin: {results[0].interruption}", file=sys.stderr)
     else:
         print(format_comparison(results))
+    if stopped:
+        return 128 + stopped  # the shell's convention: 130 after SIGINT (EXIT_INTERRUPTED), 143 after SIGTERM
     return EXIT_OK if all(r.verdict for r in results) else EXIT_FAILED
 
 

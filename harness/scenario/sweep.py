@@ -5,20 +5,47 @@ that crashes is reported as crashed with its error and does not sink the sweep. 
 table has the shape of paper 001's Table 3: one row per stack, so a scenario that
 compares stacks (`compare:`) runs all of them over the same starts and seeds, in one
 pool, and prints one table.
+
+Before any run, every stack's localizer is built once on its map (`check_stacks`), so a
+method or parameter the stack refuses is a ScenarioError naming the file, the stack and
+the field. The workers are spawned processes, one job at a time each, so the sweep knows
+which run each one holds: a worker that dies fails that run only ("worker died while
+running ...") and a fresh worker takes the remaining runs. SIGINT or SIGTERM stops the
+sweep: no further run starts, the workers are stopped, and the finished runs come back
+with `interrupted` set (the verdict is FAIL). A worker exits when the sweep's process is
+gone, SIGKILLed included (`die_with_parent`).
 """
 
 from __future__ import annotations
 
-import concurrent.futures as futures
+import contextlib
+import ctypes
 import math
 import multiprocessing
+import os
+import re
+import signal
+import sys
+import threading
 import time
 import traceback
 from dataclasses import dataclass, field
+from multiprocessing.connection import wait
 from pathlib import Path
 
 from harness.scenario.metrics import sweep_metrics
-from harness.scenario.runner import Check, evaluate, run_scenario, start_locations
+from harness.scenario.runner import MAP_RESOLUTION, Check, evaluate, run_scenario, start_locations
+from stack.localizer import StackConfigError
+from stack.registry import create_localizer
+from twin.geometry import floor_geometry
+from twin.map_export import rasterise
+from twin.random_streams import stream
+from twin.urdf_frames import UrdfModel
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+POLL_SECONDS = 0.1  # how often the sweep looks for a signal while it waits for its workers
+PARENT_POLL_SECONDS = 0.5  # a worker's check for its parent where prctl(PR_SET_PDEATHSIG) is unavailable
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 @dataclass
@@ -43,10 +70,12 @@ class SweepResult:
     wall_seconds: float = float("nan")  # the whole sweep's (every row's) wall time
     jobs: int = 1
     failures: list[str] = field(default_factory=list)  # why the sweep fails besides its own checks
+    interrupted: int = 0  # the signal (SIGINT, SIGTERM) that stopped the sweep; 0: it ran to the end
+    interruption: str = ""  # "interrupted after k of N runs (SIGINT)", the whole sweep's, on every row
 
     @property
     def verdict(self) -> bool:
-        return not self.failures and all(c.ok for c in self.checks)
+        return not self.interrupted and not self.failures and all(c.ok for c in self.checks)
 
 
 def _one(path: str, label: str, start: str, seed: int) -> SweepRun:
@@ -78,11 +107,14 @@ def run_sweep(scenario, *, seeds: int | None = None, jobs: int = 2, on_done=None
     return run_comparison(scenario, seeds=seeds, jobs=jobs, on_done=on_done)[0]
 
 
-def run_comparison(scenario, *, seeds: int | None = None, jobs: int = 2, on_done=None) -> list[SweepResult]:
-    """Every compared stack (or the one stack) over every start x seed: one result per row."""
+def run_comparison(scenario, *, seeds: int | None = None, jobs: int = 2, on_done=None,
+                   variant: str | None = None) -> list[SweepResult]:
+    """Every compared stack (or the one stack, or the compared stack labelled `variant`) over
+    every start x seed: one result per row. `jobs` <= 1 runs in this process."""
     seeds = seeds or scenario.seeds
     wall0 = time.perf_counter()
-    rows = scenario.expand()
+    rows = [scenario.variant(variant)] if variant is not None else scenario.expand()
+    check_stacks(scenario, rows)
     work = [(row.label, start, seed) for row in rows for start, seed in plan(row, seeds)]
     runs: dict[str, list[SweepRun]] = {row.label: [] for row in rows}
     done = 0
@@ -94,31 +126,232 @@ def run_comparison(scenario, *, seeds: int | None = None, jobs: int = 2, on_done
         if on_done:
             on_done(run, done, len(work))
 
-    if jobs <= 1:
-        for label, start, seed in work:
-            finished(label, _one(str(scenario.path), label, start, seed))
-    else:
-        ctx = multiprocessing.get_context("spawn")
-        with futures.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-            pending = {pool.submit(_one, str(scenario.path), *job): job for job in work}
-            for fut in futures.as_completed(pending):
-                label, start, seed = pending[fut]
-                try:
-                    run = fut.result()
-                except Exception as err:  # the worker process itself died
-                    run = SweepRun(start, seed, {"crashed": 1.0}, False, f"worker died: {err}")
-                finished(label, run)
+    with _StopSignals(raise_now=jobs <= 1) as stop:
+        try:
+            if jobs <= 1:
+                for label, start, seed in work:
+                    finished(label, _one(str(scenario.path), label, start, seed))
+            else:
+                _run_in_workers(str(scenario.path), work, jobs, finished, stop)
+        except _Interrupted:  # in-process: the run under way is dropped
+            pass
     wall = time.perf_counter() - wall0
+    interruption = (f"interrupted after {done} of {len(work)} runs ({signal.Signals(stop.signum).name})"
+                    if stop.signum else "")
     results = []
     for row in rows:
         row_runs = sorted(runs[row.label], key=lambda r: (r.seed, r.start))
         metrics = sweep_metrics([r.metrics for r in row_runs])
         params = row.stack.params
         particles = str(params.get("max_particles", params.get("particles", "-")))
+        failures = sweep_failures(row.expect, row_runs) if row_runs or not stop.signum else []
         results.append(SweepResult(row.name, row.stack.method, particles, row_runs, metrics,
                                    evaluate(row.expect.sweep, metrics), row.label, wall, jobs,
-                                   sweep_failures(row.expect, row_runs)))
+                                   failures, stop.signum, interruption))
     return results
+
+
+# --- every stack checked before any run ------------------------------------------------------------
+def check_stacks(scenario, rows) -> None:
+    """Build each row's localizer once, on its map, before any run: a method or parameter the
+    stack refuses (StackConfigError) becomes a ScenarioError naming the file, the line, the
+    stack and the field (`compare[i].stack.params.NAME`), instead of crashing every run of
+    that stack after the other stacks have run. `scenario` is the file's (for `compare[i]`)."""
+    field_paths = {v.label: v.field_path for v in scenario.variants}
+    for row in rows:
+        try:
+            create_localizer(row.stack.method, _stack_map(row), row.stack.params, stream(0, "stack"))
+        except StackConfigError as err:
+            raise _located(row, field_paths.get(row.label, ""), str(err)) from None
+
+
+def _stack_map(row):
+    """The map a run of `row` hands its stack (as harness.scenario.runner.run_scenario makes it),
+    on the floor of its first start that exists, else the scenario's floor."""
+    world = row.world.build()
+    profile, _ = row.robot.build()
+    wanted = [f for _, _, f in start_locations(row, 0)] + [row.world.floor]
+    floor = next((f for f in wanted if f in world.floors), world.floors[0])
+    laser_height = float(UrdfModel(profile.urdf).fixed_transform(profile.lidar.frame_id).t[2])
+    return rasterise(floor_geometry(world, floor), MAP_RESOLUTION, laser_height)
+
+
+def _located(row, field_path: str, message: str):
+    """'stack.params.NAME: problem' from the stack -> the scenario's error at compare[i].stack.params.NAME."""
+    m = re.match(r"(stack(?:\.\w+)+):?\s+(.*)", message, re.DOTALL)
+    name, problem = (m.group(1), m.group(2)) if m else ("stack", message)
+    where = f"{field_path}.{name}" if field_path else name
+    who = f"stack {row.label!r} (method {row.stack.method})" if row.label else f"method {row.stack.method}"
+    return row.error(where, f"{who}: {problem}")
+
+
+# --- signals -----------------------------------------------------------------------------------------
+class _Interrupted(BaseException):
+    """Raised by the signal handler when the runs are in this process (--jobs 1)."""
+
+
+class _StopSignals:
+    """For the duration of a sweep, SIGINT and SIGTERM stop it: the first one is recorded in
+    `signum` (and raised as _Interrupted when `raise_now`, to stop an in-process run); later
+    ones are ignored while the sweep stops. Outside the main thread nothing is installed."""
+
+    def __init__(self, raise_now: bool) -> None:
+        self.raise_now = raise_now
+        self.signum = 0
+        self._previous: dict = {}
+
+    def _handler(self, signum, frame) -> None:
+        if self.signum:
+            return
+        self.signum = signum
+        if self.raise_now:
+            raise _Interrupted(signum)
+
+    def __enter__(self) -> _StopSignals:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = {s: signal.signal(s, self._handler) for s in STOP_SIGNALS}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+
+
+@contextlib.contextmanager
+def _sigint_ignored_by_children():
+    """Start a worker with SIGINT ignored (an ignored disposition survives exec, a handler
+    does not): a terminal's Ctrl-C goes to the whole process group, and the sweep, not each
+    worker, decides what it stops. SIGINT is blocked meanwhile, so one arriving now reaches
+    the sweep's handler afterwards instead of being lost (Linux keeps a blocked signal pending)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, handler)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+
+
+# --- workers -----------------------------------------------------------------------------------------
+def die_with_parent(parent_pid: int, *, prctl: bool = True) -> None:
+    """Make this process exit as soon as `parent_pid` (the sweep) is gone, SIGKILLed included.
+    On Linux the kernel sends SIGKILL (prctl PR_SET_PDEATHSIG; "parent" is the thread that
+    started us, the sweep's); elsewhere, or when that fails, a thread compares os.getppid()
+    with `parent_pid` every PARENT_POLL_SECONDS."""
+    if not (prctl and sys.platform.startswith("linux") and _set_pdeathsig()):
+        threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True, name="watch-parent").start()
+    if os.getppid() != parent_pid:  # it died before we asked
+        os._exit(1)
+
+
+def _set_pdeathsig() -> bool:
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch_parent(parent_pid: int) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_POLL_SECONDS)
+    os._exit(1)
+
+
+def _worker(conn, parent_pid: int) -> None:
+    """A sweep worker: runs each job it is sent, one at a time, until the sweep closes the pipe."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent(parent_pid)
+    while True:
+        try:
+            job = conn.recv()
+        except EOFError:
+            return
+        conn.send(_one(*job))
+
+
+@dataclass
+class _Worker:
+    proc: multiprocessing.process.BaseProcess
+    conn: multiprocessing.connection.Connection
+    job: tuple[str, str, int] | None = None  # (label, start, seed) it is running
+
+
+def _start_worker(ctx) -> _Worker:
+    here, there = ctx.Pipe()
+    proc = ctx.Process(target=_worker, args=(there, os.getpid()), daemon=True, name="twin-sweep-worker")
+    with _sigint_ignored_by_children():
+        proc.start()
+    there.close()  # the worker holds the only other end: its death is EOF here
+    return _Worker(proc, here)
+
+
+def _death(proc) -> str:
+    proc.join(1.0)
+    code = proc.exitcode
+    if code is not None and code < 0:
+        return f"killed by {signal.Signals(-code).name}"
+    return f"exit code {code}"
+
+
+def _run_in_workers(path: str, work: list, jobs: int, finished, stop: _StopSignals) -> None:
+    """Hand the jobs to at most `jobs` spawned workers, one at a time each, until all are done
+    or `stop` has a signal. A worker that dies fails only the run it held; a fresh one
+    replaces it while jobs remain."""
+    ctx = multiprocessing.get_context("spawn")
+    queue = list(work)
+    workers: list[_Worker] = []
+
+    def give(w: _Worker) -> None:
+        w.job = queue.pop(0)
+        try:
+            w.conn.send((path, *w.job))
+        except OSError:  # it died idle: the job goes back, the death shows up as EOF below
+            queue.insert(0, w.job)
+            w.job = None
+
+    try:
+        while (queue or any(w.job for w in workers)) and not stop.signum:
+            for w in workers:
+                if w.job is None and queue:
+                    give(w)
+            while queue and len(workers) < jobs:
+                workers.append(_start_worker(ctx))
+                give(workers[-1])
+            ready = wait([w.conn for w in workers], timeout=POLL_SECONDS)
+            for w in [w for w in workers if w.conn in ready]:
+                if stop.signum:
+                    break
+                try:
+                    run = w.conn.recv()
+                except (EOFError, OSError):  # the worker process died
+                    workers.remove(w)
+                    w.conn.close()
+                    if w.job is None:
+                        continue
+                    label, start, seed = w.job
+                    run = SweepRun(start, seed, {"crashed": 1.0}, False,
+                                   f"worker died while running start {start} seed {seed} ({_death(w.proc)})")
+                job, w.job = w.job, None
+                finished(job[0], run)
+    finally:
+        _stop_workers(workers)
+
+
+def _stop_workers(workers: list[_Worker]) -> None:
+    """Idle workers leave when their pipe closes; busy ones (a stopped sweep) get SIGTERM,
+    then SIGKILL if they are still there after 2 s."""
+    for w in workers:
+        w.conn.close()
+        if w.job is not None:
+            w.proc.terminate()
+    for w in workers:
+        w.proc.join(2.0)
+        if w.proc.is_alive():
+            w.proc.kill()
+            w.proc.join()
 
 
 def sweep_failures(expect, runs: list[SweepRun]) -> list[str]:
@@ -199,6 +432,8 @@ def format_comparison(results: list[SweepResult]) -> str:
             measured = "n/a" if c.measured is None else f"{c.measured:.4g}"
             lines.append(f"{who}expect {c.metric} {c.op} {c.expected:g}: measured {measured}  [{c.source}]  "
                          f"{'PASS' if c.ok else 'FAIL'}")
+    if results[0].interruption:
+        lines.append(results[0].interruption + ": the table holds the finished runs only")
     lines.append(f"verdict: {'PASS' if all(r.verdict for r in results) else 'FAIL'}")
     return "\n".join(lines)
 
@@ -214,6 +449,7 @@ def sweep_json(result: SweepResult) -> dict:
                   "failures": list(r.failures),
                   "metrics": {k: _json_number(v) for k, v in r.metrics.items()}} for r in result.runs],
         "failures": list(result.failures),
+        "interrupted": bool(result.interrupted), "interruption": result.interruption,
         "verdict": "pass" if result.verdict else "fail",
     }
 
@@ -221,4 +457,5 @@ def sweep_json(result: SweepResult) -> dict:
 def comparison_json(results: list[SweepResult]) -> dict:
     return {"scenario": results[0].scenario, "wall_seconds": results[0].wall_seconds, "jobs": results[0].jobs,
             "rows": [sweep_json(r) for r in results],
+            "interrupted": bool(results[0].interrupted), "interruption": results[0].interruption,
             "verdict": "pass" if all(r.verdict for r in results) else "fail"}
