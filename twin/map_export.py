@@ -23,9 +23,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from stack.maps.occupancy_grid import OccupancyGrid
+from stack.maps.occupancy_grid import MAX_CELLS, OccupancyGrid
 from twin.geometry import Box, FloorGeometry, floor_geometry
-from twin.world_spec import WorldSpec
+from twin.world_spec import WorldSpec, WorldSpecError
 
 DEFAULT_RESOLUTION = 0.05  # m per cell, the usual slam_toolbox / gmapping map
 DEFAULT_LASER_HEIGHT = 0.25  # m; the Kobuki's RPLIDAR (see urdf/); KARA's SICK is at 0.35
@@ -51,6 +51,11 @@ def rasterise(geometry: FloorGeometry, resolution: float = DEFAULT_RESOLUTION,
     y0 = math.floor((b.y0 - MAP_MARGIN) / resolution) * resolution
     width = int(math.ceil((b.x1 + MAP_MARGIN - x0) / resolution))
     height = int(math.ceil((b.y1 + MAP_MARGIN - y0) / resolution))
+    if width * height > MAX_CELLS:  # refuse before allocating: cells = area / resolution^2
+        finest = math.sqrt((b.x1 - b.x0 + 2 * MAP_MARGIN) * (b.y1 - b.y0 + 2 * MAP_MARGIN) / MAX_CELLS)
+        raise WorldSpecError(f"field 'resolution': {resolution:g} m per cell makes this floor {width} x {height} = "
+                             f"{width * height / 1e6:.1f} M cells; a map has at most {MAX_CELLS / 1e6:g} M "
+                             f"(stack.maps.occupancy_grid.MAX_CELLS): use {finest * 1.01:.2g} m or coarser")
     centres_x = x0 + (np.arange(width) + 0.5) * resolution
     centres_y = y0 + (np.arange(height) + 0.5) * resolution
 

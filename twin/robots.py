@@ -21,6 +21,17 @@ class RobotProfileError(ValueError):
     """A robot name, URDF file or sensor override that cannot be used."""
 
 
+# Bounds on what sizes the simulation's work per second (a lidar's rays, a camera's pixels).
+# Real 2D lidars turn at 5 to 40 Hz (RPLIDAR A2: 5-15, SICK LMS 200: up to 75, Hokuyo UTM: 40)
+# with 180 to 3000 beams; a camera of 4096 x 4096 at 60 Hz is beyond what the TinyRenderer does.
+LIDAR_RATE_HZ = (1.0, 100.0)  # scans per second
+LIDAR_BEAMS = (10, 10_000)  # beams per scan (the Kobuki at 1 Hz: 8000)
+LIDAR_MAX_RANGE = 100.0  # m (each beam is cast up to it)
+LIDAR_MAX_NOISE_SCALE = 1_000.0
+CAMERA_SIZE = (16, 4096)  # pixels, width and height each
+CAMERA_MAX_RATE_HZ = 60.0
+
+
 @dataclass(frozen=True)
 class LidarSpec:
     frame_id: str
@@ -39,6 +50,19 @@ class LidarSpec:
     dropout_prob: float = 0.0  # chance per beam of no return (+inf), e.g. a dark surface
     intensity: float = 47.0  # reported for every return
     samples_per_second: float | None = None  # a spinning lidar trades rate for resolution
+
+    def check(self) -> None:
+        """Raise RobotProfileError when the lidar is past the bounds above."""
+        lo, hi = LIDAR_RATE_HZ
+        if not (math.isfinite(self.rate_hz) and lo <= self.rate_hz <= hi):
+            raise RobotProfileError(f"lidar rate_hz: must be from {lo:g} to {hi:g} Hz (LIDAR_RATE_HZ), "
+                                    f"got {self.rate_hz!r}")
+        lo, hi = LIDAR_BEAMS
+        if not lo <= self.beam_count <= hi:
+            raise RobotProfileError(f"lidar beam_count: must be from {lo} to {hi} (LIDAR_BEAMS), got {self.beam_count}")
+        if not (math.isfinite(self.range_max) and self.range_min < self.range_max <= LIDAR_MAX_RANGE):
+            raise RobotProfileError(f"lidar range_max: must be above range_min {self.range_min} m and at most "
+                                    f"{LIDAR_MAX_RANGE:g} m (LIDAR_MAX_RANGE), got {self.range_max!r}")
 
     @property
     def angle_max(self) -> float:
@@ -68,13 +92,27 @@ class CameraSpec:
     far: float = 30.0
     pixel_noise_sigma: float = 2.0  # additive Gaussian noise on 0..255 intensities
 
+    def check(self) -> None:
+        """Raise RobotProfileError when the camera is past the bounds above."""
+        lo, hi = CAMERA_SIZE
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and lo <= v <= hi):
+                raise RobotProfileError(f"camera {name}: must be an integer from {lo} to {hi} pixels (CAMERA_SIZE), "
+                                        f"got {v!r}")
+        if not (math.isfinite(self.rate_hz) and 0 < self.rate_hz <= CAMERA_MAX_RATE_HZ):
+            raise RobotProfileError(f"camera rate_hz: must be above 0 and at most {CAMERA_MAX_RATE_HZ:g} Hz "
+                                    f"(CAMERA_MAX_RATE_HZ), got {self.rate_hz!r}")
+
     @property
     def fx(self) -> float:
         return (self.width / 2.0) / math.tan(self.horizontal_fov / 2.0)
 
     def at_resolution(self, width: int, height: int) -> CameraSpec:
         """The same lens on a smaller sensor mode: same field of view."""
-        return replace(self, width=width, height=height)
+        camera = replace(self, width=width, height=height)
+        camera.check()
+        return camera
 
 
 @dataclass(frozen=True)
@@ -169,8 +207,10 @@ LIDAR_OVERRIDES = ("range_max", "rate_hz", "noise_scale", "dropout_prob")
 
 def with_lidar(profile: RobotProfile, **overrides) -> RobotProfile:
     """The profile with its lidar reconfigured, as a driver's parameters would:
-    range_max [m], rate_hz (a spinning lidar keeps its sample rate, so its beam count and
-    angular step follow), noise_scale (multiplies the noise model), dropout_prob."""
+    range_max [m, above range_min, at most LIDAR_MAX_RANGE], rate_hz (within LIDAR_RATE_HZ; a
+    spinning lidar keeps its sample rate, so its beam count, within LIDAR_BEAMS, and angular
+    step follow), noise_scale (multiplies the noise model, at most LIDAR_MAX_NOISE_SCALE),
+    dropout_prob."""
     unknown = sorted(set(overrides) - set(LIDAR_OVERRIDES))
     if unknown:
         raise RobotProfileError(f"lidar override {unknown[0]!r}: unknown; allowed: {', '.join(LIDAR_OVERRIDES)}")
@@ -178,30 +218,41 @@ def with_lidar(profile: RobotProfile, **overrides) -> RobotProfile:
     changes = {}
     if "range_max" in overrides:
         r = overrides["range_max"]
-        if not _is_number(r) or not r > lidar.range_min:
+        if not _is_number(r) or not lidar.range_min < r <= LIDAR_MAX_RANGE:
             raise RobotProfileError(f"lidar override 'range_max': must be a number above range_min "
-                                    f"{lidar.range_min} m, got {r!r}")
+                                    f"{lidar.range_min} m and at most {LIDAR_MAX_RANGE:g} m (LIDAR_MAX_RANGE), got {r!r}")
         changes["range_max"] = float(r)
     if "rate_hz" in overrides:
         rate = overrides["rate_hz"]
-        if not _is_number(rate) or not rate > 0:
-            raise RobotProfileError(f"lidar override 'rate_hz': must be a positive number, got {rate!r}")
+        lo, hi = LIDAR_RATE_HZ
+        if not _is_number(rate) or not lo <= rate <= hi:
+            raise RobotProfileError(f"lidar override 'rate_hz': must be a number from {lo:g} to {hi:g} Hz "
+                                    f"(LIDAR_RATE_HZ), got {rate!r}")
         changes["rate_hz"] = float(rate)
         if lidar.samples_per_second is not None:
             beams = int(round(lidar.samples_per_second / rate))
+            lo_b, hi_b = LIDAR_BEAMS
+            if not lo_b <= beams <= hi_b:
+                raise RobotProfileError(
+                    f"lidar override 'rate_hz': {rate:g} Hz gives {beams} beams at the lidar's "
+                    f"{lidar.samples_per_second:g} samples/s; a scan has {lo_b} to {hi_b} beams (LIDAR_BEAMS), so "
+                    f"rate_hz from {lidar.samples_per_second / hi_b:g} to {lidar.samples_per_second / lo_b:g} Hz")
             changes["beam_count"] = beams
             changes["angle_increment"] = 2 * math.pi / beams
     if "noise_scale" in overrides:
         k = overrides["noise_scale"]
-        if not _is_number(k) or k < 0:
-            raise RobotProfileError(f"lidar override 'noise_scale': must be a number >= 0, got {k!r}")
+        if not _is_number(k) or not 0 <= k <= LIDAR_MAX_NOISE_SCALE:
+            raise RobotProfileError(f"lidar override 'noise_scale': must be a number from 0 to "
+                                    f"{LIDAR_MAX_NOISE_SCALE:g} (LIDAR_MAX_NOISE_SCALE), got {k!r}")
         changes.update(noise_sigma_near=lidar.noise_sigma_near * k, noise_sigma_rel=lidar.noise_sigma_rel * k)
     if "dropout_prob" in overrides:
         q = overrides["dropout_prob"]
         if not _is_number(q) or not 0 <= q <= 1:
             raise RobotProfileError(f"lidar override 'dropout_prob': must be in [0, 1], got {q!r}")
         changes["dropout_prob"] = float(q)
-    return replace(profile, lidar=replace(lidar, **changes))
+    out = replace(profile, lidar=replace(lidar, **changes))
+    out.lidar.check()
+    return out
 
 
 def _is_number(v) -> bool:
@@ -214,6 +265,8 @@ def robot_profile(name: str) -> RobotProfile:
     profile = PROFILES[name]()
     if not profile.urdf.is_file():
         raise RobotProfileError(f"{profile.urdf}: URDF of robot {name!r} is missing")
+    profile.lidar.check()
+    profile.camera.check()
     return profile
 
 

@@ -12,6 +12,13 @@ inner faces are at y = 0 and y = width, and doors are recessed into the wall on
 
 `load_world_spec` and `world_spec_from_dict` refuse impossible specs with a
 `WorldSpecError` naming the offending field, e.g. "corridor.doors[3].position".
+
+Bounds (a world sizes the simulator's bodies and the map the stack gets): every number is
+finite; every length and coordinate is at most MAX_WORLD_EXTENT (1000 m) in magnitude; a
+floor's map (its bounding box with the exporter's 0.5 m margin, at the runner's 0.05 m per
+cell) is at most stack.maps.occupancy_grid.MAX_CELLS (25 M cells, i.e. 62 500 m^2); at
+most MAX_FLOORS floors numbered 1 to MAX_FLOOR_NUMBER, MAX_DOORS doors, MAX_WALLS interior
+walls and MAX_FURNITURE pieces of furniture.
 """
 
 from __future__ import annotations
@@ -23,6 +30,17 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
+from stack.core.yaml_input import YamlInputError, load_yaml
+
+MAX_WORLD_EXTENT = 1_000.0  # m: |any length or coordinate| (paper 001's corridor: 53.2 m)
+MAX_FLOORS = 20  # floors of one world (paper 001: 3); each is built in the simulator
+MAX_FLOOR_NUMBER = 99  # room numbers are three digits below floor ten, four from ten up
+MAX_DOORS = 200  # doors of a corridor (paper 001: 10), each with a rendered plate
+MAX_WALLS = 500  # interior walls (paper 000's lab: 4)
+MAX_FURNITURE = 500  # pieces of furniture (paper 000's lab: 10)
+CHECK_RESOLUTION = 0.05  # m per cell at which a floor's map size is checked (the runner's map)
+CHECK_MARGIN = 0.5  # m of unknown border the map exporter adds around the building (twin.map_export)
 
 
 class WorldSpecError(ValueError):
@@ -113,23 +131,59 @@ class WorldSpec:
         return f"{floor}{suffix}"
 
 
+def _number(value: Any, where: str, wanted: str = "a number") -> float:
+    """A finite number of at most MAX_WORLD_EXTENT in magnitude."""
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        raise WorldSpecError(f"field '{where}': must be {wanted}, got {_short(value)}")
+    if not math.isfinite(value):
+        raise WorldSpecError(f"field '{where}': must be {wanted} (finite), got {value!r}")
+    if abs(value) > MAX_WORLD_EXTENT:
+        raise WorldSpecError(f"field '{where}': must be {wanted} of at most {MAX_WORLD_EXTENT:g} m in magnitude "
+                             f"(MAX_WORLD_EXTENT), got {value!r}")
+    return value
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:80] + "..."
+
+
 def _positive(value: float, where: str) -> None:
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not value > 0:
+    if not _number(value, where, "a positive number") > 0:
         raise WorldSpecError(f"field '{where}': must be a positive number, got {value!r}")
 
 
 def _non_negative(value: float, where: str) -> None:
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not value >= 0:
+    if not _number(value, where, "a number >= 0") >= 0:
         raise WorldSpecError(f"field '{where}': must be a number >= 0, got {value!r}")
+
+
+def _pair(value: Any, where: str) -> None:
+    if not isinstance(value, tuple) or len(value) != 2:
+        raise WorldSpecError(f"field '{where}': expected two numbers [a, b], got {_short(value)}")
+    _number(value[0], f"{where}[0]")
+    _number(value[1], f"{where}[1]")
+
+
+def _count(items: Any, where: str, most: int, name: str) -> None:
+    if not isinstance(items, tuple):
+        raise WorldSpecError(f"field '{where}': expected a list, got {_short(items)}")
+    if len(items) > most:
+        raise WorldSpecError(f"field '{where}': at most {most} ({name}), got {len(items)}")
 
 
 def validate(spec: WorldSpec) -> WorldSpec:
     """Raise WorldSpecError naming the first impossible field; return the spec."""
-    if not spec.floors:
+    if not isinstance(spec.name, str) or not spec.name:
+        raise WorldSpecError(f"field 'name': must be a non-empty text, got {_short(spec.name)}")
+    if not isinstance(spec.floors, tuple) or not spec.floors:
         raise WorldSpecError("field 'floors': at least one floor is needed")
+    if len(spec.floors) > MAX_FLOORS:
+        raise WorldSpecError(f"field 'floors': at most {MAX_FLOORS} floors (MAX_FLOORS), got {len(spec.floors)}")
     for i, f in enumerate(spec.floors):
-        if not isinstance(f, int) or isinstance(f, bool) or f < 1:
-            raise WorldSpecError(f"field 'floors[{i}]': a floor number is an integer >= 1, got {f!r}")
+        if not isinstance(f, int) or isinstance(f, bool) or not 1 <= f <= MAX_FLOOR_NUMBER:
+            raise WorldSpecError(f"field 'floors[{i}]': a floor number is an integer from 1 to {MAX_FLOOR_NUMBER} "
+                                 f"(MAX_FLOOR_NUMBER), got {_short(f)}")
     if len(set(spec.floors)) != len(spec.floors) or list(spec.floors) != sorted(spec.floors):
         raise WorldSpecError(f"field 'floors': must be distinct and increasing, got {list(spec.floors)}")
     for name in ("floor_height", "wall_height", "wall_thickness"):
@@ -139,35 +193,67 @@ def validate(spec: WorldSpec) -> WorldSpec:
     if (spec.corridor is None) == (spec.outline is None):
         raise WorldSpecError("fields 'corridor' / 'outline': give exactly one of them")
     if spec.outline is not None:
-        if len(spec.outline) != 2:
-            raise WorldSpecError(f"field 'outline': expected [size_x, size_y], got {spec.outline!r}")
+        if not isinstance(spec.outline, tuple) or len(spec.outline) != 2:
+            raise WorldSpecError(f"field 'outline': expected [size_x, size_y], got {_short(spec.outline)}")
         _positive(spec.outline[0], "outline[0]")
         _positive(spec.outline[1], "outline[1]")
     if spec.corridor is not None:
+        if not isinstance(spec.corridor, CorridorSpec):
+            raise WorldSpecError(f"field 'corridor': expected a mapping, got {_short(spec.corridor)}")
         _validate_corridor(spec.corridor, spec)
+    _count(spec.walls, "walls", MAX_WALLS, "MAX_WALLS")
     for i, w in enumerate(spec.walls):
         _positive(w.thickness, f"walls[{i}].thickness")
+        _pair(w.start, f"walls[{i}].start")
+        _pair(w.end, f"walls[{i}].end")
         if tuple(w.start) == tuple(w.end):
             raise WorldSpecError(f"field 'walls[{i}]': start and end are the same point")
+    _count(spec.furniture, "furniture", MAX_FURNITURE, "MAX_FURNITURE")
     for i, fur in enumerate(spec.furniture):
+        _pair(fur.centre, f"furniture[{i}].centre")
+        _pair(fur.size, f"furniture[{i}].size")
         _positive(fur.size[0], f"furniture[{i}].size[0]")
         _positive(fur.size[1], f"furniture[{i}].size[1]")
         _positive(fur.height, f"furniture[{i}].height")
+        _number(fur.yaw, f"furniture[{i}].yaw")
+    _check_map_size(spec)
     return spec
+
+
+def _check_map_size(spec: WorldSpec) -> None:
+    """A floor's map at CHECK_RESOLUTION must fit stack.maps.occupancy_grid.MAX_CELLS."""
+    from stack.maps.occupancy_grid import MAX_CELLS
+    from twin.geometry import floor_geometry
+
+    b = floor_geometry(spec, spec.floors[0]).bounds  # every floor of a world has the same plan
+    width, height = b.x1 - b.x0 + 2 * CHECK_MARGIN, b.y1 - b.y0 + 2 * CHECK_MARGIN
+    cells = math.ceil(width / CHECK_RESOLUTION) * math.ceil(height / CHECK_RESOLUTION)
+    if cells > MAX_CELLS:
+        field = "outline" if spec.outline is not None else "corridor.length"
+        raise WorldSpecError(
+            f"field '{field}': a floor of {width:g} m x {height:g} m (walls and the map's {CHECK_MARGIN:g} m margin "
+            f"included) is {cells / 1e6:.1f} M map cells at {CHECK_RESOLUTION:g} m; at most {MAX_CELLS / 1e6:g} M "
+            f"(stack.maps.occupancy_grid.MAX_CELLS), i.e. {MAX_CELLS * CHECK_RESOLUTION ** 2:g} m^2")
 
 
 def _validate_corridor(c: CorridorSpec, spec: WorldSpec) -> None:
     _positive(c.length, "corridor.length")
     _positive(c.width, "corridor.width")
     _positive(c.door_thickness, "corridor.door_thickness")
-    if c.door_side not in ("left", "right"):
-        raise WorldSpecError(f"field 'corridor.door_side': must be 'left' or 'right', got {c.door_side!r}")
+    if not isinstance(c.door_side, str) or c.door_side not in ("left", "right"):
+        raise WorldSpecError(f"field 'corridor.door_side': must be 'left' or 'right', got {_short(c.door_side)}")
+    if not isinstance(c.plate, PlateSpec):
+        raise WorldSpecError(f"field 'corridor.plate': expected a mapping, got {_short(c.plate)}")
     _validate_plate(c.plate, "corridor.plate")
+    _count(c.doors, "corridor.doors", MAX_DOORS, "MAX_DOORS")
     openings: list[tuple[float, float, str]] = []
     for i, d in enumerate(c.doors):
         where = f"corridor.doors[{i}]"
+        _number(d.position, f"{where}.position")
         for name in ("width", "depth", "height"):
             _positive(getattr(d, name), f"{where}.{name}")
+        if not isinstance(d.has_plate, bool):
+            raise WorldSpecError(f"field '{where}.has_plate': must be true or false, got {_short(d.has_plate)}")
         if d.height > spec.wall_height:
             raise WorldSpecError(f"field '{where}.height': {d.height} m is above the wall height {spec.wall_height} m")
         if d.room is not None and not (isinstance(d.room, str) and d.room.isdigit() and len(d.room) == 2):
@@ -177,6 +263,11 @@ def _validate_corridor(c: CorridorSpec, spec: WorldSpec) -> None:
         openings.append((d.position - d.width / 2, d.position + d.width / 2, where))
     if c.elevator is not None:
         e = c.elevator
+        if not isinstance(e, ElevatorSpec):
+            raise WorldSpecError(f"field 'corridor.elevator': expected a mapping, got {_short(e)}")
+        _number(e.position, "corridor.elevator.position")
+        if not isinstance(e.sign, PlateSpec):
+            raise WorldSpecError(f"field 'corridor.elevator.sign': expected a mapping, got {_short(e.sign)}")
         for name in ("width", "depth", "height"):
             _positive(getattr(e, name), f"corridor.elevator.{name}")
         if e.height > spec.wall_height:
@@ -195,6 +286,7 @@ def _validate_corridor(c: CorridorSpec, spec: WorldSpec) -> None:
 
 
 def _validate_plate(p: PlateSpec, where: str) -> None:
+    _number(p.offset, f"{where}.offset")
     _positive(p.width, f"{where}.width")
     _positive(p.height, f"{where}.height")
     _positive(p.centre_height, f"{where}.centre_height")
@@ -230,9 +322,14 @@ def world_spec_from_dict(data: dict[str, Any], source: str = "<world spec>") -> 
 def load_world_spec(path: str | Path) -> WorldSpec:
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        data = load_yaml(path.read_text(encoding="utf-8"))  # bounded: no alias bomb (stack.core.params)
     except OSError as err:
         raise WorldSpecError(f"{path}: cannot read: {err.strerror}") from None
+    except UnicodeDecodeError:
+        raise WorldSpecError(f"{path}: not a text file (UTF-8 expected)") from None
+    except YamlInputError as err:
+        raise WorldSpecError(f"{path}" + (f":{err.line}" if err.line else "") + f": not a usable YAML file: {err}") \
+            from None
     except yaml.YAMLError as err:
         raise WorldSpecError(f"{path}: not valid YAML: {err}") from None
     if not isinstance(data, dict):
@@ -250,14 +347,21 @@ _NESTED = {
     ("ElevatorSpec", "sign"): PlateSpec,
 }
 _FLOAT_PAIRS = {"outline", "start", "end", "centre", "size"}
+_LISTS = {"doors", "walls", "furniture"}  # nested fields that are lists; the others are one mapping
 
 
 def _build(cls: type, data: Any, prefix: str) -> Any:
     if not isinstance(data, dict):
-        raise WorldSpecError(f"field '{prefix or cls.__name__}': expected a mapping, got {data!r}")
+        raise WorldSpecError(f"field '{prefix.removesuffix('.') or cls.__name__}': expected a mapping, "
+                             f"got {_short(data)}")
     data = dict(data)
+    bad = [k for k in data if not isinstance(k, str)]
+    if bad:
+        raise WorldSpecError(f"field '{prefix.removesuffix('.') or cls.__name__}': keys are names, got {_short(bad[0])}")
     if cls is FurnitureSpec and "yaw_deg" in data:
-        data["yaw"] = math.radians(float(data.pop("yaw_deg")))
+        if "yaw" in data:
+            raise WorldSpecError(f"field '{prefix}yaw_deg': give yaw_deg or yaw (radians), not both")
+        data["yaw"] = math.radians(_number(data.pop("yaw_deg"), f"{prefix}yaw_deg"))
     known = {f.name: f for f in fields(cls)}
     unknown = sorted(set(data) - set(known))
     if unknown:
@@ -267,17 +371,21 @@ def _build(cls: type, data: Any, prefix: str) -> Any:
         where = f"{prefix}{name}"
         nested = _NESTED.get((cls.__name__, name))
         if nested is not None and value is not None:
-            if isinstance(value, list):
+            if name in _LISTS:
+                if not isinstance(value, list):
+                    raise WorldSpecError(f"field '{where}': expected a list of mappings, got {_short(value)}")
                 kwargs[name] = tuple(_build(nested, v, f"{where}[{i}].") for i, v in enumerate(value))
             else:
                 kwargs[name] = _build(nested, value, f"{where}.")
         elif name in _FLOAT_PAIRS and value is not None:
             if not (isinstance(value, (list, tuple)) and len(value) == 2
                     and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-                raise WorldSpecError(f"field '{where}': expected two numbers [a, b], got {value!r}")
-            kwargs[name] = (float(value[0]), float(value[1]))
+                raise WorldSpecError(f"field '{where}': expected two numbers [a, b], got {_short(value)}")
+            kwargs[name] = (float(_number(value[0], f"{where}[0]")), float(_number(value[1], f"{where}[1]")))
         elif name == "floors":
             kwargs[name] = tuple(value) if isinstance(value, (list, tuple)) else (value,)
+        elif known[name].type == "float":
+            kwargs[name] = _number(value, where)
         else:
             kwargs[name] = value
     missing = [f.name for f in known.values()

@@ -4,13 +4,35 @@ reports `file:line: field: what is wrong`."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any, NoReturn
 from collections.abc import Sequence
 
 from yaml.constructor import ConstructorError, SafeConstructor
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from harness.scenario.model import located_error
+from stack.core.params import yaml_text_hint
+from twin.world_spec import MAX_FLOOR_NUMBER
+from harness.scenario.model import (MAX_ANGLE_DEG, MAX_COORDINATE, MAX_DISTANCE, MAX_DURATION, MAX_NUMBER,
+                                    located_error)
+
+DESCRIBE_CHARS = 80  # a value quoted in a message is cut to this many characters
+
+
+@dataclass(frozen=True)
+class Bound:
+    """The largest magnitude a number may have, its unit and where the bound comes from."""
+
+    limit: float
+    unit: str
+    why: str
+
+
+NUMBER = Bound(MAX_NUMBER, "", "MAX_NUMBER")
+COORDINATE = Bound(MAX_COORDINATE, "m", "no world is larger; MAX_COORDINATE")
+DISTANCE = Bound(MAX_DISTANCE, "m", "MAX_DISTANCE")
+DURATION = Bound(MAX_DURATION, "s", "one hour of simulated time; MAX_DURATION")
+ANGLE = Bound(MAX_ANGLE_DEG, "deg", "ten turns; MAX_ANGLE_DEG")
 
 
 class Context:
@@ -24,6 +46,9 @@ class Context:
         except ConstructorError as err:
             mark = err.problem_mark or node.start_mark
             raise located_error(self.source, mark.line + 1, None, f"not valid YAML: {err.problem}") from None
+        except (ValueError, OverflowError, TypeError, RecursionError) as err:  # e.g. a 5000-digit integer
+            raise located_error(self.source, node.start_mark.line + 1, None,
+                                f"not valid YAML: cannot read the value: {err}") from None
 
 
 class Field:
@@ -53,13 +78,17 @@ class Field:
         if isinstance(self.node, SequenceNode):
             return "a list"
         v = self.value()
-        return "null" if v is None else repr(v)
+        text = "null" if v is None else repr(v)
+        return text if len(text) <= DESCRIBE_CHARS else text[:DESCRIBE_CHARS] + "..."
 
     # structure
     def mapping(self, allowed: Sequence[str], required: Sequence[str] = (), what: str = "") -> dict[str, Field]:
         if not isinstance(self.node, MappingNode):
             self.fail(f"must be a mapping{what or ' with keys ' + ', '.join(allowed)}, got {self.describe()}")
-        self.ctx.constructor.flatten_mapping(self.node)  # YAML merge keys (<<)
+        try:
+            self.ctx.constructor.flatten_mapping(self.node)  # YAML merge keys (<<)
+        except ConstructorError as err:
+            self.fail(f"not valid YAML: {err.problem}", line=(err.problem_mark.line + 1) if err.problem_mark else None)
         out: dict[str, Field] = {}
         for key_node, value_node in self.node.value:
             line = key_node.start_mark.line + 1
@@ -97,31 +126,37 @@ class Field:
                 for i, item in enumerate(self.node.value)]
 
     # scalars
-    def number(self, condition: str | None = None, *, nonzero: bool = False) -> float:
-        """condition: None, 'positive' (> 0) or 'non_negative' (>= 0)."""
+    def number(self, condition: str | None = None, *, nonzero: bool = False, bound: Bound | None = NUMBER) -> float:
+        """condition: None, 'positive' (> 0) or 'non_negative' (>= 0); finite, and at most
+        `bound` in magnitude (None: the caller checks its own bound)."""
         wanted = {None: "a number", "positive": "a positive number", "non_negative": "a number >= 0"}[condition]
         if nonzero:
             wanted = "a non-zero number"
         v = self.value() if isinstance(self.node, ScalarNode) else None
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            self.fail(f"must be {wanted}, got {self.describe()}")
+            self.fail(f"must be {wanted}, got {self.describe()}{yaml_text_hint(v)}")
         if not math.isfinite(v):
             self.fail(f"must be {wanted} (finite), got {v!r}")
         if (condition == "positive" and not v > 0) or (condition == "non_negative" and not v >= 0) \
                 or (nonzero and v == 0):
             self.fail(f"must be {wanted}, got {v!r}")
+        if bound is not None and abs(v) > bound.limit:
+            unit = f" {bound.unit}" if bound.unit else ""
+            self.fail(f"must be {wanted} of at most {bound.limit:g}{unit} in magnitude ({bound.why}), got {v:g}")
         return float(v)
 
-    def integer(self, minimum: int, wanted: str) -> int:
+    def integer(self, minimum: int, wanted: str, maximum: int | None = None, why: str = "") -> int:
         v = self.value() if isinstance(self.node, ScalarNode) else None
         if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-            self.fail(f"must be {wanted}, got {self.describe()}")
+            self.fail(f"must be {wanted}, got {self.describe()}{yaml_text_hint(v, integer=True)}")
+        if maximum is not None and v > maximum:
+            self.fail(f"must be at most {maximum}" + (f" ({why})" if why else "") + f", got {self.describe()}")
         return v
 
     def floor(self) -> int | None:
         if self.is_null:
             return None
-        return self.integer(1, "a floor number (an integer >= 1)")
+        return self.integer(1, "a floor number (an integer >= 1)", MAX_FLOOR_NUMBER, "MAX_FLOOR_NUMBER")
 
     def text(self, choices: Sequence[str] | None = None) -> str:
         v = self.value() if isinstance(self.node, ScalarNode) else None
@@ -139,12 +174,12 @@ class Field:
             self.fail(f"must be true or false, got {self.describe()}")
         return v
 
-    def pair(self, unit: str) -> tuple[float, float]:
+    def pair(self, unit: str, bound: Bound = NUMBER) -> tuple[float, float]:
         """[a, b] with a <= b."""
         items = self.sequence(f"a range [min, max] in {unit}") if isinstance(self.node, SequenceNode) else None
         if items is None or len(items) != 2:
             self.fail(f"must be a range [min, max] in {unit}, got {self.describe()}")
-        a, b = items[0].number(), items[1].number()
+        a, b = items[0].number(bound=bound), items[1].number(bound=bound)
         if a > b:
             self.fail(f"the range [min, max] must have min <= max, got [{a:g}, {b:g}]")
         return a, b

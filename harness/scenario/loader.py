@@ -19,11 +19,13 @@ from pathlib import Path
 import yaml
 from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 
+from stack.core.yaml_input import YamlInputError, compose_yaml
 from twin.odometry import Calibration
 from twin.presets import PRESETS
 from twin.robots import LIDAR_OVERRIDES, PROFILES, RobotProfileError, with_lidar
-from harness.scenario.fields import Context, Field, index_lines
+from harness.scenario.fields import ANGLE, COORDINATE, DISTANCE, DURATION, Context, Field, index_lines
 from harness.scenario.model import (
+    MAX_COMPARED_STACKS, MAX_RUNS, MAX_SEEDS, MAX_START_LOCATIONS,
     DEFAULT_DURATION_LIMIT, DEFAULT_INITIAL_STD, DEFAULT_METHOD, DEFAULT_SEEDS, EVENT_KINDS, OPERATORS, RUN_METRICS,
     STEP_KINDS, SWEEP_METRICS, DriveStep, Event, Expectation, Expectations, GotoStep, Kidnap, Metric, NamedPose, Region,
     RobotRef, RotateStep, RunPassRate, Scenario, ScenarioError, StackRef, StartSpec, Step, StrategyStep, SuccessCriterion,
@@ -53,7 +55,9 @@ def load_scenario(path: str | Path) -> Scenario:
     except OSError as err:
         raise ScenarioError(f"{source}: cannot read: {err.strerror or err}", path=source) from None
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        root = compose_yaml(text, yaml.SafeLoader)  # bounded: no alias bomb, no endless nesting
+    except YamlInputError as err:
+        raise located_error(source, err.line, None, f"not a usable YAML file: {err}") from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None) or getattr(err, "context_mark", None)
         line = mark.line + 1 if mark is not None else None
@@ -94,8 +98,9 @@ class _Parser:
         start = self.start(f["start"])
         drive = PROFILES[robot.name]().drive
         script = self.script(f["script"], robot.name, drive)
-        seeds = f["seeds"].integer(1, "a positive integer") if "seeds" in f else DEFAULT_SEEDS
-        duration_limit = f["duration_limit"].number("positive") if "duration_limit" in f else DEFAULT_DURATION_LIMIT
+        seeds = f["seeds"].integer(1, "a positive integer", MAX_SEEDS, "MAX_SEEDS") if "seeds" in f else DEFAULT_SEEDS
+        duration_limit = f["duration_limit"].number("positive", bound=DURATION) if "duration_limit" in f \
+            else DEFAULT_DURATION_LIMIT
         events = tuple(self.event(item, robot, duration_limit)
                        for item in (f["events"].sequence("a list of events") if "events" in f
                                     and not f["events"].is_null else []))
@@ -111,6 +116,7 @@ class _Parser:
         if variants and "stack" in f:
             f["stack"].fail("with compare, each compared entry names its own stack; remove the top-level stack")
         self.check_something(f, expect, variants)
+        self.check_runs(f, start, seeds, variants)
         return Scenario(name=name, path=self.path, description=description, world=world, robot=robot,
                         stack=stack, start=start, script=script, events=events, seeds=seeds, expect=expect,
                         success=success, duration_limit=duration_limit, tags=tags, variants=variants,
@@ -136,10 +142,20 @@ class _Parser:
                 self.top.fail(f"{hint}; compared stack {v.label!r} has none",
                               line=self.lines.get(v.field_path), path=f"{v.field_path}.expect")
 
+    def check_runs(self, f, start: StartSpec, seeds: int, variants: tuple[Variant, ...]) -> None:
+        """A sweep runs start locations x seeds x compared stacks: at most MAX_RUNS."""
+        runs = max(1, len(start.poses)) * seeds * max(1, len(variants))
+        if runs > MAX_RUNS:
+            (f["seeds"] if "seeds" in f else f["start"]).fail(
+                f"a sweep of {max(1, len(start.poses))} start location(s) x {seeds} seed(s) x "
+                f"{max(1, len(variants))} stack(s) is {runs} runs; at most {MAX_RUNS} (MAX_RUNS)")
+
     def compare(self, node: Field, robot: str, drive, events) -> tuple[Variant, ...]:
         items = node.sequence("a list of compared stacks, each {label, stack, script?, expect?}")
         if len(items) < 2:
             node.fail(f"compare needs at least two entries (one row each), got {len(items)}")
+        if len(items) > MAX_COMPARED_STACKS:
+            node.fail(f"at most {MAX_COMPARED_STACKS} compared stacks (MAX_COMPARED_STACKS), got {len(items)}")
         out: list[Variant] = []
         for item in items:
             f = item.mapping(VARIANT_KEYS, ("label", "stack"))
@@ -179,7 +195,7 @@ class _Parser:
         if "lidar" in f and not f["lidar"].is_null:
             profile = PROFILES[name]()
             for key, item in f["lidar"].mapping(LIDAR_OVERRIDES).items():
-                value = item.number()
+                value = item.number(bound=None)  # with_lidar has each override's bound
                 try:
                     with_lidar(profile, **{key: value})
                 except RobotProfileError as err:
@@ -229,6 +245,9 @@ class _Parser:
             items = f["named"].sequence("a list of named poses")
             if not items:
                 f["named"].fail("needs at least one named pose")
+            if len(items) > MAX_START_LOCATIONS:
+                f["named"].fail(f"at most {MAX_START_LOCATIONS} named start locations (MAX_START_LOCATIONS), "
+                                f"got {len(items)}")
             seen: set[str] = set()
             named = []
             for item in items:
@@ -250,7 +269,8 @@ class _Parser:
                 if isinstance(cov.node, SequenceNode) else None
             if items is None or len(items) != 3:
                 cov.fail(f"must be [sx, sy, syaw_deg] (standard deviations in m, m, deg), got {cov.describe()}")
-            sx, sy, syaw = (item.number("positive") for item in items)
+            sx, sy, syaw = (item.number("positive", bound=b)
+                            for item, b in zip(items, (DISTANCE, DISTANCE, ANGLE), strict=True))
             covariance = (sx, sy, math.radians(syaw))
         return StartSpec(kind=kind, poses=poses, region=region, initial_pose_known=known,
                          initial_covariance=covariance)
@@ -258,21 +278,22 @@ class _Parser:
     def pose(self, node: Field, name: str | None) -> NamedPose:
         keys = POSE_KEYS if name is not None else ("name",) + POSE_KEYS
         f = node.mapping(keys, ("x", "y") if name is not None else ("name", "x", "y"))
-        return NamedPose(name=name if name is not None else f["name"].text(), x=f["x"].number(),
-                         y=f["y"].number(), yaw=math.radians(f["yaw_deg"].number()) if "yaw_deg" in f else 0.0,
+        return NamedPose(name=name if name is not None else f["name"].text(), x=f["x"].number(bound=COORDINATE),
+                         y=f["y"].number(bound=COORDINATE),
+                         yaw=math.radians(f["yaw_deg"].number(bound=ANGLE)) if "yaw_deg" in f else 0.0,
                          floor=f["floor"].floor() if "floor" in f else None)
 
     def region(self, node: Field) -> Region:
         f = node.mapping(POSE_KEYS, ("x", "y"))
-        x_min, x_max = f["x"].pair("m")
-        y_min, y_max = f["y"].pair("m")
+        x_min, x_max = f["x"].pair("m", COORDINATE)
+        y_min, y_max = f["y"].pair("m", COORDINATE)
         yaw = None
         if "yaw_deg" in f:
             y = f["yaw_deg"]
             if isinstance(y.node, ScalarNode) and y.value() == "any":
                 yaw = None
             elif isinstance(y.node, SequenceNode):
-                a, b = y.pair("deg")
+                a, b = y.pair("deg", ANGLE)
                 yaw = (math.radians(a), math.radians(b))
             else:
                 y.fail(f"must be any or a range [min, max] in deg, got {y.describe()}")
@@ -284,10 +305,11 @@ class _Parser:
         kind, body = _one_kind(item, STEP_KINDS, "step")
         if kind == "drive":
             f = body.mapping(("distance", "speed"), ("distance", "speed"))
-            return DriveStep(distance=f["distance"].number("positive"), speed=_speed(f["speed"], robot, drive))
+            return DriveStep(distance=f["distance"].number("positive", bound=DISTANCE),
+                             speed=_speed(f["speed"], robot, drive))
         if kind == "rotate":
             f = body.mapping(("angle_deg", "rate_deg_s"), ("angle_deg", "rate_deg_s"))
-            angle = f["angle_deg"].number(nonzero=True)
+            angle = f["angle_deg"].number(nonzero=True, bound=ANGLE)
             rate = f["rate_deg_s"].number("positive")
             top = math.degrees(drive.max_angular)
             if rate > top + 1e-9:
@@ -295,11 +317,12 @@ class _Parser:
             return RotateStep(angle=math.radians(angle), rate=math.radians(rate))
         if kind == "goto":
             f = body.mapping(("x", "y", "yaw_deg", "speed"), ("x", "y", "speed"))
-            yaw = None if "yaw_deg" not in f or f["yaw_deg"].is_null else math.radians(f["yaw_deg"].number())
-            return GotoStep(x=f["x"].number(), y=f["y"].number(), speed=_speed(f["speed"], robot, drive), yaw=yaw)
+            yaw = None if "yaw_deg" not in f or f["yaw_deg"].is_null else math.radians(f["yaw_deg"].number(bound=ANGLE))
+            return GotoStep(x=f["x"].number(bound=COORDINATE), y=f["y"].number(bound=COORDINATE),
+                            speed=_speed(f["speed"], robot, drive), yaw=yaw)
         if kind == "wait":
             f = body.mapping(("duration",), ("duration",))
-            return WaitStep(duration=f["duration"].number("positive"))
+            return WaitStep(duration=f["duration"].number("positive", bound=DURATION))
         f = body.mapping(("name", "params"), ("name",))
         return StrategyStep(name=f["name"].text(), params=f["params"].free_mapping() if "params" in f else {})
 
@@ -312,8 +335,8 @@ class _Parser:
         if len(given) != 1:
             body.fail("give exactly one trigger, at_time (s) or after_distance (m travelled); got "
                       + (" and ".join(given) if given else "neither"))
-        at_time = f["at_time"].number("non_negative") if "at_time" in f else None
-        after = f["after_distance"].number("non_negative") if "after_distance" in f else None
+        at_time = f["at_time"].number("non_negative", bound=DURATION) if "at_time" in f else None
+        after = f["after_distance"].number("non_negative", bound=DISTANCE) if "after_distance" in f else None
         if at_time is not None and at_time >= duration_limit:
             f["at_time"].fail(f"{at_time:g} s is not before duration_limit {duration_limit:g} s; the event would never fire")
         if getattr(cls, "needs_camera", False):
@@ -325,9 +348,9 @@ class _Parser:
         f = node.mapping(("max_position_error", "max_heading_error_deg"))
         default = SuccessCriterion()
         return SuccessCriterion(
-            max_position_error=f["max_position_error"].number("positive") if "max_position_error" in f
+            max_position_error=f["max_position_error"].number("positive", bound=DISTANCE) if "max_position_error" in f
             else default.max_position_error,
-            max_heading_error=math.radians(f["max_heading_error_deg"].number("positive"))
+            max_heading_error=math.radians(f["max_heading_error_deg"].number("positive", bound=ANGLE))
             if "max_heading_error_deg" in f else default.max_heading_error)
 
     def expect(self, node: Field, events: tuple[Event, ...]) -> Expectations:

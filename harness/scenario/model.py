@@ -28,6 +28,19 @@ PAPER001_MAX_HEADING_ERROR = math.radians(0.5)
 DEFAULT_INITIAL_STD = (0.5, 0.5, math.pi / 12)
 
 
+# --- bounds: every value that sizes memory or time, and every number, has one -------------
+# (docs/scenarios.md, "Bounds"). The loader refuses a value past its bound naming the field.
+MAX_SEEDS = 10_000  # runs per start location (paper 001's Table 3: 10)
+MAX_START_LOCATIONS = 1_000  # named starts (Table 3: 20)
+MAX_COMPARED_STACKS = 10  # compare entries (Table 3: 3)
+MAX_RUNS = 100_000  # start locations x seeds x compared stacks of one sweep (Table 3: 600; ~10 s each)
+MAX_DURATION = 3_600.0  # s of simulated time: duration_limit, a wait, an event (the shipped: at most 200)
+MAX_COORDINATE = 1_000.0  # m, |x| and |y| of a pose, region, goto (no world is larger: twin.world_spec)
+MAX_DISTANCE = 10_000.0  # m: a drive step, after_distance, a success radius, a start deviation
+MAX_ANGLE_DEG = 3_600.0  # deg, |value| of any angle (ten turns)
+MAX_NUMBER = 1.0e6  # |value| of any other number (thresholds, event parameters)
+
+
 class ScenarioError(ValueError):
     """A scenario file that cannot be used. The message reads
     `FILE:LINE: field 'PATH': what is wrong, and what is allowed`; the parts are kept as

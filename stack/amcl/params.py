@@ -26,6 +26,7 @@ import yaml
 
 from stack.core.params import (FRACTION, NON_NEGATIVE, PATH, POSITIVE, Check, Param, at_least, between, convert,
                                param, param_error, params_table, refuse_unknown, resolve)
+from stack.core.yaml_input import YamlInputError, load_yaml
 from stack.localizer import StackConfigError
 
 METHOD = "amcl"
@@ -62,6 +63,15 @@ def _mount(value: Any, name: str, where: str) -> tuple[float, float, float]:
     return tuple(convert(f"{name}[{i}]", v, Param(0.0), where) for i, v in enumerate(value))
 
 
+# Bounds on what sizes a filter update: particles (nav2's default 2000; paper 001's AMCL 5000)
+# and particle x beam pairs scored per update (a (particles, beams) float32 block: 40 MB).
+MAX_PARTICLES = 100_000
+MAX_BEAMS = 10_000  # a scan has at most twin.robots.LIDAR_BEAMS beams
+MAX_PARTICLE_BEAMS = 10_000_000
+PARTICLES = Check(lambda v: 1 <= v <= MAX_PARTICLES, f"an integer from 1 to {MAX_PARTICLES} (MAX_PARTICLES)")
+Z_WEIGHTS = {"likelihood_field": ("z_hit", "z_rand"), "likelihood_field_prob": ("z_hit", "z_rand"),
+             "beam": ("z_hit", "z_short", "z_max", "z_rand")}
+
 MOTION_MODEL = Check(lambda v: v in DIFFERENTIAL_MODELS, f"one of {', '.join(DIFFERENTIAL_MODELS)} (the "
                      "omnidirectional model is not implemented here)")
 ALPHA = "variance per squared motion (nav2's differential model)"
@@ -96,9 +106,10 @@ class AmclParams:
     initial_pose: dict = param({"x": 0.0, "y": 0.0, "z": 0.0, "yaw": 0.0}, object, unit="m, rad",
                                doc="x, y, z, yaw of set_initial_pose", parse=_initial_pose)
     max_beams: int = param(60, doc="beams the sensor model reads per scan",
-                           check=at_least(2, "an integer >= 2 (nav2 divides by max_beams - 1)"))
-    max_particles: int = param(2000, doc="KLD-sampling's upper bound")
-    min_particles: int = param(500, doc="KLD-sampling's lower bound", check=at_least(1, "an integer >= 1"))
+                           check=Check(lambda v: 2 <= v <= MAX_BEAMS, f"an integer from 2 (nav2 divides by "
+                                       f"max_beams - 1) to {MAX_BEAMS} (MAX_BEAMS)"))
+    max_particles: int = param(2000, doc="KLD-sampling's upper bound (at most MAX_PARTICLES)", check=PARTICLES)
+    min_particles: int = param(500, doc="KLD-sampling's lower bound (at most MAX_PARTICLES)", check=PARTICLES)
     odom_frame_id: str = param("odom", doc="ROS plumbing (no effect)")
     pf_err: float = param(0.05, doc="KLD-sampling: the error bound",
                           check=between(0, 1, open_lo=True, open_hi=True))
@@ -171,6 +182,14 @@ def resolve_params(params: dict | None, where: str = "stack.params.") -> AmclPar
     if p["max_particles"] < p["min_particles"]:
         raise param_error("max_particles", f"must be at least min_particles ({p['min_particles']}), "
                                            f"got {p['max_particles']!r}", where)
+    if p["max_particles"] * p["max_beams"] > MAX_PARTICLE_BEAMS:
+        raise param_error("max_particles", f"max_particles x max_beams = {p['max_particles']} x {p['max_beams']} "
+                                           f"particle-beam pairs per update; at most {MAX_PARTICLE_BEAMS} "
+                                           "(MAX_PARTICLE_BEAMS)", where)
+    z = Z_WEIGHTS[p["laser_model_type"]]
+    if sum(p[k] for k in z) <= 0:
+        raise param_error(z[0], f"the {p['laser_model_type']} model's weights {' + '.join(z)} must sum to more "
+                                f"than 0, got {' + '.join(f'{p[k]:g}' for k in z)}", where)
     return AmclParams(**p)
 
 
@@ -178,10 +197,10 @@ def load_nav2_yaml(path: str | Path, where: str = "stack.params.") -> dict:
     """The `amcl: ros__parameters:` mapping of a nav2 parameter file, names checked."""
     path = Path(path)
     try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        doc = load_yaml(path.read_text(encoding="utf-8"))  # bounded (stack.core.yaml_input)
     except (OSError, UnicodeDecodeError) as err:
         raise param_error("params_file", f"cannot read {path}: {err}", where) from None
-    except yaml.YAMLError as err:
+    except (yaml.YAMLError, YamlInputError) as err:
         raise param_error("params_file", f"{path} is not YAML: {err}", where) from None
     node = None
     if isinstance(doc, dict):

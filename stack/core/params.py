@@ -14,7 +14,8 @@ It refuses what it cannot use, always in one format naming the parameter:
     stack.params.NAME: required for method 'M': <its doc>
 
 (`where` replaces "stack.params." for values from elsewhere, e.g. a nav2 parameter file:
-"FILE: amcl.ros__parameters.NAME: ..."). Kinds: float (any finite number, ints included,
+"FILE: amcl.ros__parameters.NAME: ..."). A number YAML read as text (PyYAML follows YAML
+1.1: `1e9` and `1.0e9` are strings, `1.0e+9` is a float) is refused saying so. Kinds: float (any finite number, ints included,
 stored as float; not a bool), int (not a bool), bool, str, dict, list, PATH (a string or
 path). A `None` default means "unset" (the method derives the value); the user cannot
 give None. Checks between parameters (e.g. max_particles >= min_particles) stay with the
@@ -28,6 +29,7 @@ import dataclasses
 import difflib
 import math
 import os
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -128,7 +130,7 @@ def convert(name: str, value: Any, declared: Param, where: str = PREFIX) -> Any:
     kind = declared.type
 
     def fail(expected: str):
-        raise param_error(name, f"must be {expected}, got {value!r}", where)
+        raise param_error(name, f"must be {expected}, got {value!r}{yaml_text_hint(value, kind is int)}", where)
 
     if kind is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
@@ -163,3 +165,24 @@ def resolve(method: str, table: Mapping[str, Param], given: Mapping | None, *, w
         if declared.required and values[name] is None:
             raise param_error(name, f"required for method {method!r}: {declared.doc}", where)
     return Params(values, (base.given if base is not None else frozenset()) | set(given))
+
+
+# --- numbers YAML reads as text --------------------------------------------------------------
+_EXPONENT_NUMBER = re.compile(r"^\s*([-+]?)([0-9]+)(?:\.([0-9]*))?[eE]([-+]?)([0-9]+)\s*$")
+
+
+def yaml_text_hint(value: Any, integer: bool = False) -> str:
+    """For a string that is a number in exponent form YAML 1.1 does not take as one (`1e9`,
+    `1.0e9`, `5e-2`): ' (YAML reads 1.0e9 as text; write 1.0e+9)', or for an `integer`
+    '... write 1000000000'. Otherwise ''."""
+    if not isinstance(value, str):
+        return ""
+    m = _EXPONENT_NUMBER.match(value)
+    if m is None:
+        return ""
+    sign, whole, frac, esign, exp = m.groups()
+    written = f"{sign}{whole}.{frac or '0'}e{esign or '+'}{exp}"
+    number = float(written)
+    if integer and number.is_integer() and abs(number) < 1e18:
+        written = str(int(number))
+    return f" (YAML reads {value.strip()} as text; write {written})"

@@ -50,14 +50,15 @@ import numpy as np
 from stack.core.modes import ModeRule
 from stack.core.mount import SensorMount
 from stack.core.odometry_buffer import OdometryBuffer, Rule
-from stack.core.params import NON_NEGATIVE, POSITIVE, Check, Param, at_least, between, param_error, resolve
+from stack.core.params import NON_NEGATIVE, POSITIVE, Check, Param, between, param_error, resolve
 from stack.core.se2 import relative, wrap_angle
 from stack.core.update_policy import TravelGate
 from stack.grid.belief import BeliefSummary, GridBelief
 from stack.grid.histogram import (N_PARTS, Pieces, angle_histogram, box_sum, fold_heading, part_lengths,
                                   scan_pieces)
 from stack.grid.histogram_tables import BasicTable, SfmlTable, build_basic_table, build_sfml_table
-from stack.grid.lattice_fans import ScanGeometry, StateGrid, TableConfigError, build_state_grid, state_validity
+from stack.grid.lattice_fans import (ScanGeometry, StateGrid, TableConfigError, build_state_grid, check_state_count,
+                                     state_validity)
 from stack.grid.table_cache import cached_table
 from stack.localizer import LocalizerBase, PoseEstimate
 from stack.maps import OccupancyGrid
@@ -68,6 +69,10 @@ ODOMETRY_RULE = Rule.EXTRAPOLATE  # the latest odometry moved by its twist to th
 MAX_EXTRAPOLATION = 0.2  # s: odometry is extrapolated to the scan's stamp at most this far
 
 MOUNT_KEYS = ("laser_x", "laser_y", "laser_yaw_deg")
+MAX_LOWPASS_HALF_WINDOW = 100  # scan points either side (the papers' 2 and 3)
+MAX_PEAKS = 90  # histogram peaks compared per state (paper 000: 4); each costs every state once
+LOWPASS = Check(lambda v: 0 <= v <= MAX_LOWPASS_HALF_WINDOW,
+                f"an integer from 0 to {MAX_LOWPASS_HALF_WINDOW} (MAX_LOWPASS_HALF_WINDOW)")
 HEADING_STEP = Check(lambda v: v > 0 and abs(360.0 / v - round(360.0 / v)) < 1e-6 and round(360.0 / v) >= 4,
                      "a divisor of 360 of at most 90 degrees")
 # Odometry noise, nav2's differential model: variance = alpha x (motion)^2. Rotation noise
@@ -80,7 +85,7 @@ COMMON: dict[str, Param] = {
     "jump_distance": Param(0.2, unit="m", doc="consecutive scan points further apart are not one surface",
                            check=POSITIVE),
     "lowpass_half_window": Param(2, doc="low-pass filter: mean over +-this many neighbouring points",
-                                 check=at_least(0, "an integer >= 0")),
+                                 check=LOWPASS),
     "sigma_length": Param(0.1, unit="m", doc="std of a histogram length difference", check=POSITIVE),
     "likelihood_floor": Param(1e-3, doc="smallest likelihood of a state, relative to the best",
                               check=between(0, 1, open_lo=True, open_hi=True)),
@@ -108,13 +113,13 @@ BASIC: dict[str, Param] = {
     "heading_step_deg": Param(1.0, unit="deg", doc="heading step = histogram bin (paper: 1 degree)",
                               check=HEADING_STEP),
     "peaks": Param(4, doc="reference histogram peaks compared per state (paper: 4)",
-                   check=at_least(1, "an integer >= 1")),
+                   check=Check(lambda v: 1 <= v <= MAX_PEAKS, f"an integer from 1 to {MAX_PEAKS} (MAX_PEAKS)")),
     "peak_halfwidth_deg": Param(8.0, unit="deg", doc="a peak's length is the histogram summed over +-this",
                                 check=NON_NEGATIVE),
     "sigma_length": Param(0.2, unit="m", doc="std of a histogram length difference (the basic lengths are "
                           "noisier: paper sec. 4.2)", check=POSITIVE),
     "lowpass_half_window": Param(3, doc="low-pass filter: mean over +-this many neighbouring points",
-                                 check=at_least(0, "an integer >= 0")),
+                                 check=LOWPASS),
 }
 SFML: dict[str, Param] = {
     "cell_size": Param(0.1, unit="m", doc="grid cell (paper 000 sec. 5.1: 10 cm)", check=POSITIVE),
@@ -148,6 +153,7 @@ class _HistogramGridLocalizer(LocalizerBase):
         self.params = params
         n_theta = int(round(360.0 / params["heading_step_deg"]))
         try:
+            check_state_count(grid, params["cell_size"], n_theta)
             self.sg: StateGrid = build_state_grid(grid, params["cell_size"], n_theta)
         except TableConfigError as err:
             raise param_error("cell_size", str(err)) from None

@@ -83,6 +83,24 @@ class StateGrid:
         return (round(self.x0, 9), round(self.y0, 9), round(self.cell, 9), self.nx, self.ny, self.n_theta)
 
 
+# States (cells x headings) a grid method may hold: its belief and per-update likelihoods are
+# float32 arrays of this size (80 MB each at the cap). Paper 000's corridor, 250 x 70 cells of
+# 10 cm x 90 headings: 1.6 M.
+MAX_GRID_STATES = 20_000_000
+
+
+def check_state_count(grid: OccupancyGrid, cell_size: float, n_theta: int) -> None:
+    """Raise TableConfigError when a lattice of `cell_size` over the map's extent, times
+    `n_theta` headings, is beyond MAX_GRID_STATES (checked before anything is allocated)."""
+    nx = grid.width * grid.resolution / cell_size
+    ny = grid.height * grid.resolution / cell_size
+    states = nx * ny * n_theta
+    if states > MAX_GRID_STATES:
+        raise TableConfigError(f"{nx:.0f} x {ny:.0f} cells of {cell_size:g} m x {n_theta} headings = "
+                               f"{states / 1e6:.1f} M states; at most {MAX_GRID_STATES / 1e6:g} M (MAX_GRID_STATES): "
+                               "use larger cells or a larger heading step")
+
+
 def build_state_grid(grid: OccupancyGrid, cell_size: float, n_theta: int) -> StateGrid:
     """The lattice over the bounding box of the map's free space, aligned with the map's
     pixels, and with the world axes (cell edges on multiples of cell_size) where the map

@@ -81,6 +81,7 @@ from stack.core.params import NON_NEGATIVE, POSITIVE, Check, Param, at_least, pa
 from stack.core.se2 import compose, inverse, rotate, wrap_angle_mod
 from stack.core.update_policy import TravelGate
 from stack.grid.beam_model import UsableBeams, beam_log_table, usable_beams
+from stack.grid.lattice_fans import check_state_count
 from stack.localizer import LocalizerBase, PoseEstimate
 from stack.maps import OccupancyGrid
 from stack.maps.expected_ranges import (ExpectedRangeTable, beam_direction_offsets, direction_subdivision,
@@ -133,6 +134,8 @@ PARAMS: dict[str, Param] = {
     "mode_max_heading_std_deg": Param(30.0, unit="deg", doc="likewise in heading", check=POSITIVE),
 }
 
+MAX_TABLE_ENTRIES = 200_000_000  # uint16 codes of the expected-range table (400 MB; paper 000's corridor: 12.6 M)
+MAX_LOOKUP_ENTRIES = 50_000_000  # beams x range codes of the per-update log-likelihood table (200 MB float32)
 STATES_PER_CHUNK = 1_500_000  # states (headings x cells) whose log-likelihoods are summed at once
 COV_UNUSED = 1e6  # variance reported for z, roll and pitch (a planar estimate)
 SIGMA_NEGLIGIBLE = 1e-3  # a blur below this many cells / heading steps is skipped
@@ -160,6 +163,7 @@ class GridMarkov(LocalizerBase):
             raise param_error("beam_z_hit", f"{' + '.join(z)} must be > 0")
         n_headings = 360.0 / p["heading_step_deg"]
         try:
+            check_state_count(grid, p["cell_size"], int(round(n_headings)))
             self.lattice = state_lattice(grid, p["cell_size"])
         except ValueError as e:
             raise param_error("cell_size", str(e)) from e
@@ -318,6 +322,12 @@ class GridMarkov(LocalizerBase):
         k = direction_subdivision(relative, self.heading_step, math.radians(self.params["beam_angle_tolerance_deg"]))
         t = self.table
         if t is None or self._table_k != k or t.range_max != float(scan.range_max):
+            entries = self.n_headings * k * self.lattice.n_cells
+            if entries > MAX_TABLE_ENTRIES:
+                raise param_error("beam_angle_tolerance_deg", f"the expected-range table would hold {self.n_headings} "
+                                  f"headings x {k} directions each x {self.lattice.n_cells} cells = {entries / 1e6:.0f} M "
+                                  f"entries; at most {MAX_TABLE_ENTRIES / 1e6:g} M (MAX_TABLE_ENTRIES): use a larger "
+                                  "tolerance, heading step or cell size")
             self.table = expected_range_table(self.grid, self.lattice.cell_size, self.n_headings * k,
                                               scan.range_max, self.params["table_range_resolution"],
                                               self.params["table_cache_dir"] or None)
@@ -330,6 +340,11 @@ class GridMarkov(LocalizerBase):
         if beams is None:
             beams = usable_beams(scan, self.params["max_beams"])
         table = self.table_for(scan)
+        if len(beams.index) * table.n_codes > MAX_LOOKUP_ENTRIES:
+            raise param_error("table_range_resolution", f"{len(beams.index)} beams x {table.n_codes} range codes = "
+                              f"{len(beams.index) * table.n_codes / 1e6:.0f} M lookup entries; at most "
+                              f"{MAX_LOOKUP_ENTRIES / 1e6:g} M (MAX_LOOKUP_ENTRIES): use a coarser "
+                              "table_range_resolution or fewer max_beams")
         lut = beam_log_table(table.code_ranges(), beams, float(scan.range_max), self.params)
         k, n = self._table_k, self.n_headings
         offsets = beam_direction_offsets(scan.angles()[beams.index], table.direction_step)

@@ -14,10 +14,17 @@ Conventions (those of nav_msgs/OccupancyGrid):
 Map files follow nav2 map_server / map_saver: the image's TOP row is the row with the
 LARGEST y, so rows are flipped on save and load; see :meth:`OccupancyGrid.load` for how
 pixel values are interpreted.
+
+Bounds on loading (a map sizes every method's tables): at most MAX_CELLS cells (25 M: a
+250 m x 250 m floor at 5 cm), checked from the image header before any pixel is decoded;
+an image file of at most MAX_IMAGE_BYTES; a resolution from MIN_RESOLUTION to
+MAX_RESOLUTION; an origin within MAX_ORIGIN; the YAML itself within stack.core.params's
+YAML bounds.
 """
 
 from __future__ import annotations
 
+import io
 import math
 import re
 from os import PathLike
@@ -26,6 +33,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import yaml
+
+from stack.core.yaml_input import YamlInputError, load_yaml
 
 OCCUPIED = 100
 FREE = 0
@@ -48,6 +57,19 @@ PERCENT = 100.0  # nav2 maps occupancy probabilities [0, 1] to cell values [0, 1
 RAW_SCALE = 255.0  # raw mode: cell value = pixel brightness on a 0..255 scale
 
 YamlPath = str | PathLike
+
+MAX_CELLS = 25_000_000  # cells of one map: 25 MB as int8, ~100 MB per float32 table of the methods
+MAX_IMAGE_BYTES = 8 * MAX_CELLS + 1_000_000  # an uncompressed 16-bit RGBA image of MAX_CELLS pixels
+MIN_RESOLUTION = 0.001  # m per cell (1 mm; SLAM maps use 2 to 10 cm)
+MAX_RESOLUTION = 10.0  # m per cell
+MAX_ORIGIN = 1.0e6  # m, |origin x| and |origin y|
+
+
+def check_cells(width: int, height: int) -> None:
+    """Raise ValueError when a width x height grid is beyond MAX_CELLS."""
+    if width * height > MAX_CELLS:
+        raise ValueError(f"{width} x {height} = {width * height / 1e6:.1f} M cells; a map has at most "
+                         f"{MAX_CELLS / 1e6:g} M (MAX_CELLS)")
 
 
 class MapFormatError(ValueError):
@@ -264,6 +286,9 @@ class _MapMetadata:
                 and self.resolution > 0):
             raise self.error("resolution",
                              f"must be a positive number, got {self.resolution!r}")
+        if not MIN_RESOLUTION <= self.resolution <= MAX_RESOLUTION:
+            raise self.error("resolution", f"must be from {MIN_RESOLUTION:g} to {MAX_RESOLUTION:g} m per cell "
+                             f"(MIN_RESOLUTION, MAX_RESOLUTION), got {self.resolution!r}")
         self.origin = self._origin()
         self.negate = self._field("negate")
         if self.negate not in (0, 1):  # also accepts true / false
@@ -281,8 +306,8 @@ class _MapMetadata:
     def read(cls, yaml_path: YamlPath) -> _MapMetadata:
         try:
             with open(yaml_path, encoding="utf-8") as f:
-                doc = yaml.load(f, Loader=_MapYamlLoader)
-        except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
+                doc = load_yaml(f.read(), _MapYamlLoader)  # bounded (stack.core.params)
+        except (OSError, UnicodeDecodeError, yaml.YAMLError, YamlInputError) as e:
             raise MapFormatError(f"{yaml_path}: cannot read map YAML: {e}") from e
         if not isinstance(doc, dict):
             raise MapFormatError(f"{yaml_path}: must be a YAML mapping of map fields, "
@@ -309,6 +334,8 @@ class _MapMetadata:
                 and all(_is_number(v) and math.isfinite(v) for v in origin)):
             raise self.error("origin", f"must be a list of 3 numbers [x, y, yaw], "
                              f"got {origin!r}")
+        if max(abs(origin[0]), abs(origin[1])) > MAX_ORIGIN:
+            raise self.error("origin", f"x and y must be within +-{MAX_ORIGIN:g} m (MAX_ORIGIN), got {origin!r}")
         if origin[2] != 0:
             raise self.error("origin", f"yaw must be 0, got {origin[2]!r}: rotated maps "
                              "are not supported (nav2 ignores the yaw too)")
@@ -326,6 +353,10 @@ def _read_shade(image_path: Path, mode: str, error) -> tuple[np.ndarray, np.ndar
     """Brightness in [0, 1] of each pixel (image row order) and whether the pixel is
     fully opaque, computed as nav2's map_io averages channels."""
     try:
+        size = image_path.stat().st_size
+        if size > MAX_IMAGE_BYTES:
+            raise error("image", f"'{image_path}' is {size / 1e6:.0f} MB; a map image is at most "
+                        f"{MAX_IMAGE_BYTES / 1e6:.0f} MB (MAX_IMAGE_BYTES)")
         raw = image_path.read_bytes()
     except OSError as e:
         raise error("image", f"cannot read image file '{image_path}': "
@@ -333,9 +364,17 @@ def _read_shade(image_path: Path, mode: str, error) -> tuple[np.ndarray, np.ndar
     if raw.startswith(PGM_BINARY_MAGIC):
         pixels, max_value = _decode_pgm(raw, image_path, error)
     else:
-        pixels = cv2.imdecode(np.frombuffer(raw, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+        _check_image_size(raw, image_path, error)
+        try:
+            pixels = cv2.imdecode(np.frombuffer(raw, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+        except cv2.error as e:  # e.g. above OpenCV's CV_IO_MAX_IMAGE_PIXELS
+            raise error("image", f"cannot decode image file '{image_path}': {e.err}") from None
         if pixels is None or pixels.size == 0:
             raise error("image", f"cannot decode image file '{image_path}'")
+        try:
+            check_cells(pixels.shape[1], pixels.shape[0])
+        except ValueError as e:
+            raise error("image", f"'{image_path}': {e}") from None
         if pixels.dtype not in (np.uint8, np.uint16):
             raise error("image", f"'{image_path}': unsupported pixel type {pixels.dtype}")
         max_value = np.iinfo(pixels.dtype).max
@@ -352,6 +391,24 @@ def _read_shade(image_path: Path, mode: str, error) -> tuple[np.ndarray, np.ndar
     return used.mean(axis=2) / max_value, alpha == max_value
 
 
+def _check_image_size(raw: bytes, image_path: Path, error) -> None:
+    """The image's pixel count from its header (Pillow reads no pixels to tell it), before
+    OpenCV decodes it: a small PNG can say 100000 x 100000."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(io.BytesIO(raw)) as image:
+            width, height = image.size
+    except Image.DecompressionBombError as e:  # Pillow's own cap (~179 M pixels) is above MAX_CELLS
+        raise error("image", f"'{image_path}': more than {MAX_CELLS / 1e6:g} M cells (MAX_CELLS): {e}") from None
+    except (UnidentifiedImageError, OSError, ValueError):
+        return  # not a format Pillow knows: OpenCV decodes it, and its size is checked after
+    try:
+        check_cells(width, height)
+    except ValueError as e:
+        raise error("image", f"'{image_path}': {e}") from None
+
+
 def _decode_pgm(raw: bytes, image_path: Path, error) -> tuple[np.ndarray, int]:
     """Decode a binary (P5) PGM, keeping its maxval so that brightness is value / maxval
     as GraphicsMagick reads it (OpenCV ignores maxval)."""
@@ -365,6 +422,10 @@ def _decode_pgm(raw: bytes, image_path: Path, error) -> tuple[np.ndarray, int]:
         pos = match.end()
     pos += 1  # the single whitespace byte that ends the header
     width, height, max_value = (int(t) for t in tokens)
+    try:
+        check_cells(width, height)
+    except ValueError as e:
+        raise error("image", f"'{image_path}': {e}") from None
     dtype = np.dtype(np.uint8) if max_value <= PGM_MAX_8BIT else np.dtype(">u2")
     count = width * height
     if width == 0 or height == 0 or not 0 < max_value < 2 ** 16 \

@@ -21,15 +21,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stack.core.params import NON_NEGATIVE, POSITIVE, at_least, param
+from stack.amcl.params import MAX_PARTICLES  # Text-MCL's AMCL runs with `particles`
+from stack.core.params import NON_NEGATIVE, POSITIVE, Check, param
 from stack.core.se2 import wrap_angle
 from stack.text.landmark_map import TextLandmark
+
+
+MAX_CANDIDATES = 100_000  # candidates weighed by one scan (default 5000)
 
 
 @dataclass(frozen=True)
 class SeedingParams:
     particles: int = param(100, doc="particles seeded at a read plate (paper 001)",
-                           check=at_least(1, "an integer >= 1"))
+                           check=Check(lambda v: 1 <= v <= MAX_PARTICLES,
+                                       f"an integer from 1 to {MAX_PARTICLES} (MAX_PARTICLES)"))
     long_axis: float = param(0.90, unit="m", doc="the ellipse's full length along the corridor: about the door "
                              "width", check=POSITIVE)
     short_axis: float = param(0.46, unit="m", doc="the ellipse's full length across: about a quarter of the "
@@ -45,7 +50,8 @@ class SeedingParams:
     # `particles` are resampled from them; 0 = paper 001 as written (the particles drawn
     # directly). See TextMcl._seed for why.
     laser_candidates: int = param(5000, doc="candidates weighed by the scan at the plate (0: paper 001 as written)",
-                                  check=at_least(0, "an integer >= 0"))
+                                  check=Check(lambda v: 0 <= v <= MAX_CANDIDATES,
+                                              f"an integer from 0 to {MAX_CANDIDATES} (MAX_CANDIDATES)"))
 
 
 def observation_point(landmark: TextLandmark, distance: float) -> tuple[float, float, float]:
