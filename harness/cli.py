@@ -267,6 +267,8 @@ def _run(args) -> int:
     report = report_path(args.report, scenario.name) if args.report is not None else None
     outputs = [("--record", r) for r in records if r is not None] + ([("--report", report)] if report else [])
     _refuse_inputs(outputs, _scenario_inputs(scenario, rows))
+    from harness.scenario.sweep import check_stacks
+    check_stacks(scenario, rows)  # every compared stack's method and parameters, before any run
     with contextlib.ExitStack() as claims:
         for option, path in outputs:
             claims.enter_context(_claim(option, path))

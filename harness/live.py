@@ -16,8 +16,8 @@ from collections.abc import Iterator
 
 from harness.scenario.operator import Operator, ScriptError
 from harness.scorer import PathLength
-from harness.stream import (EVENT, GROUND_TRUTH, IMAGE, INITIAL_POSE, MAP, ODOM, SCAN, TF_STATIC, Delivery, Event,
-                            SensorMount, TruePose)
+from harness.stream import (CONTACT, EVENT, GROUND_TRUTH, IMAGE, INITIAL_POSE, MAP, ODOM, SCAN, TF_STATIC, Delivery,
+                            Event, SensorMount, TruePose)
 from stack.msgs import CameraInfo, Image, Pose, PoseWithCovariance
 
 CAMERA_STREAM_HZ = 1.0  # robot.camera: true streams images at this rate (TinyRenderer is slow)
@@ -44,6 +44,8 @@ class Simulator(Protocol):
     def set_camera_enabled(self, enabled: bool) -> None: ...
 
     def set_odometry_slip(self, factor: float) -> None: ...
+
+    def bumper_contact(self) -> tuple[float, float] | None: ...  # where the robot touches a wall, or None
 
 
 @dataclass
@@ -72,6 +74,8 @@ class TwinSource:
         self.captures: list = []
         self.script_finished = False  # the operator ran out of steps (else duration_limit cut it)
         self.unfired: list = []  # events whose trigger never came
+        self.contacts: list[tuple[float, float, float]] = []  # (t, x, y) where each contact began
+        self._touching = False
 
     def __iter__(self) -> Iterator[Delivery]:
         from twin.sim import Simulation  # the simulator loads only for a live run
@@ -103,6 +107,10 @@ class TwinSource:
             out.append(f"script cut short: duration_limit {self.scenario.duration_limit:g} s reached in step "
                        f"{self.operator.index + 1} of {len(self.operator.steps)} ({step.kind}) after "
                        f"{self.path.metres:.2f} m")
+        if self.contacts and not self.scenario.allow_contact:
+            t, x, y = self.contacts[0]
+            out.append(f"robot in contact with a wall or obstacle {len(self.contacts)} time(s), first at t={t:.2f} s "
+                       f"(x={x:.2f}, y={y:.2f}); set allow_contact: true where that is intended")
         for event in self.unfired:
             trig = event.trigger
             when = f"at_time {trig.at_time:g} s" if trig.at_time is not None else f"after_distance {trig.after_distance:g} m"
@@ -113,6 +121,7 @@ class TwinSource:
         out = sim.step(*cmd)
         t = sim.time
         yield Delivery(t, GROUND_TRUTH, self._truth(sim))
+        yield from self._contact(sim, t)
         for odom in out.odometry:
             yield Delivery(t, ODOM, odom)
         for shot in out.images:
@@ -126,6 +135,18 @@ class TwinSource:
             if shot is not None:
                 self.captures.append((shot, sim.true_pose()))
                 yield Delivery(t, IMAGE, shot)
+
+    def _contact(self, sim, t: float) -> Iterator[Delivery]:
+        """A contact with a wall or obstacle begins or ends: an event (the robot's bumper)."""
+        where = sim.bumper_contact()
+        if (where is not None) == self._touching:
+            return
+        self._touching = where is not None
+        if where is not None:
+            self.contacts.append((t, *where))
+            yield Delivery(t, EVENT, Event(CONTACT, f"against a wall or obstacle at x={where[0]:.2f} y={where[1]:.2f}"))
+        else:
+            yield Delivery(t, EVENT, Event(CONTACT, "end"))
 
     def _truth(self, sim) -> TruePose:
         p = sim.true_pose()

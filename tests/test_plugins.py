@@ -88,7 +88,8 @@ def test_a_module_factory_path_needs_no_installation(tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     unknown = _twin("run", _scenario(tmp_path, "team_odometry", name="u.yaml"), env=_env(PACKAGE))
     assert unknown.returncode == 2 and "Traceback" not in unknown.stderr
-    assert "stack.method 'team_odometry': unknown method" in unknown.stderr and "amcl" in unknown.stderr
+    assert "u.yaml:5: field 'stack.method'" in unknown.stderr and "'team_odometry': unknown method" in unknown.stderr
+    assert "amcl" in unknown.stderr
 
 
 def test_a_behaviour_of_its_own_drives_a_strategy_step(tmp_path):

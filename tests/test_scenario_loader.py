@@ -189,9 +189,9 @@ expect:
     rnd = minimal.replace("""  named:
     - {name: A, x: 1.0, y: 1.25}
     - {name: B, x: 5.0, y: 1.25, yaw_deg: 180, floor: 1}
-""", "  random: {x: [1, 14], y: [0.6, 1.9], yaw_deg: [-90, 90]}\n")
+""", "  random: {x: [1, 10], y: [0.9, 1.5], yaw_deg: [-90, 90]}\n")
     region = load_scenario(write(tmp_path, rnd, "random.yaml")).start.region
-    assert (region.x_min, region.x_max, region.y_min, region.y_max) == (1, 14, 0.6, 1.9)
+    assert (region.x_min, region.x_max, region.y_min, region.y_max) == (1, 10, 0.9, 1.5)
     assert region.yaw == pytest.approx((-math.pi / 2, math.pi / 2)) and region.floor is None
     anyyaw = load_scenario(write(tmp_path, rnd.replace("[-90, 90]", "any"), "any.yaml")).start.region
     assert anyyaw.yaw is None
@@ -355,9 +355,8 @@ def test_start_needs_exactly_one_kind(tmp_path):
 
 def test_bad_world_override_is_refused_by_build(tmp_path):
     text = replaced("overrides: {floors: [5, 6]}", "overrides:\n    floors: [5, 6]\n    corridor: {width: -1.0}")
-    scenario = load_scenario(write(tmp_path, text, "broken.yaml"))  # the loader does not build worlds
-    with pytest.raises(ScenarioError) as err:
-        scenario.world.build()
+    with pytest.raises(ScenarioError) as err:  # the loader builds the world to check the poses on it
+        load_scenario(write(tmp_path, text, "broken.yaml"))
     assert str(tmp_path / "broken.yaml") in str(err.value)
     assert_located(err.value, line_no("overrides:") + 2, "world.overrides.corridor.width",
                    "must be a positive number, got -1.0")

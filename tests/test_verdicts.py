@@ -93,3 +93,40 @@ def test_a_sweep_with_a_crashed_run_fails_even_without_sweep_checks(tmp_path):
                                 "{name: B, x: 10.0, y: 0.925, yaw_deg: 0, floor: 9}")  # no floor 9
     result = run_sweep(load_scenario(scenario(tmp_path, start=starts)), jobs=1)
     assert not result.verdict and "1 of 2 runs crashed" in result.failures
+
+
+@pytest.mark.parametrize("start, why", [
+    ("{pose: {x: 2.0, y: 0.05, yaw_deg: 0}, initial_pose_known: true}", "not on the free floor"),  # half in the wall
+    ("{pose: {x: -5.0, y: 0.925, yaw_deg: 0}, initial_pose_known: true}", "not on the free floor"),  # outside
+    ("{random: {x: [1.0, 10.0], y: [0.0, 1.85]}}", "not on the free floor"),  # a region reaching into the walls
+])
+def test_a_start_off_the_free_floor_is_refused_with_its_line(tmp_path, start, why):
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(scenario(tmp_path, start=start))
+    text = str(err.value)
+    assert why in text and "footprint radius 0.178 m" in text and "s.yaml:6" in text and "start." in text
+
+
+def test_kidnap_and_goto_targets_off_the_free_floor_are_refused(tmp_path):
+    kidnap = LOOSE + "\nevents:\n  - kidnap: {at_time: 1.0, x: 20.0, y: 1.80}\n"
+    with pytest.raises(ScenarioError, match=r"events\[0\]\.kidnap.*not on the free floor"):
+        load_scenario(scenario(tmp_path, extra=kidnap))
+    goto = scenario(tmp_path, name="g.yaml")
+    goto.write_text(goto.read_text().replace("  - drive: {distance: 1.0, speed: 0.5}",
+                                             "  - goto: {x: 60.0, y: 0.925, speed: 0.5}"))
+    with pytest.raises(ScenarioError, match=r"g.yaml:8.*script\[0\]\.goto.*not on the free floor"):
+        load_scenario(goto)
+
+
+def test_a_robot_driven_into_a_wall_fails_with_a_contact_event(tmp_path):
+    path = scenario(tmp_path, dist=2.0, limit=15, start="{pose: {x: 2.0, y: 0.925, yaw_deg: 90}, initial_pose_known: true}")
+    result = run_scenario(load_scenario(path), seed=0)
+    assert result.metrics["collisions"] == 1.0 and not result.verdict
+    assert any(f.startswith("robot in contact with a wall or obstacle 1 time(s)") for f in result.failures)
+    contact = [e for e in result.record.events if e.kind == "contact"]
+    assert contact and "y=1.85" in contact[0].detail  # the corridor's wall
+    allowed = tmp_path / "allowed.yaml"
+    allowed.write_text(path.read_text().replace("duration_limit: 15", "duration_limit: 15\nallow_contact: true"))
+    again = run_scenario(load_scenario(allowed), seed=0)
+    assert again.metrics["collisions"] == 1.0
+    assert not any("contact" in f for f in again.failures)  # allowed; the cut script still fails it

@@ -31,6 +31,10 @@ class SimulationError(RuntimeError):
     """A simulation that cannot be set up as asked (the message says why)."""
 
 
+LATERAL_NORMAL_Z = 0.5  # |normal z| below this: a contact against something standing, not the floor
+CONTACT_DISTANCE = 1e-3  # m: penetration or a touch within 1 mm
+
+
 @dataclass
 class StepOutput:
     stamp: float
@@ -134,6 +138,16 @@ class Simulation:
         self.controller.stop()
         self._laser_pose = self.robot.link_pose(self.profile.lidar.frame_id)
         self.lidar.restart_track(self.time, self._laser_pose)
+
+    def bumper_contact(self) -> tuple[float, float] | None:
+        """Where the robot touches a wall or an obstacle (a contact whose normal is not
+        vertical: the wheels and casters on the floor do not count), or None. On a Kobuki
+        this is what its bumpers report."""
+        for c in p.getContactPoints(bodyA=self.robot.body, physicsClientId=self.client):
+            body_b, normal, distance = c[2], c[7], c[8]
+            if body_b != self.robot.body and abs(normal[2]) < LATERAL_NORMAL_Z and distance <= CONTACT_DISTANCE:
+                return float(c[5][0]), float(c[5][1])
+        return None
 
     # sensor faults a scenario scripts (harness/scenario/events.py)
     def set_lidar_enabled(self, enabled: bool) -> None:

@@ -109,6 +109,32 @@ class UrdfModel:
             name = joint.find("parent").get("link")
         return chain
 
+    def rest_transform(self, link: str) -> Transform:
+        """Pose of `link` in the root link's frame with every joint at zero (wheels at rest)."""
+        if link not in self.links:
+            raise UrdfError(f"{self.path}: link {link!r} is missing")
+        chain = Transform.identity()
+        name = link
+        while name != self.root_link:
+            joint = self.parent_joint[name]
+            chain = self._origin(joint) @ chain
+            name = joint.find("parent").get("link")
+        return chain
+
+    def footprint(self, base: str) -> tuple[float, float]:
+        """(radius, height) of the robot seen from above, about `base`'s origin: the circle
+        that holds every link's collision geometry, and the highest point of it [m]."""
+        to_base = self.rest_transform(base)
+        inverse = Transform(-to_base.r.T @ to_base.t, to_base.r.T)
+        radius, height = 0.0, 0.0
+        for name, link in self.links.items():
+            at = inverse @ self.rest_transform(name)
+            for collision in link.iter("collision"):
+                pose = at @ self._origin(collision)
+                reach, top = _shape_extent(collision.find("geometry"), pose)
+                radius, height = max(radius, reach), max(height, top)
+        return radius, height
+
     def contact(self, link: str) -> ContactSettings:
         element = self.links[link].find("contact") if link in self.links else None
 
@@ -117,3 +143,25 @@ class UrdfModel:
             return float(node.get("value")) if node is not None else None
 
         return ContactSettings(value("stiffness"), value("damping"), value("lateral_friction"))
+
+
+def _shape_extent(geometry, pose: Transform) -> tuple[float, float]:
+    """Planar reach from the base origin and top height of one collision shape (its bounding
+    points: box corners, a cylinder's rim, a sphere's extremes; meshes count as their origin)."""
+    shape = next(iter(geometry), None) if geometry is not None else None
+    if shape is None:
+        return 0.0, 0.0
+    if shape.tag == "box":
+        hx, hy, hz = (float(v) / 2 for v in shape.get("size", "0 0 0").split())
+        points = np.array([(sx * hx, sy * hy, sz * hz) for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    elif shape.tag == "cylinder":
+        r, half = float(shape.get("radius", 0)), float(shape.get("length", 0)) / 2
+        a = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+        points = np.array([(r * np.cos(t), r * np.sin(t), z) for t in a for z in (-half, half)])
+    elif shape.tag == "sphere":
+        r = float(shape.get("radius", 0))
+        points = np.array([(sx * r, sy * r, sz * r) for sx, sy, sz in np.vstack([np.eye(3), -np.eye(3)])])
+    else:
+        points = np.zeros((1, 3))
+    world = points @ pose.r.T + pose.t
+    return float(np.hypot(world[:, 0], world[:, 1]).max()), float(world[:, 2].max())

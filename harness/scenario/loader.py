@@ -24,6 +24,7 @@ from twin.odometry import Calibration
 from twin.presets import PRESETS
 from twin.robots import LIDAR_OVERRIDES, PROFILES, RobotProfileError, with_lidar
 from harness.scenario.fields import ANGLE, COORDINATE, DISTANCE, DURATION, Context, Field, index_lines
+from harness.scenario.placement import check_placements
 from harness.scenario.model import (
     MAX_COMPARED_STACKS, MAX_RUNS, MAX_SEEDS, MAX_START_LOCATIONS,
     DEFAULT_DURATION_LIMIT, DEFAULT_INITIAL_STD, DEFAULT_METHOD, DEFAULT_SEEDS, EVENT_KINDS, OPERATORS, RUN_METRICS,
@@ -35,7 +36,7 @@ from harness.scenario.model import (
 
 __all__ = ["load_scenario", "ScenarioError"]
 
-TOP_KEYS = ("name", "description", "tags", "world", "robot", "stack", "compare", "start", "script", "events",
+TOP_KEYS = ("name", "description", "tags", "world", "robot", "stack", "compare", "start", "script", "events", "allow_contact",
             "seeds", "success", "expect", "duration_limit")
 TOP_REQUIRED = ("name", "world", "robot", "start", "script")
 VARIANT_KEYS = ("label", "stack", "script", "expect")
@@ -74,7 +75,9 @@ def load_scenario(path: str | Path) -> Scenario:
         top.fail(f"a scenario is a mapping of fields ({', '.join(TOP_KEYS)}), got {top.describe()}")
     lines: dict[str, int] = {}
     index_lines(root, "", lines)
-    return _Parser(ctx, top, path, lines).scenario()
+    scenario = _Parser(ctx, top, path, lines).scenario()
+    check_placements(scenario)  # every pose the robot is put at is on the free floor
+    return scenario
 
 
 # --- nodes with their lines -----------------------------------------------------------------------
@@ -120,6 +123,7 @@ class _Parser:
         return Scenario(name=name, path=self.path, description=description, world=world, robot=robot,
                         stack=stack, start=start, script=script, events=events, seeds=seeds, expect=expect,
                         success=success, duration_limit=duration_limit, tags=tags, variants=variants,
+                        allow_contact=f["allow_contact"].boolean() if "allow_contact" in f else False,
                         lines=dict(self.lines))
 
     def script(self, node: Field, robot: str, drive) -> tuple[Step, ...]:

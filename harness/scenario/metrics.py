@@ -84,7 +84,8 @@ def run_metrics(record: RunRecord, max_position: float, max_heading: float,
                 door_spacing: float | None = None) -> dict[str, float]:
     """`door_spacing`: the spacing of a corridor's evenly spaced doors, for `wrong_door`."""
     samples = record.samples
-    m: dict[str, float] = {"iterations": float(len(samples)), "distance_travelled": record.distance_travelled}
+    m: dict[str, float] = {"iterations": float(len(samples)), "distance_travelled": record.distance_travelled,
+                           "collisions": float(sum(e.kind == "contact" and e.detail != "end" for e in record.events))}
     if not samples:
         m.update(converged=0.0, success=0.0)
         return m

@@ -99,6 +99,7 @@ RUN_METRICS: dict[str, Metric] = _metrics(
            "the success criterion and stays so to the end (inf if it never does)"),
     Metric("mean_update_time_ratio", "", "mean wall time of one update divided by a reference workload timed in the same run"),
     Metric("distance_travelled", "m", "length of the true path driven (a kidnap's jump not counted)"),
+    Metric("collisions", "", "times the robot came into contact with a wall or obstacle (its bumper; /events kind contact)"),
     Metric("iterations", "", "number of iterations (filter updates) in the run"),
     Metric("success", "", "1 if the run converged and its final estimate is within the success criterion (right floor), else 0",
            (0, 1)),
@@ -352,6 +353,7 @@ class Scenario:
     success: SuccessCriterion = SuccessCriterion()
     duration_limit: float = DEFAULT_DURATION_LIMIT
     tags: tuple[str, ...] = ()  # free labels; "long" keeps a scenario out of the default suite
+    allow_contact: bool = False  # True: touching a wall or obstacle does not fail the run
     variants: tuple[Variant, ...] = ()  # compare: several stacks on the same runs
     label: str = ""  # the variant this scenario is, once expanded (see `expand`)
     lines: Mapping[str, int] = field(default_factory=dict, compare=False, repr=False)
