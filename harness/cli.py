@@ -315,8 +315,13 @@ def _sweep(args) -> int:
     from harness.scenario.sweep import comparison_json, format_comparison, run_comparison, sweep_json
 
     scenario = load_scenario(args.scenario)
-    if args.seeds is not None and args.seeds < 1:
-        raise BadInput(f"--seeds: must be at least 1, got {args.seeds}")
+    from harness.scenario.model import MAX_RUNS, MAX_SEEDS
+    if args.seeds is not None and not 1 <= args.seeds <= MAX_SEEDS:
+        raise BadInput(f"--seeds: must be from 1 to {MAX_SEEDS} (MAX_SEEDS), got {args.seeds}")
+    if args.seeds is not None:
+        runs = len(scenario.expand()) * args.seeds * max(1, len(scenario.start.poses))
+        if runs > MAX_RUNS:
+            raise BadInput(f"--seeds {args.seeds}: {runs} runs; a sweep runs at most {MAX_RUNS} (MAX_RUNS)")
     if args.jobs < 1:
         raise BadInput(f"--jobs: must be at least 1, got {args.jobs}")
     show = sys.stderr.isatty() and not args.json

@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from stack.core.yaml_input import YamlInputError, load_yaml
+
 from stack.core.se2 import transform_point, wrap_angle
 from stack.msgs import LaserScan
 from stack.text.doorplate_reader import vote
@@ -87,9 +89,13 @@ class TextLandmarkMap:
     def load(path: Path) -> TextLandmarkMap:
         path = Path(path)
         try:
-            doc = yaml.safe_load(path.read_text())
+            doc = load_yaml(path.read_text())  # bounded: a landmark file is user input too
         except OSError as err:
             raise LandmarkMapError(f"{path}: cannot read: {err.strerror}") from None
+        except UnicodeDecodeError:
+            raise LandmarkMapError(f"{path}: not a text (YAML) file") from None
+        except YamlInputError as err:
+            raise LandmarkMapError(f"{path}: not a usable YAML file: {err}") from None
         except yaml.YAMLError as err:
             raise LandmarkMapError(f"{path}: not valid YAML: {err}") from None
         if not isinstance(doc, dict) or not isinstance(doc.get("landmarks"), list):
