@@ -21,6 +21,10 @@ from harness.stream import (CONTACT, EVENT, GROUND_TRUTH, IMAGE, INITIAL_POSE, M
 from stack.msgs import CameraInfo, Image, Pose, PoseWithCovariance
 
 CAMERA_STREAM_HZ = 1.0  # robot.camera: true streams images at this rate (TinyRenderer is slow)
+# A step that should move the robot (drive, goto, a behaviour) but leaves it within this many
+# metres for this long has stalled: pinned, circling or stuck, an event and a failure.
+STALL_DISTANCE, STALL_WINDOW = 0.10, 30.0  # m, s
+MOVING_STEPS = ("drive", "goto", "strategy")
 
 
 class Simulator(Protocol):
@@ -76,6 +80,8 @@ class TwinSource:
         self.unfired: list = []  # events whose trigger never came
         self.contacts: list[tuple[float, float, float]] = []  # (t, x, y) where each contact began
         self._touching = False
+        self.stalls: list[str] = []  # steps that stopped making progress
+        self._progress = (-1, 0.0, 0.0)  # (step index, time, metres) of the last progress
 
     def __iter__(self) -> Iterator[Delivery]:
         from twin.sim import Simulation  # the simulator loads only for a live run
@@ -107,6 +113,7 @@ class TwinSource:
             out.append(f"script cut short: duration_limit {self.scenario.duration_limit:g} s reached in step "
                        f"{self.operator.index + 1} of {len(self.operator.steps)} ({step.kind}) after "
                        f"{self.path.metres:.2f} m")
+        out += self.stalls
         if self.contacts and not self.scenario.allow_contact:
             t, x, y = self.contacts[0]
             out.append(f"robot in contact with a wall or obstacle {len(self.contacts)} time(s), first at t={t:.2f} s "
@@ -122,6 +129,7 @@ class TwinSource:
         t = sim.time
         yield Delivery(t, GROUND_TRUTH, self._truth(sim))
         yield from self._contact(sim, t)
+        yield from self._stall(t)
         for odom in out.odometry:
             yield Delivery(t, ODOM, odom)
         for shot in out.images:
@@ -147,6 +155,23 @@ class TwinSource:
             yield Delivery(t, EVENT, Event(CONTACT, f"against a wall or obstacle at x={where[0]:.2f} y={where[1]:.2f}"))
         else:
             yield Delivery(t, EVENT, Event(CONTACT, "end"))
+
+    def _stall(self, t: float) -> Iterator[Delivery]:
+        """A moving step that has not moved STALL_DISTANCE in STALL_WINDOW s: once per step."""
+        index, since, metres = self._progress
+        if index != self.operator.index or self.path.metres - metres >= STALL_DISTANCE:
+            self._progress = (self.operator.index, t, self.path.metres)
+            return
+        steps = self.operator.steps
+        if t - since < STALL_WINDOW or index >= len(steps) or steps[index].kind not in MOVING_STEPS:
+            return
+        step = steps[index]
+        what = f"script[{index}] ({step.kind}{' ' + step.name if step.kind == 'strategy' else ''})"
+        detail = (f"{what} made no progress: {self.path.metres - metres:.3f} m in the last "
+                  f"{t - since:.0f} s")
+        self.stalls.append(f"stalled at t={t:.1f} s: {detail}")
+        self._progress = (index, float("inf"), metres)  # reported: not again for this step
+        yield Delivery(t, EVENT, Event("stall", detail))
 
     def _truth(self, sim) -> TruePose:
         p = sim.true_pose()
