@@ -181,8 +181,8 @@ def _located(row, field_path: str, message: str):
     m = re.match(r"(stack(?:\.\w+)+):?\s+(.*)", message, re.DOTALL)
     name, problem = (m.group(1), m.group(2)) if m else ("stack", message)
     where = f"{field_path}.{name}" if field_path else name
-    who = f"stack {row.label!r} (method {row.stack.method})" if row.label else f"method {row.stack.method}"
-    return row.error(where, f"{who}: {problem}")
+    who = f"stack {row.label!r} (method {row.stack.method}): " if row.label else ""
+    return row.error(where, f"{who}{problem}")
 
 
 # --- signals -----------------------------------------------------------------------------------------
