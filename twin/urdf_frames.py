@@ -96,27 +96,22 @@ class UrdfModel:
 
     def fixed_transform(self, link: str) -> Transform:
         """Pose of `link` in the root link's frame, through fixed joints only."""
-        if link not in self.links:
-            raise UrdfError(f"{self.path}: link {link!r} is missing")
-        chain = Transform.identity()
-        name = link
-        while name != self.root_link:
-            joint = self.parent_joint[name]
-            if joint.get("type") != "fixed":
-                raise UrdfError(f"{self.path}: link {link!r} moves with joint {joint.get('name')!r}; "
-                                "only rigidly mounted frames are supported")
-            chain = self._origin(joint) @ chain
-            name = joint.find("parent").get("link")
-        return chain
+        return self._chain(link, fixed_only=True)
 
     def rest_transform(self, link: str) -> Transform:
         """Pose of `link` in the root link's frame with every joint at zero (wheels at rest)."""
+        return self._chain(link, fixed_only=False)
+
+    def _chain(self, link: str, fixed_only: bool) -> Transform:
         if link not in self.links:
             raise UrdfError(f"{self.path}: link {link!r} is missing")
         chain = Transform.identity()
         name = link
         while name != self.root_link:
             joint = self.parent_joint[name]
+            if fixed_only and joint.get("type") != "fixed":
+                raise UrdfError(f"{self.path}: link {link!r} moves with joint {joint.get('name')!r}; "
+                                "only rigidly mounted frames are supported")
             chain = self._origin(joint) @ chain
             name = joint.find("parent").get("link")
         return chain
