@@ -95,10 +95,14 @@ def make_inputs():
                 particles=particles, grid=grid, tfs=tfs, static_tfs=static_tfs)
 
 
-def write_all(path, inp, **kw):
+def write_all(path, inp, *, every_topic: bool = False, **kw):
+    """One message per kind; `every_topic` adds /initialpose and /localizer/status, so every
+    topic of TOPICS has one."""
     with TraceWriter(path, **kw) as w:
         w.occupancy_map(0.0, inp["grid"])
         w.transforms(0.0, inp["static_tfs"], static=True)
+        if every_topic:
+            w.initial_pose(0.0, inp["estimate"])
         w.scan(inp["scan"])
         w.odometry(inp["odom"])
         w.image(inp["image"], inp["info"])                    # compressed + camera_info
@@ -107,6 +111,8 @@ def write_all(path, inp, **kw):
         w.estimate(1.5, inp["estimate"])
         w.particles(1.5, inp["particles"])
         w.transforms(1.5, inp["tfs"])
+        if every_topic:
+            w.localizer_status(1.5, json.dumps({"hypotheses": 2, "best": 0.75}))
         w.event(1.6, json.dumps({"kind": "goal_reached", "goal": 3}))
     return w
 

@@ -3,7 +3,6 @@ type the writer produces, and a trace written with them decodes the same with mc
 decoder and with rosbags (from the definitions in the file and from the typestore)."""
 
 import dataclasses
-import json
 import math
 import os
 import re
@@ -22,7 +21,7 @@ from stack.msgs import Time
 from harness.trace import TOPICS, TraceWriter, read_trace
 from harness.trace import msg_definitions
 from harness.trace.msg_definitions import MSG_DEFINITIONS, SEPARATOR, TRACE_TYPES, schema_text
-from test_trace import make_inputs
+from test_trace import make_inputs, write_all
 
 HUMBLE = get_typestore(Stores.ROS2_HUMBLE)
 TESTS = Path(__file__).resolve().parent
@@ -31,21 +30,7 @@ REPO = TESTS.parent
 
 def write_every_topic(path, inp):
     """A trace with at least one message on every topic of TOPICS."""
-    with TraceWriter(path) as w:
-        w.occupancy_map(0.0, inp["grid"])
-        w.transforms(0.0, inp["static_tfs"], static=True)
-        w.initial_pose(0.0, inp["estimate"])
-        w.scan(inp["scan"])
-        w.odometry(inp["odom"])
-        w.image(inp["image"], inp["info"])                    # compressed + camera_info
-        w.image(inp["image"], inp["info"], compressed=False)  # raw + camera_info
-        w.ground_truth(1.5, 1.55, -0.22, 0.38)
-        w.estimate(1.5, inp["estimate"])
-        w.particles(1.5, inp["particles"])
-        w.transforms(1.5, inp["tfs"])
-        w.localizer_status(1.5, json.dumps({"hypotheses": 2, "best": 0.75}))
-        w.event(1.6, json.dumps({"kind": "goal_reached", "goal": 3}))
-    return w
+    return write_all(path, inp, every_topic=True)
 
 
 @pytest.fixture(scope="module")
@@ -160,7 +145,7 @@ def test_same_inputs_give_a_byte_identical_file_across_processes(every_topic, tm
     other = tmp_path / "other.mcap"
     code = ("import sys; sys.path.insert(0, sys.argv[1]); "
             "from test_trace_definitions import write_every_topic; "
-            "from test_trace import make_inputs; "
+            "from test_trace import make_inputs, write_all; "
             "write_every_topic(sys.argv[2], make_inputs())")
     env = dict(os.environ, PYTHONHASHSEED="12345")
     subprocess.run([sys.executable, "-c", code, str(TESTS), str(other)], cwd=REPO, env=env,
