@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from typing import Protocol
 from collections.abc import Iterator
 
+import numpy as np
+
 from harness.scenario.operator import Operator, ScriptError
 from harness.scorer import PathLength
 from harness.stream import (CONTACT, EVENT, GROUND_TRUTH, IMAGE, INITIAL_POSE, MAP, ODOM, SCAN, TF_STATIC, Delivery,
@@ -201,8 +203,6 @@ class TwinSource:
 
 def initial_pose(pose, covariance) -> PoseWithCovariance:
     """The start pose handed to a tracking localizer, with the scenario's standard deviations."""
-    import numpy as np
-
     cov = np.zeros((6, 6))
     sx, sy, syaw = covariance
     cov[0, 0], cov[1, 1], cov[5, 5] = sx ** 2, sy ** 2, syaw ** 2
