@@ -18,7 +18,7 @@ import numpy as np
 
 from harness.scenario.operator import Operator, ScriptError
 from harness.scorer import PathLength
-from harness.stream import (CONTACT, EVENT, GROUND_TRUTH, IMAGE, INITIAL_POSE, MAP, ODOM, SCAN, TF_STATIC, Delivery,
+from harness.stream import (BEHAVIOUR, CONTACT, EVENT, GROUND_TRUTH, IMAGE, INITIAL_POSE, MAP, ODOM, SCAN, TF_STATIC, Delivery,
                             Event, SensorMount, TruePose)
 from stack.msgs import CameraInfo, Image, Pose, PoseWithCovariance
 
@@ -116,6 +116,7 @@ class TwinSource:
                        f"{self.operator.index + 1} of {len(self.operator.steps)} ({step.kind}) after "
                        f"{self.path.metres:.2f} m")
         out += self.stalls
+        out += self.operator.failures
         if self.contacts and not self.scenario.allow_contact:
             t, x, y = self.contacts[0]
             out.append(f"robot in contact with a wall or obstacle {len(self.contacts)} time(s), first at t={t:.2f} s "
@@ -139,6 +140,9 @@ class TwinSource:
         for scan in out.scans:
             yield Delivery(t, SCAN, scan)
         self.operator.observe(out)
+        for note in self.operator.notes:
+            yield Delivery(t, EVENT, Event(BEHAVIOUR, note))
+        self.operator.notes.clear()
         if self.operator.capture_requested:  # the behaviour stopped to read a doorplate
             self.operator.capture_requested = False
             shot = sim.capture_image()

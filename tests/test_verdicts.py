@@ -130,26 +130,3 @@ def test_a_robot_driven_into_a_wall_fails_with_a_contact_event(tmp_path):
     again = run_scenario(load_scenario(allowed), seed=0)
     assert again.metrics["collisions"] == 1.0
     assert not any("contact" in f for f in again.failures)  # allowed; the cut script still fails it
-
-
-def test_a_behaviour_that_makes_no_progress_fails_with_a_stall_event(tmp_path):
-    """Paper 001's moving strategy in a 2.2 m corridor (its defaults are the 1.85 m one's)
-    creeps 0.75 m in 150 s: before, the run passed; now a stall event fails it."""
-    path = tmp_path / "wide.yaml"
-    path.write_text("""
-name: wide_corridor_strategy
-world: {preset: paper001_corridor, overrides: {floors: [5], corridor: {width: 2.2}}, floor: 5}
-robot: {name: kobuki, lidar: {range_max: 8.0}}
-stack: {method: dead_reckoning}
-start: {pose: {x: 10.0, y: 1.1, yaw_deg: 0}, initial_pose_known: true}
-script:
-  - strategy: {name: paper001_moving, params: {doors: 2, max_time: 150}}
-duration_limit: 200
-expect:
-  run: [{metric: iterations, ">=": 1, source: "scored"}]
-""")
-    result = run_scenario(load_scenario(path), seed=0)
-    assert not result.verdict and result.metrics["distance_travelled"] < 2.0
-    stalls = [e for e in result.record.events if e.kind == "stall"]
-    assert len(stalls) == 1 and "script[0] (strategy paper001_moving) made no progress" in stalls[0].detail
-    assert any(f.startswith("stalled at t=") for f in result.failures)

@@ -36,6 +36,8 @@ class Operator:
         self.index = 0
         self._state: dict | None = None
         self.capture_requested = False
+        self.notes: list[str] = []  # what running behaviours noted, for /events (taken by the source)
+        self.failures: list[str] = []  # behaviours that gave up or missed their goal
 
     def observe(self, out) -> None:
         """Sensor messages of the last step, for a running behaviour (the robot's own
@@ -49,6 +51,11 @@ class Operator:
             cmd = behaviour.on_scan(scan)
             self._state["command"] = (cmd.v, cmd.omega)
             self.capture_requested = self.capture_requested or cmd.capture
+        self.notes += [f"{self._what()}: {note}" for note in behaviour.take_notes()]
+
+    def _what(self) -> str:
+        step = self.steps[self.index]
+        return f"script[{self.index}] ({step.kind}{' ' + step.name if isinstance(step, StrategyStep) else ''})"
 
     @property
     def done(self) -> bool:
@@ -74,11 +81,7 @@ class Operator:
     def _step_command(self, step, pose: TruePose, time: float, travelled: float):
         s = self._state
         if isinstance(step, StrategyStep):
-            limits, behaviour = step.params, self.behaviours[self.index]
-            if travelled - s["d0"] >= limits.get("max_distance", math.inf) or \
-                    time - s["t0"] >= limits.get("max_time", math.inf) or behaviour.finished:
-                return None
-            return s.get("command", (0.0, 0.0))
+            return self._behaviour_command(step, time, travelled)
         if isinstance(step, WaitStep):
             return (0.0, 0.0) if time - s["t0"] < step.duration else None
         if isinstance(step, DriveStep):
@@ -112,6 +115,25 @@ class Operator:
             rate = min(self.max_omega, max(MIN_ROTATE_RATE, HEADING_HOLD_GAIN * abs(error)))
             return 0.0, math.copysign(rate, error)
         raise ScriptError(f"unknown step {step!r}")
+
+
+    def _behaviour_command(self, step: StrategyStep, time: float, travelled: float):
+        """The behaviour's last command, or None when its step ends: goal reached, gave up
+        (a failure), or a step limit reached (a failure when the goal was not)."""
+        s, behaviour = self._state, self.behaviours[self.index]
+        if behaviour.finished:
+            return None
+        if behaviour.gave_up is not None:
+            self.failures.append(f"{self._what()} gave up: {behaviour.gave_up}")
+            return None
+        limits = step.params
+        for limit, used in (("max_distance", travelled - s["d0"]), ("max_time", time - s["t0"])):
+            if used >= limits.get(limit, math.inf):
+                if behaviour.goal is not None:
+                    self.failures.append(f"{self._what()} reached {limit} {limits[limit]:g} before its goal: "
+                                         f"{behaviour.goal}")
+                return None
+        return s.get("command", (0.0, 0.0))
 
 
 def _make_behaviour(index: int, step: StrategyStep, rng) -> Behaviour:

@@ -10,6 +10,12 @@ From one 360-degree scan:
 - the door test (eqs. 3 to 5): d_left + d_right against w, w + d_door, w + 2 d_door, with
   epsilon = d_door / 4 (paper: 0.05 m), so the robot knows when it passes a door or the
   elevator.
+
+The paper gives w and d_door as known numbers of its building. A `CorridorModel` may
+leave them unknown (None) while they are being measured (`corridor_gauge.py`): the axis is
+then found from any two opposite invalid areas up to `max_width` wide, and with `recess`
+set any side-sum excess in that range reads as a door (doors of other depths than the
+first, a building whose depths nobody wrote down).
 """
 
 from __future__ import annotations
@@ -29,13 +35,19 @@ MIN_AREA_BEAMS = 2
 
 @dataclass(frozen=True)
 class CorridorModel:
-    width: float  # w_corridor [m]
-    door_depth: float  # d_door [m]
+    width: float | None  # w_corridor [m]; None: not known yet
+    door_depth: float | None  # d_door [m]; None: not known yet
     epsilon: float | None = None  # default d_door / 4, as the paper sets it
+    recess: tuple[float, float] | None = None  # side-sum excess [m] that reads as a door whatever d_door is
+    max_width: float = 5.0  # widest corridor looked for while w is unknown [m]
 
     @property
     def threshold(self) -> float:
-        return self.door_depth / 4 if self.epsilon is None else self.epsilon
+        if self.epsilon is not None:
+            return self.epsilon
+        if self.door_depth is not None:
+            return self.door_depth / 4
+        return self.recess[0] / 2 if self.recess else 0.0
 
 
 @dataclass(frozen=True)
@@ -87,8 +99,12 @@ def invalid_areas(scan: LaserScan) -> list[InvalidArea]:
 
 
 def width_bounds(model: CorridorModel, max_range: float) -> tuple[float, float]:
-    """theta_min and theta_max of eqs. 6 and 7."""
-    return math.asin(min(1.0, model.width / (2 * max_range))), math.asin(min(1.0, model.width / max_range))
+    """theta_min and theta_max of eqs. 6 and 7 (while w is unknown: any width up to max_width)."""
+    if model.width is None:
+        return 0.0, math.asin(min(1.0, model.max_width / max_range))
+    # with recesses of any depth the walls D_max away may lie up to recess[1] further out
+    widest = model.width + (model.recess[1] if model.recess is not None else 0.0)
+    return math.asin(min(1.0, model.width / (2 * max_range))), math.asin(min(1.0, widest / max_range))
 
 
 def analyse(scan: LaserScan, model: CorridorModel) -> AreaReading:
@@ -114,14 +130,18 @@ def analyse(scan: LaserScan, model: CorridorModel) -> AreaReading:
 
 
 def classify(d_left: float | None, d_right: float | None, model: CorridorModel) -> str:
-    """Eqs. 3 to 5."""
-    if d_left is None or d_right is None:
+    """Eqs. 3 to 5; then, with `model.recess`, any excess in its range is a door."""
+    if d_left is None or d_right is None or model.width is None:
         return "unknown"
     total, eps = d_left + d_right, model.threshold
-    for kind, expected in (("corridor", model.width), ("door", model.width + model.door_depth),
-                           ("elevator", model.width + 2 * model.door_depth)):
-        if abs(total - expected) <= eps:
+    expected = [("corridor", model.width)]
+    if model.door_depth is not None:
+        expected += [("door", model.width + model.door_depth), ("elevator", model.width + 2 * model.door_depth)]
+    for kind, value in expected:
+        if abs(total - value) <= eps:
             return kind
+    if model.recess is not None and model.recess[0] <= total - model.width <= model.recess[1]:
+        return "door"
     return "unknown"
 
 

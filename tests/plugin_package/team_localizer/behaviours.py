@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from harness.scenario.behaviours import BehaviourCommand
+from harness.scenario.behaviours import BehaviourBase, BehaviourCommand
 
 
-class DriveScans:
+class DriveScans(BehaviourBase):
     def __init__(self, params: dict, rng) -> None:
         self.speed = float(params.get("speed", 0.3))
         self.left = int(params.get("scans", 20))
