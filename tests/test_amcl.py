@@ -549,3 +549,11 @@ def test_a_scenario_names_its_parameter_file_relative_to_itself():
     assert path.is_absolute() and path == ROOT / "scenarios" / "params" / "nav2_amcl_kobuki.yaml"
     p = resolve_params(scenario.stack.params)
     assert p.laser_model_type == "likelihood_field_prob" and p.scan_deskew and p.likelihood_field_subdivision == 5
+
+
+def test_a_subdivision_that_would_exhaust_memory_is_refused_before_allocating():
+    """likelihood_field_subdivision k multiplies the map's cells by k^2: 3000 x 3000 cells at
+    k = 20 would be 3.6 G float32 sub-cells (14 GB); refused naming the parameter."""
+    grid = OccupancyGrid(np.zeros((3000, 3000), np.int8), 0.05)
+    with pytest.raises(StackConfigError, match="likelihood_field_subdivision: 20 on a 3000 x 3000 map"):
+        Amcl(grid, {"likelihood_field_subdivision": 20}, rng=np.random.default_rng(0))

@@ -45,6 +45,7 @@ from stack.core.se2 import relative, wrap_angle_mod
 from stack.core.update_policy import EveryN, Nav2MotionGate
 from stack.localizer import LocalizerBase, PoseEstimate, StackConfigError
 from stack.maps import OccupancyGrid
+from stack.maps.occupancy_grid import MAX_CELLS
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance
 
 # nav2 AmclNode::initOdometry: the covariance of a pose given without one (set_initial_pose)
@@ -74,6 +75,11 @@ class Amcl(LocalizerBase):
             self.sensor = BeamModel(grid, p.z_hit, p.z_short, p.z_max, p.z_rand, p.sigma_hit, p.lambda_short)
         else:
             # the map's distance transform, once
+            sub_cells = grid.width * grid.height * p.likelihood_field_subdivision ** 2
+            if sub_cells > MAX_CELLS:
+                raise StackConfigError(f"likelihood_field_subdivision: {p.likelihood_field_subdivision} on a "
+                                       f"{grid.width} x {grid.height} map is {sub_cells / 1e6:.1f} M sub-cells; at "
+                                       f"most {MAX_CELLS / 1e6:g} M (MAX_CELLS, stack/maps/occupancy_grid.py)")
             field = LikelihoodField(grid, p.laser_likelihood_max_dist, p.likelihood_field_subdivision)
             if p.laser_model_type == "likelihood_field_prob":
                 self.sensor = LikelihoodFieldProbModel(field, p.z_hit, p.z_rand, p.sigma_hit, p.do_beamskip,
