@@ -38,7 +38,7 @@ world:
       door_side: right
       doors:
 {doors}
-robot: {{name: kobuki, lidar: {{range_max: 8.0}}}}
+{furniture}robot: {{name: kobuki, lidar: {{range_max: 8.0}}}}
 stack: {{method: dead_reckoning}}
 start: {{pose: {{x: 2.0, y: 1.0, yaw_deg: 0}}, initial_pose_known: true}}
 script:
@@ -57,9 +57,11 @@ def _run(tmp_path, text, seed=0):
     return run_scenario(load_scenario(path), seed=seed)
 
 
-def _building(doors, visits, length=30.0):
+def _building(doors, visits, length=30.0, furniture=()):
     rows = "\n".join(f"        - {{position: {x}, width: {w}, depth: {d}}}" for x, w, d in doors)
-    return BUILDING.format(length=length, doors=rows, visits=visits)
+    boxes = "".join(f"      - {{centre: [{x}, {y}], size: [{sx}, {sy}], height: {h}}}\n" for x, y, sx, sy, h in furniture)
+    return BUILDING.format(length=length, doors=rows, visits=visits,
+                           furniture=f"    furniture:\n{boxes}" if boxes else "")
 
 
 def _notes(result, pattern):
@@ -94,6 +96,15 @@ def test_doors_of_different_depths_and_widths_are_measured_at_each_visit(tmp_pat
     measured = [v for m in found for v in (float(m[1]), float(m[2]))]
     assert measured == pytest.approx([v for _, w, d in MIXED for v in (d, w)], abs=0.03)
     _facing_doors(result, [x for x, _, _ in MIXED])
+
+
+def test_clutter_along_the_walls_neither_makes_doors_nor_hides_them(tmp_path):
+    """A 1.5 m bench and a bin against the far wall, a cabinet on the door wall between doors."""
+    clutter = [(6.5, 2.2, 1.5, 0.4, 0.45), (11.5, 2.2, 0.4, 0.4, 0.8), (16.0, 0.15, 0.6, 0.3, 0.7)]
+    result = _run(tmp_path, _building(MIXED, visits=4, furniture=clutter))
+    assert result.verdict, result.failures
+    _facing_doors(result, [x for x, _, _ in MIXED])
+    assert len(_notes(result, r"door at ")) == 4 and not _notes(result, "recess at|no door found")
 
 
 def test_doors_covering_most_of_a_wall_are_visited_one_after_the_other(tmp_path):
