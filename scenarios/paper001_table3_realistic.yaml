@@ -1,0 +1,100 @@
+# Paper 001 Table 3 in a corridor with the small asymmetries a real one has (issue 12 part 5).
+# Long: twin sweep scenarios/paper001_table3_realistic.yaml --jobs 2 [--seeds N], or pytest -m slow.
+name: paper001_table3_realistic
+description: >
+  Paper 001's Tables 2 and 3 in one sweep: global localization in the corridor of ten
+  identical doors at 5.15 m spacing (floors 5 and 6 built the same; the robot starts on
+  5), three stacks over the same start locations and seeds. AMCL as paper 001 ran it (ROS 1
+  amcl's defaults, scenarios/params/ros1_amcl_defaults.yaml) with 500 and with 5000
+  particles, particles uniform over the free space, driving 20 m along the corridor at
+  0.5 m/s (pure translation, as the paper's AMCL rows). Text-MCL with 100 particles, no
+  particles until a plate is read, driving by paper 001's moving strategy (Algorithm 1)
+  past two doors, reading each plate three times, then 2 m on. Iterations are filter
+  updates at AMCL's motion gate from start-up for all three rows (paper 001 counts from
+  start-up); success is converged and within 0.05 m / 0.5 deg at the end, on the right floor.
+  The corridor is paper 001's with what a real corridor has at the laser's height (0.25 m
+  on the Kobuki) and what the paper's AMCL could have told doors apart by: a copier, a
+  pair of recycling bins, a bench and a radiator along the wall without doors, and a
+  fire-hose cabinet on the door wall between two doors. All are in the map the stack gets
+  (a SLAM map of that corridor would hold them) and none is near a start location; the
+  doorplates are unchanged. A notice board (at 1.0 to 2.0 m) is above the scan plane and
+  would change nothing for the laser, so it is left out.
+tags: [long]
+world:
+  preset: paper001_corridor
+  floor: 5
+  overrides:
+    floors: [5, 6]
+    furniture:   # y = 1.85 is the wall without doors, y = 0 the door wall (doors at x = 3.00 + 5.15 k)
+      - {centre: [8.3, 1.55], size: [0.6, 0.6], height: 1.0}     # copier
+      - {centre: [15.8, 1.65], size: [0.8, 0.4], height: 0.9}    # two recycling bins
+      - {centre: [26.3, 1.65], size: [1.5, 0.4], height: 0.45}   # bench
+      - {centre: [36.6, 1.79], size: [1.2, 0.12], height: 0.6}   # radiator
+      - {centre: [43.5, 0.10], size: [0.6, 0.2], height: 0.8}    # fire-hose cabinet, between doors 8 and 9
+robot: {name: kobuki, lidar: {range_max: 8.0}}   # paper 001: 8 m
+compare:
+  - label: AMCL 500
+    stack:
+      method: amcl
+      params: &amcl_ros1
+        params_file: params/ros1_amcl_defaults.yaml
+        max_particles: 500
+        likelihood_field_subdivision: 5   # harness extras, as in amcl_corridor_tracking.yaml
+        scan_deskew: true
+    expect: &amcl_expect
+      run:
+        - {metric: distance_travelled, ">=": 19.5, unit: m, source: "goal: the 20 m drive completes within duration_limit"}
+      sweep:
+        - {metric: success_rate, "<=": 0.5, source: "paper 001 Table 3: AMCL fails in the real corridor (19.6 % / 22.9 %)"}
+        - {metric: wrong_door_rate, ">": 0, source: "paper 001 sec. 4.3, fig. 10: AMCL converges at a wrong door that looks like the true one"}
+        - {metric: crashed_runs, "==": 0, source: "goal"}
+  - label: AMCL 5000
+    stack:
+      method: amcl
+      params: {<<: *amcl_ros1, max_particles: 5000}
+    expect: *amcl_expect
+  - label: Text-MCL 100
+    stack:
+      method: text_mcl
+      params:
+        landmarks: maps/paper001_text_landmarks.yaml
+        particles: 100                    # paper 001
+        amcl:                             # AMCL between plates: the Kobuki's tuned nav2 file
+          params_file: params/nav2_amcl_kobuki.yaml
+          likelihood_field_subdivision: 5
+          scan_deskew: true
+    script:
+      - strategy: {name: paper001_moving, params: {doors: 2, max_distance: 30.0}}
+      - drive: {distance: 2.0, speed: 0.3}
+    expect:
+      sweep:
+        - {metric: success_rate, ">=": 0.962, source: "paper 001 Table 3: Text-MCL 96.2 %"}
+        - {metric: mean_convergence_distance, "<=": 2.72, unit: m, source: "paper 001 Table 3: 2.72 m moved on average"}
+        - {metric: crashed_runs, "==": 0, source: "goal"}
+start:
+  initial_pose_known: false
+  named:          # facing the longer part of the corridor, so a 20 m drive fits
+    - {name: L01, x: 2.0, y: 0.925, yaw_deg: 0}
+    - {name: L02, x: 4.5, y: 0.925, yaw_deg: 0}
+    - {name: L03, x: 7.0, y: 0.925, yaw_deg: 0}
+    - {name: L04, x: 9.5, y: 0.925, yaw_deg: 0}
+    - {name: L05, x: 12.0, y: 0.925, yaw_deg: 0}
+    - {name: L06, x: 14.5, y: 0.925, yaw_deg: 0}
+    - {name: L07, x: 17.0, y: 0.925, yaw_deg: 0}
+    - {name: L08, x: 19.5, y: 0.925, yaw_deg: 0}
+    - {name: L09, x: 22.0, y: 0.925, yaw_deg: 0}
+    - {name: L10, x: 24.5, y: 0.925, yaw_deg: 0}
+    - {name: L11, x: 27.0, y: 0.925, yaw_deg: 180}
+    - {name: L12, x: 29.5, y: 0.925, yaw_deg: 180}
+    - {name: L13, x: 32.0, y: 0.925, yaw_deg: 180}
+    - {name: L14, x: 34.5, y: 0.925, yaw_deg: 180}
+    - {name: L15, x: 37.0, y: 0.925, yaw_deg: 180}
+    - {name: L16, x: 39.5, y: 0.925, yaw_deg: 180}
+    - {name: L17, x: 42.0, y: 0.925, yaw_deg: 180}
+    - {name: L18, x: 44.5, y: 0.925, yaw_deg: 180}
+    - {name: L19, x: 47.0, y: 0.925, yaw_deg: 180}
+    - {name: L20, x: 49.5, y: 0.925, yaw_deg: 180}
+script:
+  - drive: {distance: 20.0, speed: 0.5}
+seeds: 10
+duration_limit: 150
