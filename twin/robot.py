@@ -9,7 +9,7 @@ from twin.bullet import pybullet as p
 
 from twin.collision import ROBOT_GROUP, ROBOT_MASK
 from twin.quiet import quiet_stdout
-from twin.urdf_frames import UrdfModel
+from twin.urdf_frames import ContactSettings, UrdfModel
 from twin.robots import RobotProfile, RobotProfileError
 
 LOAD_FLAGS = p.URDF_USE_INERTIA_FROM_FILE | p.URDF_USE_IMPLICIT_CYLINDER | p.URDF_MERGE_FIXED_LINKS
@@ -50,13 +50,13 @@ class SimRobot:
                 raise RobotProfileError(f"{profile.urdf}: joint {needed!r} is missing")
         self.wheels = [self.joints["wheel_left_joint"], self.joints["wheel_right_joint"]]
         self.frames = {}  # mounted frame -> (translation, quaternion) from the root link
-        for name in (profile.base_frame, profile.lidar.frame_id, profile.camera.frame_id):
+        for name in (profile.base_frame, profile.lidar.frame_id) + ((profile.camera.frame_id,) if profile.camera else ()):
             offset = self.model.fixed_transform(name)
             self.frames[name] = (offset.t.tolist(), offset.quaternion())
         dyn = p.getDynamicsInfo(self.body, -1, physicsClientId=client)
         self._inertial = (dyn[3], dyn[4])  # the merged base's COM frame in the root link's frame
         self._inertial_inv = p.invertTransform(*self._inertial)
-        caster = self.model.contact("caster_front_link")
+        caster = self.model.contact(profile.caster_link) if profile.caster_link else ContactSettings(None, None, None)
         base_dynamics = {"lateralFriction": caster.lateral_friction if caster.lateral_friction is not None else 0.0}
         if caster.stiffness is not None and caster.damping is not None:
             base_dynamics.update(contactStiffness=caster.stiffness, contactDamping=caster.damping)

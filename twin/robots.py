@@ -2,7 +2,9 @@
 
 Geometry (wheel radius and separation, sensor mounts, masses) lives in the URDF files
 under `urdf/`; `nominal_geometry` reads the driver's nominal wheel radius and separation
-back from the URDF so there is one source. Sensor, drive and encoder numbers live here.
+back from the URDF so there is one source. Sensor, drive and encoder numbers live in each
+robot's profile file next to its URDF (`urdf/*.profile.yaml`, read by twin.robot_files;
+format in docs/robots.md); this module holds the structures they fill and their bounds.
 """
 
 from __future__ import annotations
@@ -137,71 +139,41 @@ class OdometrySpec:
 @dataclass(frozen=True)
 class RobotProfile:
     name: str
-    urdf: Path
+    urdf: Path  # a plain URDF (a .xacro expanded, package:// resolved: twin.urdf_source)
     base_frame: str
     lidar: LidarSpec
-    camera: CameraSpec
+    camera: CameraSpec | None  # None: the robot has no camera
     drive: DriveSpec
     odometry: OdometrySpec
+    caster_link: str | None = None  # the link whose <contact> the merged base takes (None: frictionless)
+
+
+# The shipped robots: each a URDF and a profile file under urdf/ (docs/robots.md).
+SHIPPED = {"kobuki": ("kobuki_rplidar_camera.urdf", "kobuki.profile.yaml"), "kara": ("kara.urdf", "kara.profile.yaml")}
+
+
+def shipped_files(name: str) -> tuple[Path, Path]:
+    """(URDF, profile file) of a shipped robot."""
+    urdf, profile = SHIPPED[name]
+    return URDF_DIR / urdf, URDF_DIR / profile
+
+
+def _shipped(name: str) -> RobotProfile:
+    from twin.robot_files import load_robot  # it builds the dataclasses of this module
+
+    return load_robot(shipped_files(name)[1], shipped_files(name)[0])
 
 
 def kobuki() -> RobotProfile:
-    return RobotProfile(
-        name="kobuki",
-        urdf=URDF_DIR / "kobuki_rplidar_camera.urdf",
-        base_frame="base_footprint",
-        # RPLIDAR A2M8 datasheet: 360 deg, 8000 samples/s, 10 Hz -> 800 beams of 0.45 deg;
-        # 0.15 m to 12 m (8 m in paper 001's test); resolution < 0.5 mm below 1.5 m and
-        # < 1 % of the distance beyond (taken as 1 sigma = 1 % there, a conservative reading).
-        lidar=LidarSpec(
-            frame_id="laser_link", angle_min=-math.pi, angle_increment=math.radians(0.45),
-            beam_count=800, rate_hz=10.0, sweep_fraction=1.0, range_min=0.15, range_max=12.0,
-            noise_sigma_near=0.0005, noise_near_limit=1.5, noise_sigma_rel=0.01,
-            systematic_error=0.0, samples_per_second=8000.0),
-        # Paper 001: 1280 x 960 at 30 frames/s. Lens not given; 70 deg horizontal is ours.
-        camera=CameraSpec(frame_id="camera_optical_frame", width=1280, height=960,
-                          horizontal_fov=math.radians(70.0), rate_hz=30.0),
-        # FACTS: top speed about 0.7 m/s, about 180 deg/s. Accelerations: the kobuki
-        # velocity smoother's defaults (1.0 m/s^2, 2.0 rad/s^2).
-        drive=DriveSpec(max_linear=0.7, max_angular=math.pi, max_linear_accel=1.0,
-                        max_angular_accel=2.0, wheel_max_torque=1.0),
-        # Kobuki: 2578.33 ticks per wheel revolution, 16-bit counters, core sensors at
-        # 50 Hz, and kobuki_node takes the heading from the on-board gyro.
-        # Gyro (L3G4200D class): noise density 0.03 deg/s/sqrt(Hz).
-        odometry=OdometrySpec(ticks_per_revolution=2578.33, encoder_bits=16, rate_hz=50.0,
-                              use_gyro_heading=True, gyro_noise_density=math.radians(0.03),
-                              gyro_bias_sigma=math.radians(0.005)),
-    )
+    """Paper 001's Kobuki + RPLIDAR A2 + camera (urdf/kobuki.profile.yaml)."""
+    return _shipped("kobuki")
 
 
 def kara() -> RobotProfile:
-    return RobotProfile(
-        name="kara",
-        urdf=URDF_DIR / "kara.urdf",
-        base_frame="base_footprint",
-        # Paper 000: SICK over the frontal 180 deg, 0.5 deg steps, 361 readings, 4 m.
-        # SICK LMS 200 datasheet: statistical error 5 mm (1 sigma), systematic +-15 mm;
-        # 75 Hz at 1 deg, interlaced to 0.5 deg -> 37.5 Hz; one 0.5 deg sweep of the
-        # front half takes half of a 1/75 s mirror revolution.
-        lidar=LidarSpec(
-            frame_id="laser_link", angle_min=-math.pi / 2, angle_increment=math.radians(0.5),
-            beam_count=361, rate_hz=37.5, sweep_fraction=0.25, range_min=0.10, range_max=4.0,
-            noise_sigma_near=0.005, noise_near_limit=math.inf, noise_sigma_rel=0.0,
-            systematic_error=0.015),
-        # KARA has no camera in paper 000; this one is ours, for uniform frames.
-        camera=CameraSpec(frame_id="camera_optical_frame", width=640, height=480,
-                          horizontal_fov=math.radians(70.0), rate_hz=15.0),
-        # Assumed: a research base of that era, 0.5 m/s and 90 deg/s.
-        drive=DriveSpec(max_linear=0.5, max_angular=math.pi / 2, max_linear_accel=0.5,
-                        max_angular_accel=1.0, wheel_max_torque=20.0),
-        # Assumed: 500-line quadrature encoders (2000 counts) behind a 1:20 gearbox,
-        # 32-bit counters, odometry at 20 Hz, no gyro.
-        odometry=OdometrySpec(ticks_per_revolution=40000.0, encoder_bits=32, rate_hz=20.0,
-                              use_gyro_heading=False),
-    )
+    """Paper 000's KARA with its SICK LMS 200 (urdf/kara.profile.yaml)."""
+    return _shipped("kara")
 
 
-PROFILES = {"kobuki": kobuki, "kara": kara}
 LIDAR_OVERRIDES = ("range_max", "rate_hz", "noise_scale", "dropout_prob")
 
 
@@ -260,14 +232,10 @@ def _is_number(v) -> bool:
 
 
 def robot_profile(name: str) -> RobotProfile:
-    if name not in PROFILES:
-        raise RobotProfileError(f"unknown robot {name!r}; known: {', '.join(sorted(PROFILES))}")
-    profile = PROFILES[name]()
-    if not profile.urdf.is_file():
-        raise RobotProfileError(f"{profile.urdf}: URDF of robot {name!r} is missing")
-    profile.lidar.check()
-    profile.camera.check()
-    return profile
+    """A shipped robot by name (its pair of files under urdf/)."""
+    if name not in SHIPPED:
+        raise RobotProfileError(f"unknown robot {name!r}; known: {', '.join(sorted(SHIPPED))}")
+    return _shipped(name)
 
 
 @dataclass(frozen=True)

@@ -84,7 +84,7 @@ class Simulation:
         self.gyro = YawGyro(robot.odometry, stream(self.seed, "gyro"), self.physics_hz) \
             if robot.odometry.use_gyro_heading else None
         self.lidar = SimulatedLidar(c, robot.lidar, stream(self.seed, "lidar"))
-        self.camera = SimulatedCamera(c, robot.camera, stream(self.seed, "camera"))
+        self.camera = SimulatedCamera(c, robot.camera, stream(self.seed, "camera")) if robot.camera else None
         self._laser_pose = self.robot.link_pose(robot.lidar.frame_id)
         self._first_odometry = self._read_odometry(0.0)
 
@@ -123,6 +123,9 @@ class Simulation:
         return self.odometry.update(enc.read(left), enc.read(right), stamp, heading)
 
     def capture_image(self) -> tuple[Image, CameraInfo] | None:
+        """An image from the camera; None when it is off or the robot has none."""
+        if self.camera is None:
+            return None
         return self.camera.capture(self.robot.link_pose(self.profile.camera.frame_id), self.time)
 
     def true_pose(self) -> TruePose:
@@ -159,7 +162,8 @@ class Simulation:
         self.lidar.noise_scale = float(scale)
 
     def set_camera_enabled(self, enabled: bool) -> None:
-        self.camera.enabled = bool(enabled)
+        if self.camera is not None:
+            self.camera.enabled = bool(enabled)
 
     def set_odometry_slip(self, factor: float) -> None:
         """The wheels report `factor` times their motion (1.0: no slip)."""

@@ -12,6 +12,7 @@ from yaml.constructor import ConstructorError, SafeConstructor
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from stack.core.params import yaml_text_hint
+from stack.core.yaml_input import index_lines  # noqa: F401  (the loader's import)
 from twin.world_spec import MAX_FLOOR_NUMBER
 from harness.scenario.model import (MAX_ANGLE_DEG, MAX_COORDINATE, MAX_DISTANCE, MAX_DURATION, MAX_NUMBER,
                                     located_error)
@@ -183,18 +184,3 @@ class Field:
         if a > b:
             self.fail(f"the range [min, max] must have min <= max, got [{a:g}, {b:g}]")
         return a, b
-
-
-def index_lines(node: Node, path: str, lines: dict[str, int]) -> None:
-    """Field path -> line of every value in the document (the key's line in a mapping)."""
-    if isinstance(node, MappingNode):
-        for key_node, value_node in node.value:
-            if isinstance(key_node, ScalarNode):
-                child = f"{path}.{key_node.value}" if path else key_node.value
-                lines.setdefault(child, key_node.start_mark.line + 1)
-                index_lines(value_node, child, lines)
-    elif isinstance(node, SequenceNode):
-        for i, item in enumerate(node.value):
-            child = f"{path}[{i}]"
-            lines.setdefault(child, item.start_mark.line + 1)
-            index_lines(item, child, lines)

@@ -13,7 +13,7 @@ stack / strategy params, which the method checks). The world itself is not built
 from __future__ import annotations
 
 import math
-from dataclasses import fields as _fields
+from dataclasses import fields as _fields, replace
 from pathlib import Path
 
 import yaml
@@ -22,7 +22,7 @@ from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 from stack.core.yaml_input import YamlInputError, compose_yaml
 from twin.odometry import Calibration
 from twin.presets import PRESETS
-from twin.robots import LIDAR_OVERRIDES, PROFILES, RobotProfileError, with_lidar
+from twin.robots import LIDAR_OVERRIDES, SHIPPED, RobotProfileError, with_lidar
 from harness.scenario.fields import ANGLE, COORDINATE, DISTANCE, DURATION, Context, Field, index_lines
 from harness.scenario.placement import check_placements
 from harness.scenario.model import (
@@ -43,6 +43,7 @@ VARIANT_KEYS = ("label", "stack", "script", "expect")
 POSE_KEYS = ("x", "y", "yaw_deg", "floor")
 CALIBRATION_KEYS = tuple(f.name for f in _fields(Calibration))
 TRIGGER_KEYS = ("at_time", "after_distance")
+ROBOT_KEYS = ("name", "urdf", "profile", "package_path", "lidar", "calibration", "camera")
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -99,7 +100,8 @@ class _Parser:
         robot = self.robot(f["robot"])
         stack = self.stack(f["stack"]) if "stack" in f else StackRef()
         start = self.start(f["start"])
-        drive = PROFILES[robot.name]().drive
+        robot_profile = robot.base_profile()
+        drive = robot_profile.drive
         script = self.script(f["script"], robot.name, drive)
         seeds = f["seeds"].integer(1, "a positive integer", MAX_SEEDS, "MAX_SEEDS") if "seeds" in f else DEFAULT_SEEDS
         duration_limit = f["duration_limit"].number("positive", bound=DURATION) if "duration_limit" in f \
@@ -112,6 +114,8 @@ class _Parser:
         variants = self.compare(f["compare"], robot.name, drive, events) if "compare" in f else ()
         scripts = [script] + [v.script for v in variants if v.script is not None]
         takes_images = robot.camera or any(isinstance(step, StrategyStep) for sc in scripts for step in sc)
+        if takes_images and robot_profile.camera is None:
+            f["robot"].fail(f"robot {robot.name!r} has no camera, and a strategy step captures images")
         for body in self.camera_off_fields:
             if not takes_images:
                 body.fail("the robot takes no images in this scenario (no robot.camera: true, no strategy step "
@@ -193,11 +197,32 @@ class _Parser:
                         line=node.line, lines={k: v for k, v in self.lines.items() if k.startswith("world")})
 
     def robot(self, node: Field) -> RobotRef:
-        f = node.mapping(("name", "lidar", "calibration", "camera"), ("name",))
-        name = f["name"].text(sorted(PROFILES))
+        f = node.mapping(ROBOT_KEYS)
+        if not {"name", "urdf", "profile"} & set(f):
+            node.fail("required (or urdf and profile: a robot's files, see docs/robots.md)", path=node.child("name"))
+        if ("name" in f) == ("profile" in f) or ("urdf" in f) != ("profile" in f):
+            node.fail(f"give either name (a shipped robot: {', '.join(sorted(SHIPPED))}) or urdf and profile "
+                      "(a robot's files, see docs/robots.md)")
+        if "package_path" in f and "profile" not in f:
+            f["package_path"].fail("package_path resolves the package:// URIs of a robot's urdf; give urdf and profile")
+        files = {}
+        if "name" in f:
+            ref = RobotRef(name=f["name"].text(sorted(SHIPPED)))
+        else:
+            for key in ("urdf", "profile"):
+                files[key] = self._scenario_file(f[key])
+            package_path = tuple(self._scenario_dir(item) for item in f["package_path"].sequence("a list of folders")) \
+                if "package_path" in f and not f["package_path"].is_null else ()
+            ref = RobotRef(name="", urdf=files["urdf"], profile=files["profile"], package_path=package_path)
+        try:
+            profile = ref.base_profile()
+        except ScenarioError as err:
+            if "name" in f:
+                raise
+            at = f["urdf"] if str(err).startswith(str(files["urdf"])) else f["profile"]
+            at.fail(str(err))
         lidar: dict[str, float] = {}
         if "lidar" in f and not f["lidar"].is_null:
-            profile = PROFILES[name]()
             for key, item in f["lidar"].mapping(LIDAR_OVERRIDES).items():
                 value = item.number(bound=None)  # with_lidar has each override's bound
                 try:
@@ -213,7 +238,18 @@ class _Parser:
                     item.fail(f"must be a fraction between -1 and 1 (0.01 = 1 %), got {value!r}")
                 calibration[key] = value
         camera = f["camera"].boolean() if "camera" in f else False
-        return RobotRef(name=name, lidar=lidar, calibration=calibration, camera=camera)
+        if camera and profile.camera is None:
+            f["camera"].fail(f"robot {profile.name!r} has no camera (its profile has no camera section)")
+        return replace(ref, name=profile.name, lidar=lidar, calibration=calibration, camera=camera)
+
+    def _scenario_file(self, node: Field) -> Path:
+        path = self._scenario_dir(node)
+        if not path.is_file():
+            node.fail(f"file not found: {path} (paths are relative to the scenario file)")
+        return path
+
+    def _scenario_dir(self, node: Field) -> Path:
+        return (self.path.parent / node.text()).resolve()
 
     def stack(self, node: Field) -> StackRef:
         f = node.mapping(("method", "params"))

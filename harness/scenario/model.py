@@ -170,18 +170,32 @@ class WorldRef:
 
 @dataclass(frozen=True)
 class RobotRef:
-    name: Literal["kara", "kobuki"]
+    name: str  # a shipped robot (twin.robots.SHIPPED), or the name in the profile file
     lidar: dict = field(default_factory=dict)  # twin.robots.with_lidar overrides
     calibration: dict = field(default_factory=dict)  # twin.odometry.Calibration fields
     camera: bool = False  # stream camera images to the stack
+    urdf: Path | None = None  # the robot's URDF (or .xacro) and profile file; None: the shipped pair of `name`
+    profile: Path | None = None
+    package_path: tuple[Path, ...] = ()  # where package:// URIs are looked for first (twin.urdf_source)
+
+    def base_profile(self):
+        """The twin.robots.RobotProfile of the robot's files, before the overrides."""
+        from twin.robot_files import load_robot
+        from twin.robots import RobotProfileError, shipped_files
+
+        urdf, profile = (self.urdf, self.profile) if self.profile is not None else shipped_files(self.name)
+        try:
+            return load_robot(profile, urdf, self.package_path)
+        except RobotProfileError as err:
+            raise ScenarioError(str(err), path=str(profile), field="robot") from None
 
     def build(self):
         """(twin.robots.RobotProfile with the lidar overrides applied, twin.odometry.Calibration)."""
         from twin.odometry import Calibration
-        from twin.robots import RobotProfileError, robot_profile, with_lidar
+        from twin.robots import RobotProfileError, with_lidar
 
+        profile = self.base_profile()
         try:
-            profile = robot_profile(self.name)
             if self.lidar:
                 profile = with_lidar(profile, **self.lidar)
             return profile, Calibration(**self.calibration)

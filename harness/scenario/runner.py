@@ -185,7 +185,7 @@ def sensor_mounts(profile) -> list[SensorMount]:
     model = UrdfModel(profile.urdf)
     base = model.fixed_transform(profile.base_frame)
     mounts = []
-    for frame in (profile.lidar.frame_id, profile.camera.frame_id):
+    for frame in (profile.lidar.frame_id,) + ((profile.camera.frame_id,) if profile.camera else ()):
         t = model.fixed_transform(frame)
         rel = Transform(base.r.T @ (t.t - base.t), base.r.T @ t.r)
         mounts.append(SensorMount(profile.base_frame, frame, tuple(float(v) for v in rel.t), rel.quaternion()))

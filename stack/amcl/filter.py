@@ -155,6 +155,8 @@ class Amcl(LocalizerBase):
         pass  # AMCL does not use the camera
 
     def on_scan(self, msg: LaserScan) -> PoseEstimate | None:
+        if self.laser.for_frame(msg.header.frame_id):  # nav2 looks the laser up by the scan's frame
+            self.params = dataclasses.replace(self.params, base_to_laser=self.laser.pose)
         if not self.odometry:
             return None  # nav2: no odom->base transform for the scan yet
         if len(self.particles) == 0:

@@ -21,7 +21,7 @@ from __future__ import annotations
 from typing import Any
 
 import yaml
-from yaml.nodes import MappingNode, Node, SequenceNode
+from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 MAX_YAML_BYTES = 1_000_000  # a scenario, world spec, map or parameter file (the largest shipped: 4.2 kB)
 MAX_YAML_NODES = 20_000  # values in the document with every alias expanded (the largest shipped scenario: 407)
@@ -122,3 +122,18 @@ def load_yaml(text: str, loader=yaml.SafeLoader) -> Any:
     """yaml.load within the bounds above; None for an empty document."""
     root = compose_yaml(text, loader)
     return None if root is None else construct_yaml(root, loader)
+
+
+def index_lines(node: Node, path: str, lines: dict[str, int]) -> None:
+    """Field path -> line of every value in the document (the key's line in a mapping)."""
+    if isinstance(node, MappingNode):
+        for key_node, value_node in node.value:
+            if isinstance(key_node, ScalarNode):
+                child = f"{path}.{key_node.value}" if path else key_node.value
+                lines.setdefault(child, key_node.start_mark.line + 1)
+                index_lines(value_node, child, lines)
+    elif isinstance(node, SequenceNode):
+        for i, item in enumerate(node.value):
+            child = f"{path}[{i}]"
+            lines.setdefault(child, item.start_mark.line + 1)
+            index_lines(item, child, lines)

@@ -203,6 +203,7 @@ class _HistogramGridLocalizer(LocalizerBase):
     def prepare(self, scan: LaserScan) -> None:
         """Build (or fetch from the cache) the reference table for this scan's geometry;
         on_scan does it on the first scan."""
+        self.laser.for_frame(scan.header.frame_id)  # the mount of the frame the scan names
         geo = ScanGeometry(scan.angle_min, scan.angle_increment, len(scan.ranges), scan.range_max,
                            *self.laser.pose)
         if geo != self.geometry or self.table is None:

@@ -217,6 +217,7 @@ class GridMarkov(LocalizerBase):
             self._odom_ref = self.odometry.latest().pose
 
     def on_scan(self, msg: LaserScan) -> PoseEstimate | None:
+        self.laser.for_frame(msg.header.frame_id)  # the mount of the frame the scan names
         if self.belief is None:
             self.initialize(None)
         motion = None
