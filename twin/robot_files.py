@@ -156,9 +156,11 @@ class _Reader:
             self.fail(path, f"must be a finite number{unit and ' in' + unit}, got {v!r}")
         low_ok = v > spec.lo if spec.lo_open else v >= spec.lo
         if not (low_ok and v <= spec.hi):
-            lo = "above" if spec.lo_open else "from"
-            hi = "" if math.isinf(spec.hi) else f" to {spec.hi:g}"
-            self.fail(path, f"must be {lo} {spec.lo:g}{hi}{unit}, got {v!r}")
+            if spec.lo_open:
+                wanted = f"above {spec.lo:g}" + ("" if math.isinf(spec.hi) else f" and at most {spec.hi:g}")
+            else:
+                wanted = f"from {spec.lo:g}" + (" up" if math.isinf(spec.hi) else f" to {spec.hi:g}")
+            self.fail(path, f"must be {wanted}{unit}, got {v!r}")
         return float(v)
 
 
@@ -234,11 +236,12 @@ def load_robot(profile_file: Path | str, urdf_file: Path | str,
     if cam is not None:
         frames.append(("camera.frame_id", cam["frame_id"]))
     for path, frame in frames:
+        if frame not in model.links:
+            reader.fail(path, f"frame {frame!r} is not a link of {urdf_file}; its links: {', '.join(model.links)}")
         try:
             model.fixed_transform(frame)
-        except UrdfError as err:
-            reader.fail(path, f"frame {frame!r}: {str(err).split(': ', 1)[-1]}"
-                        + (f"; its links: {', '.join(model.links)}" if frame not in model.links else ""))
+        except UrdfError as err:  # mounted on a moving joint
+            reader.fail(path, f"frame {frame!r} in {urdf_file}: {str(err).split(': ', 1)[-1]}")
     if top["caster_link"] is not None and top["caster_link"] not in model.links:
         reader.fail("caster_link", f"link {top['caster_link']!r} is not in {urdf_file}; its links: "
                                    f"{', '.join(model.links)}")
