@@ -286,10 +286,12 @@ def check_world_text(text: str, folder: Path) -> str:
 
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
-    """A folder beside which the scenarios' relative files (params/, maps/) resolve."""
-    d = tmp_path_factory.mktemp("fuzz")
+    """A folder beside which the scenarios' relative files (params/, maps/, ../urdf/) resolve."""
+    d = tmp_path_factory.mktemp("fuzz") / "scenarios"
+    d.mkdir()
     for sub in ("params", "maps"):
         (d / sub).symlink_to(ROOT / "scenarios" / sub)
+    (d.parent / "urdf").symlink_to(ROOT / "urdf")
     return d
 
 

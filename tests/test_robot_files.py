@@ -160,6 +160,12 @@ def test_a_xacro_urdf_is_expanded_and_simulated(tmp_path):
 
 # --- mounts: any frame name ---------------------------------------------------------------------------
 def test_the_laser_mount_follows_the_frame_the_scan_names():
+    from harness.scenario.runner import sensor_mounts
+
+    # /tf_static carries base_footprint -> base_scan composed along base_joint and scan_joint
+    (tf,) = sensor_mounts(load_robot(BURGER_PROFILE, BURGER_URDF))
+    assert (tf.parent, tf.child) == ("base_footprint", "base_scan")
+    assert tf.xyz == pytest.approx((-0.032, 0.0, 0.010 + 0.172)) and tf.quaternion == pytest.approx((0, 0, 0, 1))
     mount = SensorMount()
     assert not mount.on_static_transform("base_footprint", "base_scan", -0.032, 0.0, 0.0)  # not 'laser*'
     assert mount.for_frame("base_scan") and mount.pose == (-0.032, 0.0, 0.0)

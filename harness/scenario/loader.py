@@ -90,6 +90,7 @@ class _Parser:
     def __init__(self, ctx: Context, top: Field, path: Path, lines: dict[str, int]):
         self.ctx, self.top, self.path, self.lines = ctx, top, path, lines
         self.camera_off_fields: list[Field] = []
+        self.robot_profile = None  # twin.robots.RobotProfile of the robot section, once read
 
     def scenario(self) -> Scenario:
         f = self.top.mapping(TOP_KEYS, TOP_REQUIRED)
@@ -100,7 +101,7 @@ class _Parser:
         robot = self.robot(f["robot"])
         stack = self.stack(f["stack"]) if "stack" in f else StackRef()
         start = self.start(f["start"])
-        robot_profile = robot.base_profile()
+        robot_profile = self.robot_profile
         drive = robot_profile.drive
         script = self.script(f["script"], robot.name, drive)
         seeds = f["seeds"].integer(1, "a positive integer", MAX_SEEDS, "MAX_SEEDS") if "seeds" in f else DEFAULT_SEEDS
@@ -240,6 +241,7 @@ class _Parser:
         camera = f["camera"].boolean() if "camera" in f else False
         if camera and profile.camera is None:
             f["camera"].fail(f"robot {profile.name!r} has no camera (its profile has no camera section)")
+        self.robot_profile = profile  # before the overrides: the drive limits and camera the script is checked against
         return replace(ref, name=profile.name, lidar=lidar, calibration=calibration, camera=camera)
 
     def _scenario_file(self, node: Field) -> Path:
