@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from stack.maps.occupancy_grid import MAX_CELLS, OccupancyGrid
+from stack.maps.occupancy_grid import MAX_CELLS, OCCUPIED, OccupancyGrid
 from twin.geometry import Box, FloorGeometry, floor_geometry
 from twin.world_spec import WorldSpec, WorldSpecError
 
@@ -67,10 +67,39 @@ def rasterise(geometry: FloorGeometry, resolution: float = DEFAULT_RESOLUTION,
 
     occupied = np.zeros((height, width), dtype=bool)
     for box in geometry.boxes:
-        if box.kind == "slab" or not box.spans_height(laser_height):
-            continue
-        _mark_box(occupied, box, x0, y0, resolution, centres_x, centres_y)
+        if _in_slice(box, laser_height):
+            _mark_box(occupied, box, x0, y0, resolution, centres_x, centres_y)
     return OccupancyGrid.from_occupied(occupied, free & ~occupied, resolution, (x0, y0, 0.0))
+
+
+def floor_map(spec: WorldSpec, floor: int, resolution: float = DEFAULT_RESOLUTION,
+              laser_height: float = DEFAULT_LASER_HEIGHT) -> OccupancyGrid:
+    """The map a localizer gets for a floor: a spec world's rasterised boxes; a map world's
+    own map (the robot team's, at its own resolution; `resolution` does not apply) with the
+    clutter that is in the map marked occupied."""
+    if spec.map is None:
+        return rasterise(floor_geometry(spec, floor), resolution, laser_height)
+    from twin.map_world import map_cells
+
+    spec.floor_z(floor)
+    grid = map_cells(spec.map.file).grid
+    data = grid.data.copy()
+    clutter = [b for b in floor_geometry(spec, floor).boxes if b.kind == "clutter" and _in_slice(b, laser_height)]
+    if clutter:
+        x0, y0 = grid.origin[:2]
+        res = grid.resolution
+        occupied = np.zeros(data.shape, dtype=bool)
+        centres_x = x0 + (np.arange(grid.width) + 0.5) * res
+        centres_y = y0 + (np.arange(grid.height) + 0.5) * res
+        for box in clutter:
+            _mark_box(occupied, box, x0, y0, res, centres_x, centres_y)
+        data[occupied] = OCCUPIED
+    return OccupancyGrid(data, grid.resolution, grid.origin)
+
+
+def _in_slice(box: Box, laser_height: float) -> bool:
+    """A box the map shows: not a slab, cut by the laser's plane, and not left out of the map."""
+    return box.kind != "slab" and box.in_map and box.spans_height(laser_height)
 
 
 def _mark_box(occupied: np.ndarray, box: Box, x0: float, y0: float, res: float,
@@ -118,7 +147,7 @@ def landmarks(spec: WorldSpec) -> list[dict]:
 def export_map(spec: WorldSpec, out_dir: Path, *, floor: int | None = None,
                resolution: float = DEFAULT_RESOLUTION, laser_height: float = DEFAULT_LASER_HEIGHT) -> ExportedMap:
     floor = spec.floors[0] if floor is None else floor
-    grid = rasterise(floor_geometry(spec, floor), resolution, laser_height)
+    grid = floor_map(spec, floor, resolution, laser_height)
     out_dir = Path(out_dir)
     doc = {
         "world": spec.name,

@@ -14,6 +14,7 @@ assumes, and deliberately not symmetric so a global localizer has a unique answe
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from twin.world_spec import (CorridorSpec, DoorSpec, ElevatorSpec, FurnitureSpec, WallSpec,
@@ -112,6 +113,13 @@ def preset(name: str, overrides: dict[str, Any] | None = None) -> WorldSpec:
     return world_spec_from_dict(merged, source=f"preset {name} with overrides")
 
 
+def map_world(path: str, overrides: dict[str, Any] | None = None) -> WorldSpec:
+    """A world built from a nav2 map YAML (named after its file), optionally with fields
+    overridden as for a preset: wall_height, wall_colour, floors, clutter, map.plates."""
+    base = {"name": Path(path).stem, "map": {"file": str(path)}}
+    return world_spec_from_dict(_merge(base, overrides or {}), source=f"map {path} with overrides")
+
+
 def _merge(base: Any, over: Any) -> Any:
     if isinstance(base, dict) and isinstance(over, dict):
         out = dict(base)
@@ -121,4 +129,4 @@ def _merge(base: Any, over: Any) -> Any:
     return over
 
 
-__all__ = ["PRESETS", "preset", "paper001_corridor", "paper000_lab", "paper000_corridor"]
+__all__ = ["PRESETS", "preset", "map_world", "paper001_corridor", "paper000_lab", "paper000_corridor"]

@@ -39,6 +39,12 @@ MAX_FLOOR_NUMBER = 99  # room numbers are three digits below floor ten, four fro
 MAX_DOORS = 200  # doors of a corridor (paper 001: 10), each with a rendered plate
 MAX_WALLS = 500  # interior walls (paper 000's lab: 4)
 MAX_FURNITURE = 500  # pieces of furniture (paper 000's lab: 10)
+MAX_CLUTTER = 500  # clutter objects
+MAX_MAP_PLATES = 500  # plates of a map world
+WALL_COLOUR = (0.85, 0.85, 0.82)  # off-white paint
+SIDES = ("left", "right")  # corridor walls: left = y = width, seen driving along +x
+HINGES = ("start", "end")
+MAX_OPEN_DEG = 180.0
 CHECK_RESOLUTION = 0.05  # m per cell at which a floor's map size is checked (the runner's map)
 CHECK_MARGIN = 0.5  # m of unknown border the map exporter adds around the building (twin.map_export)
 
@@ -65,6 +71,10 @@ class DoorSpec:
     height: float = 2.05
     room: str | None = None  # two-digit room suffix; default: its index from 01
     has_plate: bool = True
+    side: str | None = None  # left | right wall; None: the corridor's door_side
+    open_deg: float = 0.0  # 0: closed in its recess; else the leaf swung this far into the corridor
+    hinge: str = "start"  # start | end: the jamb (smaller | larger x) the leaf turns about
+    leaf_in_map: bool = True  # an open leaf is in the exported map (false: mapped with the door closed)
 
 
 @dataclass(frozen=True)
@@ -74,6 +84,7 @@ class ElevatorSpec:
     depth: float = 0.30  # twice the door recess, so eq. 5 of paper 001 holds (w + 2 d_door)
     height: float = 2.10
     sign: PlateSpec = PlateSpec(centre_height=1.60, width=0.30, height=0.20)
+    side: str | None = None  # left | right wall; None: the corridor's door_side
 
 
 @dataclass(frozen=True)
@@ -106,6 +117,55 @@ class FurnitureSpec:
     yaw: float = 0.0  # radians; YAML takes yaw_deg
 
 
+# Clutter kinds: default footprint (x, y) and height [m], each a common size (ours).
+CLUTTER_KINDS: dict[str, tuple[tuple[float, float], float]] = {
+    "box": ((0.50, 0.50), 0.50),    # a moving carton
+    "bin": ((0.58, 0.73), 1.07),    # a 240 l wheelie bin (EN 840)
+    "bench": ((1.50, 0.40), 0.45),  # a bench, modelled solid down to the floor
+    "door": ((0.90, 0.04), 2.05),   # a free-standing door leaf (a corridor door's own leaf: doors[i].open_deg)
+}
+
+
+@dataclass(frozen=True)
+class ClutterSpec:
+    """A loose object on the floor, placed by position / yaw / size: seen by the lidar and the
+    camera, and in the exported map unless `in_map` is false."""
+
+    kind: str
+    centre: tuple[float, float]
+    size: tuple[float, float] | None = None  # None: the kind's default (CLUTTER_KINDS)
+    height: float | None = None
+    yaw: float = 0.0  # radians; YAML takes yaw_deg
+    in_map: bool = True
+
+    @property
+    def dimensions(self) -> tuple[tuple[float, float], float]:
+        size, height = CLUTTER_KINDS[self.kind]
+        return (self.size or size), (self.height if self.height is not None else height)
+
+
+@dataclass(frozen=True)
+class MapPlateSpec:
+    """A text plate on a map world's wall: where it is and the way its face points."""
+
+    text: str
+    x: float
+    y: float
+    yaw: float  # the direction its readable face points [rad]; YAML takes yaw_deg
+    centre_height: float = 1.40
+    width: float = 0.20
+    height: float = 0.10
+
+
+@dataclass(frozen=True)
+class MapWorldSpec:
+    """A building built from a nav2 occupancy map (map_server YAML + PGM / PNG): every
+    occupied cell is a wall of the world's wall_height, the free cells are the floor."""
+
+    file: str  # the map YAML; relative to the world spec file or scenario that names it
+    plates: tuple[MapPlateSpec, ...] = ()
+
+
 @dataclass(frozen=True)
 class WorldSpec:
     name: str
@@ -117,6 +177,9 @@ class WorldSpec:
     outline: tuple[float, float] | None = None  # inner size (x, y) of a rectangular building
     walls: tuple[WallSpec, ...] = ()
     furniture: tuple[FurnitureSpec, ...] = ()
+    clutter: tuple[ClutterSpec, ...] = ()
+    map: MapWorldSpec | None = None  # a building from an occupancy map, instead of corridor / outline
+    wall_colour: tuple[float, float, float] = WALL_COLOUR  # RGB in [0, 1], what the camera sees
 
     def floor_z(self, floor: int) -> float:
         """Height of a floor's surface in the simulated world."""
@@ -190,8 +253,11 @@ def validate(spec: WorldSpec) -> WorldSpec:
         _positive(getattr(spec, name), name)
     if spec.floor_height <= spec.wall_height:
         raise WorldSpecError(f"field 'floor_height': {spec.floor_height} m leaves no slab above walls of {spec.wall_height} m")
-    if (spec.corridor is None) == (spec.outline is None):
-        raise WorldSpecError("fields 'corridor' / 'outline': give exactly one of them")
+    kinds = [k for k in ("corridor", "outline", "map") if getattr(spec, k) is not None]
+    if len(kinds) != 1:
+        raise WorldSpecError("fields 'corridor' / 'outline' / 'map': give exactly one of them"
+                             + (f", got {' and '.join(kinds)}" if kinds else ""))
+    _validate_colour(spec.wall_colour, "wall_colour")
     if spec.outline is not None:
         if not isinstance(spec.outline, tuple) or len(spec.outline) != 2:
             raise WorldSpecError(f"field 'outline': expected [size_x, size_y], got {_short(spec.outline)}")
@@ -216,8 +282,75 @@ def validate(spec: WorldSpec) -> WorldSpec:
         _positive(fur.size[1], f"furniture[{i}].size[1]")
         _positive(fur.height, f"furniture[{i}].height")
         _number(fur.yaw, f"furniture[{i}].yaw")
+    _count(spec.clutter, "clutter", MAX_CLUTTER, "MAX_CLUTTER")
+    for i, item in enumerate(spec.clutter):
+        _validate_clutter(item, f"clutter[{i}]")
+    if spec.map is not None:
+        _validate_map_world(spec)
+        return spec
     _check_map_size(spec)
     return spec
+
+
+def _validate_colour(colour: Any, where: str) -> None:
+    if not (isinstance(colour, tuple) and len(colour) == 3):
+        raise WorldSpecError(f"field '{where}': expected [r, g, b] with each in [0, 1], got {_short(colour)}")
+    for k, v in enumerate(colour):
+        if not 0.0 <= _number(v, f"{where}[{k}]") <= 1.0:
+            raise WorldSpecError(f"field '{where}[{k}]': a colour channel is in [0, 1], got {v!r}")
+
+
+def _validate_clutter(item: ClutterSpec, where: str) -> None:
+    if not isinstance(item.kind, str) or item.kind not in CLUTTER_KINDS:
+        raise WorldSpecError(f"field '{where}.kind': one of {', '.join(CLUTTER_KINDS)}, got {_short(item.kind)}")
+    _pair(item.centre, f"{where}.centre")
+    if item.size is not None:
+        _pair(item.size, f"{where}.size")
+        _positive(item.size[0], f"{where}.size[0]")
+        _positive(item.size[1], f"{where}.size[1]")
+    if item.height is not None:
+        _positive(item.height, f"{where}.height")
+    _number(item.yaw, f"{where}.yaw")
+    if not isinstance(item.in_map, bool):
+        raise WorldSpecError(f"field '{where}.in_map': must be true or false, got {_short(item.in_map)}")
+
+
+def _validate_map_world(spec: WorldSpec) -> None:
+    """The map file must load (stack.maps.occupancy_grid's reader and bounds) and fit the
+    world's bounds; a map world is one floor of walls, plus clutter and plates."""
+    from twin.map_world import MapWorldError, map_cells
+
+    m = spec.map
+    if not isinstance(m, MapWorldSpec):
+        raise WorldSpecError(f"field 'map': expected a mapping {{file, plates}} or a file name, got {_short(m)}")
+    if not isinstance(m.file, str) or not m.file:
+        raise WorldSpecError(f"field 'map.file': must be the map YAML's file name, got {_short(m.file)}")
+    if len(spec.floors) != 1:
+        raise WorldSpecError(f"field 'floors': a map world is one floor (one map), got {list(spec.floors)}")
+    for name in ("walls", "furniture"):
+        if getattr(spec, name):
+            raise WorldSpecError(f"field '{name}': a map world's walls are its map's occupied cells; "
+                                 "add objects as clutter")
+    try:
+        cells = map_cells(m.file)
+    except MapWorldError as err:
+        raise WorldSpecError(f"field 'map.file': {err}") from None
+    _count(m.plates, "map.plates", MAX_MAP_PLATES, "MAX_MAP_PLATES")
+    for i, plate in enumerate(m.plates):
+        where = f"map.plates[{i}]"
+        if not isinstance(plate.text, str) or not plate.text:
+            raise WorldSpecError(f"field '{where}.text': must be a non-empty text, got {_short(plate.text)}")
+        _number(plate.x, f"{where}.x")
+        _number(plate.y, f"{where}.y")
+        _number(plate.yaw, f"{where}.yaw")
+        for name in ("centre_height", "width", "height"):
+            _positive(getattr(plate, name), f"{where}.{name}")
+        if plate.centre_height + plate.height / 2 > spec.wall_height:
+            raise WorldSpecError(f"field '{where}.centre_height': the plate reaches above the walls "
+                                 f"({spec.wall_height} m)")
+        if not cells.wall_behind(plate.x, plate.y, plate.yaw):
+            raise WorldSpecError(f"field '{where}': no wall behind the plate at x={plate.x:g} y={plate.y:g} "
+                                 f"(no occupied map cell within {cells.PLATE_REACH_CELLS} cells behind its face)")
 
 
 def _check_map_size(spec: WorldSpec) -> None:
@@ -240,8 +373,9 @@ def _validate_corridor(c: CorridorSpec, spec: WorldSpec) -> None:
     _positive(c.length, "corridor.length")
     _positive(c.width, "corridor.width")
     _positive(c.door_thickness, "corridor.door_thickness")
-    if not isinstance(c.door_side, str) or c.door_side not in ("left", "right"):
-        raise WorldSpecError(f"field 'corridor.door_side': must be 'left' or 'right', got {_short(c.door_side)}")
+    if not isinstance(c.door_side, str) or c.door_side not in SIDES:
+        raise WorldSpecError(f"field 'corridor.door_side': must be 'left' or 'right' (the default wall of the doors; "
+                             f"a door on the other wall says so by its own side), got {_short(c.door_side)}")
     if not isinstance(c.plate, PlateSpec):
         raise WorldSpecError(f"field 'corridor.plate': expected a mapping, got {_short(c.plate)}")
     _validate_plate(c.plate, "corridor.plate")
@@ -260,7 +394,14 @@ def _validate_corridor(c: CorridorSpec, spec: WorldSpec) -> None:
             raise WorldSpecError(f"field '{where}.room': a two-digit room suffix such as '07', got {d.room!r}")
         if d.has_plate:
             _plate_on_opening(c.plate, d.width, d.height, "corridor.plate", where)
-        openings.append((d.position - d.width / 2, d.position + d.width / 2, where))
+        _side(d.side, f"{where}.side")
+        if not 0.0 <= _number(d.open_deg, f"{where}.open_deg") <= MAX_OPEN_DEG:
+            raise WorldSpecError(f"field '{where}.open_deg': from 0 (closed) to {MAX_OPEN_DEG:g} deg, got {d.open_deg!r}")
+        if d.hinge not in HINGES:
+            raise WorldSpecError(f"field '{where}.hinge': one of {', '.join(HINGES)}, got {_short(d.hinge)}")
+        if not isinstance(d.leaf_in_map, bool):
+            raise WorldSpecError(f"field '{where}.leaf_in_map': must be true or false, got {_short(d.leaf_in_map)}")
+        openings.append((d.position - d.width / 2, d.position + d.width / 2, where, d.side or c.door_side))
     if c.elevator is not None:
         e = c.elevator
         if not isinstance(e, ElevatorSpec):
@@ -274,15 +415,23 @@ def _validate_corridor(c: CorridorSpec, spec: WorldSpec) -> None:
             raise WorldSpecError(f"field 'corridor.elevator.height': {e.height} m is above the wall height {spec.wall_height} m")
         _validate_plate(e.sign, "corridor.elevator.sign")
         _plate_on_opening(e.sign, e.width, e.height, "corridor.elevator.sign", "corridor.elevator")
-        openings.append((e.position - e.width / 2, e.position + e.width / 2, "corridor.elevator"))
-    for lo, hi, where in openings:
+        _side(e.side, "corridor.elevator.side")
+        openings.append((e.position - e.width / 2, e.position + e.width / 2, "corridor.elevator", e.side or c.door_side))
+    for lo, hi, where, _ in openings:
         if lo < 0 or hi > c.length:
             raise WorldSpecError(f"field '{where}.position': the opening [{lo:.3f}, {hi:.3f}] m runs past "
                                  f"the corridor ends [0, {c.length}] m")
-    openings.sort()
-    for (lo1, hi1, w1), (lo2, hi2, w2) in itertools.pairwise(openings):
-        if lo2 < hi1:
-            raise WorldSpecError(f"field '{w2}.position': overlaps {w1} ([{lo1:.3f}, {hi1:.3f}] and [{lo2:.3f}, {hi2:.3f}] m)")
+    for side in SIDES:  # openings in the same wall must not overlap; across the corridor they may
+        same = sorted(o[:3] for o in openings if o[3] == side)
+        for (lo1, hi1, w1), (lo2, hi2, w2) in itertools.pairwise(same):
+            if lo2 < hi1:
+                raise WorldSpecError(f"field '{w2}.position': overlaps {w1} ([{lo1:.3f}, {hi1:.3f}] and "
+                                     f"[{lo2:.3f}, {hi2:.3f}] m, both in the {side} wall)")
+
+
+def _side(side: Any, where: str) -> None:
+    if side is not None and side not in SIDES:
+        raise WorldSpecError(f"field '{where}': 'left' or 'right' (default: corridor.door_side), got {_short(side)}")
 
 
 def _validate_plate(p: PlateSpec, where: str) -> None:
@@ -334,7 +483,18 @@ def load_world_spec(path: str | Path) -> WorldSpec:
         raise WorldSpecError(f"{path}: not valid YAML: {err}") from None
     if not isinstance(data, dict):
         raise WorldSpecError(f"{path}: a world spec is a mapping of fields, got {type(data).__name__}")
-    return world_spec_from_dict(data, str(path))
+    return world_spec_from_dict(map_file_relative_to(data, path.parent), str(path))
+
+
+def map_file_relative_to(data: dict[str, Any], base: Path) -> dict[str, Any]:
+    """The spec data with a relative `map` / `map.file` made relative to `base` (the
+    directory of the file that names it); anything malformed is left for validation."""
+    m = data.get("map")
+    name = m if isinstance(m, str) else m.get("file") if isinstance(m, dict) else None
+    if not isinstance(name, str) or not name or Path(name).is_absolute():
+        return data
+    resolved = str(base / name)
+    return {**data, "map": resolved if isinstance(m, str) else {**m, "file": resolved}}
 
 
 _NESTED = {
@@ -345,9 +505,12 @@ _NESTED = {
     ("CorridorSpec", "elevator"): ElevatorSpec,
     ("CorridorSpec", "plate"): PlateSpec,
     ("ElevatorSpec", "sign"): PlateSpec,
+    ("WorldSpec", "clutter"): ClutterSpec,
+    ("WorldSpec", "map"): MapWorldSpec,
+    ("MapWorldSpec", "plates"): MapPlateSpec,
 }
 _FLOAT_PAIRS = {"outline", "start", "end", "centre", "size"}
-_LISTS = {"doors", "walls", "furniture"}  # nested fields that are lists; the others are one mapping
+_LISTS = {"doors", "walls", "furniture", "clutter", "plates"}  # nested fields that are lists; the others are one mapping
 
 
 def _build(cls: type, data: Any, prefix: str) -> Any:
@@ -358,7 +521,7 @@ def _build(cls: type, data: Any, prefix: str) -> Any:
     bad = [k for k in data if not isinstance(k, str)]
     if bad:
         raise WorldSpecError(f"field '{prefix.removesuffix('.') or cls.__name__}': keys are names, got {_short(bad[0])}")
-    if cls is FurnitureSpec and "yaw_deg" in data:
+    if cls in (FurnitureSpec, ClutterSpec, MapPlateSpec) and "yaw_deg" in data:
         if "yaw" in data:
             raise WorldSpecError(f"field '{prefix}yaw_deg': give yaw_deg or yaw (radians), not both")
         data["yaw"] = math.radians(_number(data.pop("yaw_deg"), f"{prefix}yaw_deg"))
@@ -370,7 +533,13 @@ def _build(cls: type, data: Any, prefix: str) -> Any:
     for name, value in data.items():
         where = f"{prefix}{name}"
         nested = _NESTED.get((cls.__name__, name))
-        if nested is not None and value is not None:
+        if nested is MapWorldSpec and isinstance(value, str):  # map: FILE is map: {file: FILE}
+            value = {"file": value}
+        if name == "wall_colour" and value is not None:
+            if not (isinstance(value, (list, tuple)) and len(value) == 3):
+                raise WorldSpecError(f"field '{where}': expected [r, g, b] with each in [0, 1], got {_short(value)}")
+            kwargs[name] = tuple(_number(v, f"{where}[{k}]") for k, v in enumerate(value))
+        elif nested is not None and value is not None:
             if name in _LISTS:
                 if not isinstance(value, list):
                     raise WorldSpecError(f"field '{where}': expected a list of mappings, got {_short(value)}")

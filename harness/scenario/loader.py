@@ -22,6 +22,7 @@ from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 from stack.core.yaml_input import YamlInputError, compose_yaml
 from twin.odometry import Calibration
 from twin.presets import PRESETS
+from twin.world_spec import map_file_relative_to
 from twin.robots import LIDAR_OVERRIDES, PROFILES, RobotProfileError, with_lidar
 from harness.scenario.fields import ANGLE, COORDINATE, DISTANCE, DURATION, Context, Field, index_lines
 from harness.scenario.placement import check_placements
@@ -174,22 +175,28 @@ class _Parser:
 
     # world / robot / stack
     def world(self, node: Field) -> WorldRef:
-        f = node.mapping(("preset", "overrides", "spec", "floor"))
-        if ("preset" in f) == ("spec" in f):
+        f = node.mapping(("preset", "map", "overrides", "spec", "floor"))
+        if sum(k in f for k in ("preset", "map", "spec")) != 1:
             node.fail("give exactly one of preset (a named world: " + ", ".join(sorted(PRESETS))
-                      + ") or spec (an inline world spec)")
+                      + "), map (a nav2 map YAML, docs/worlds.md) or spec (an inline world spec)")
+        here = self.path.parent
+        preset_name, map_file, overrides, spec = None, None, {}, None
         if "spec" in f:
             if "overrides" in f:
-                f["overrides"].fail("overrides apply to a preset; with an inline spec write the values into spec")
-            preset_name, overrides, spec = None, {}, f["spec"].free_mapping()
+                f["overrides"].fail("overrides apply to a preset or a map; with an inline spec write the values into spec")
+            spec = map_file_relative_to(f["spec"].free_mapping(), here)
             if not spec:
-                f["spec"].fail("must be a world spec mapping (see twin/world_spec.py), got an empty one")
+                f["spec"].fail("must be a world spec mapping (docs/worlds.md), got an empty one")
         else:
-            preset_name = f["preset"].text(sorted(PRESETS))
-            overrides = f["overrides"].free_mapping() if "overrides" in f else {}
-            spec = None
+            if "map" in f:
+                name = f["map"].text()
+                map_file = name if Path(name).is_absolute() else str(here / name)
+            else:
+                preset_name = f["preset"].text(sorted(PRESETS))
+            overrides = map_file_relative_to(f["overrides"].free_mapping(), here) if "overrides" in f else {}
         floor = f["floor"].floor() if "floor" in f else None
-        return WorldRef(preset=preset_name, overrides=overrides, spec=spec, floor=floor, source=self.ctx.source,
+        return WorldRef(preset=preset_name, overrides=overrides, spec=spec, map=map_file, floor=floor,
+                        source=self.ctx.source,
                         line=node.line, lines={k: v for k, v in self.lines.items() if k.startswith("world")})
 
     def robot(self, node: Field) -> RobotRef:

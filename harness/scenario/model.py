@@ -128,13 +128,14 @@ _FIELD_IN_MESSAGE = re.compile(r"field '([^']+)': (.*)$", re.DOTALL)
 
 @dataclass(frozen=True)
 class WorldRef:
-    """A preset (with overrides merged in) or an inline world spec, and the start floor.
-    `source`, `line` and `lines` (field path -> line in the scenario file) only serve
+    """A preset or a map (with overrides merged in) or an inline world spec, and the start
+    floor. `source`, `line` and `lines` (field path -> line in the scenario file) only serve
     error messages."""
 
     preset: str | None = None
     overrides: dict = field(default_factory=dict)
     spec: dict | None = None
+    map: str | None = None  # a nav2 map YAML (path resolved against the scenario's directory)
     floor: int | None = None  # the floor the robot starts on; None: the world's lowest
     source: str = field(default="<scenario>", compare=False)
     line: int = field(default=0, compare=False)
@@ -143,23 +144,27 @@ class WorldRef:
     def build(self):
         """The validated twin.world_spec.WorldSpec; an impossible world is a ScenarioError
         pointing at the line of the offending override / spec field."""
-        from twin.presets import preset
+        from twin.presets import map_world, preset
         from twin.world_spec import WorldSpecError, world_spec_from_dict
 
         base = "world.overrides" if self.spec is None else "world.spec"
         try:
             if self.spec is not None:
                 world = world_spec_from_dict(self.spec, source=base)
+            elif self.map is not None:
+                world = map_world(self.map, self.overrides or None)
             elif self.preset is not None:
                 world = preset(self.preset, self.overrides or None)
             else:
                 raise located_error(self.source, self.line, "world", "give a preset or an inline spec")
         except WorldSpecError as err:
-            text = re.sub(r"^(world\.spec|preset \S+ with overrides): ", "", str(err))
+            text = re.sub(r"^(world\.spec|(preset|map) \S+ with overrides): ", "", str(err))
             match = _FIELD_IN_MESSAGE.match(text)
             if match is None:  # not about one field (e.g. "give exactly one of corridor / outline")
                 raise located_error(self.source, self.lines.get(base, self.line), base, text) from None
             path = f"{base}.{match.group(1)}"
+            if self.map is not None and match.group(1) == "map.file" and "world.overrides.map" not in self.lines:
+                path = "world.map"  # the map file itself (named by world.map) is the problem
             line = line_of(self.lines, path) or self.lines.get(base, self.line)
             raise located_error(self.source, line, path, match.group(2)) from None
         if self.floor is not None and self.floor not in world.floors:

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from harness.scenario.events import Kidnap
 from harness.scenario.model import GotoStep, Scenario
 from twin.geometry import Box, FloorGeometry, floor_geometry
@@ -81,14 +83,21 @@ def _lattice(x0: float, x1: float, y0: float, y1: float):
 
 
 def _placement_problem(geometry: FloorGeometry, x: float, y: float, radius: float, height: float) -> str | None:
-    rim = [(x + radius * math.cos(a), y + radius * math.sin(a))
-           for a in (2 * math.pi * k / RIM_POINTS for k in range(RIM_POINTS))]
-    if not all(any(r.x0 <= px <= r.x1 and r.y0 <= py <= r.y1 for r in geometry.free) for px, py in [(x, y)] + rim):
+    angles = 2 * np.pi * np.arange(RIM_POINTS) / RIM_POINTS
+    points = np.vstack([[x, y], np.column_stack([x + radius * np.cos(angles), y + radius * np.sin(angles)])])
+    free = _rect_array(geometry.free)  # a map world has hundreds of rectangles: one numpy test for all
+    inside = ((points[:, None, 0] >= free[:, 0]) & (points[:, None, 0] <= free[:, 2])
+              & (points[:, None, 1] >= free[:, 1]) & (points[:, None, 1] <= free[:, 3]))
+    if not inside.any(axis=1).all():
         return "is not on the free floor (outside the building, or in a wall)"
     for box in geometry.boxes:
         if box.kind != "slab" and _blocks(box, height) and _circle_hits_box(x, y, radius, box):
             return f"overlaps a {box.kind} at x={box.centre[0]:.2f} y={box.centre[1]:.2f}"
     return None
+
+
+def _rect_array(rects) -> np.ndarray:
+    return np.array([(r.x0, r.y0, r.x1, r.y1) for r in rects], dtype=float).reshape(-1, 4)
 
 
 def _blocks(box: Box, height: float) -> bool:

@@ -25,8 +25,7 @@ from harness.scorer import Scorer, reference_seconds
 from harness.stream import ESTIMATE, Delivery, SensorMount
 from stack.registry import create_localizer
 from stack.maps import OccupancyGrid
-from twin.geometry import floor_geometry
-from twin.map_export import rasterise
+from twin.map_export import floor_map
 from twin.random_streams import stream
 from twin.urdf_frames import Transform, UrdfModel
 
@@ -108,7 +107,7 @@ def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None,
     floor = start_floor or scenario.world.floor or world.floors[0]
     profile, calibration = scenario.robot.build()
     laser_height = float(UrdfModel(profile.urdf).fixed_transform(profile.lidar.frame_id).t[2])
-    grid = rasterise(floor_geometry(world, floor), MAP_RESOLUTION, laser_height)
+    grid = floor_map(world, floor, MAP_RESOLUTION, laser_height)
     localizer = create_localizer(scenario.stack.method, grid, scenario.stack.params, stream(seed, "stack"))
     initial = initial_pose(pose, scenario.start.initial_covariance) if scenario.start.initial_pose_known else None
     source = TwinSource(scenario, seed, pose, floor, world, profile, calibration, grid, sensor_mounts(profile),

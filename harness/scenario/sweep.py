@@ -37,8 +37,7 @@ from harness.scenario.metrics import sweep_metrics
 from harness.scenario.runner import MAP_RESOLUTION, Check, evaluate, run_scenario, start_locations
 from stack.localizer import StackConfigError
 from stack.registry import create_localizer
-from twin.geometry import floor_geometry
-from twin.map_export import rasterise
+from twin.map_export import floor_map
 from twin.random_streams import stream
 from twin.urdf_frames import UrdfModel
 
@@ -173,7 +172,7 @@ def _stack_map(row):
     wanted = [f for _, _, f in start_locations(row, 0)] + [row.world.floor]
     floor = next((f for f in wanted if f in world.floors), world.floors[0])
     laser_height = float(UrdfModel(profile.urdf).fixed_transform(profile.lidar.frame_id).t[2])
-    return rasterise(floor_geometry(world, floor), MAP_RESOLUTION, laser_height)
+    return floor_map(world, floor, MAP_RESOLUTION, laser_height)
 
 
 def _located(row, field_path: str, message: str):
