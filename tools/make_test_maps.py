@@ -7,7 +7,7 @@
   alike), with desks; south of it four closed doors recessed 0.15 m into the wall (the rooms
   behind them were never seen: unknown), as paper 001's doors.
 - warehouse/map.yaml + map.png (0.05 m, 30 m x 14 m): four rows of shelving 20 m long and
-  1.0 m deep with 2.6 m aisles between them, a cross aisle at each end, pillars along the
+  1.0 m deep with 2.4 m aisles between them, a cross aisle at each end, pillars along the
   walls. Written as PNG to exercise the other image format.
 
 Both are nav2 map_server files as map_saver writes them (trinary; occupied 0, free 254,
@@ -86,8 +86,8 @@ def warehouse() -> OccupancyGrid:
     p.wall(0.0, 14.0 - WALL, 30.0, 14.0)
     p.wall(0.0, 0.0, WALL, 14.0)
     p.wall(30.0 - WALL, 0.0, 30.0, 14.0)
-    for k in range(4):  # shelving rows, 1.0 m deep, aisles of 2.6 m
-        y0 = 1.8 + k * 3.6
+    for k in range(4):  # shelving rows, 1.0 m deep, aisles of 2.4 m
+        y0 = 1.6 + k * 3.4
         p.wall(5.0, y0, 25.0, y0 + 1.0)
     for x in (2.5, 10.0, 17.5, 27.5):  # pillars along the north and south walls
         p.wall(x - 0.2, WALL, x + 0.2, WALL + 0.4)
