@@ -3,13 +3,15 @@
     twin run SCENARIO [--seed N] [--start NAME] [--record FILE.mcap] [--report FILE.png] [--json]
     twin sweep SCENARIO [--seeds N] [--jobs J] [--json]
     twin replay TRACE.mcap --map map.yaml [--method M] [--params JSON] [--json]
-    twin map-text PRESET [--floors 4,5] [--floor N] --out DIR
+    twin map-text PRESET|--spec FILE|--map FILE [--floors 4,5] [--floor N] [--start X,Y,YAW_DEG] --out DIR|FILE.yaml
+    twin map-text --merge A.yaml B.yaml ... --out FILE.yaml
     twin recognize PRESET [--seeds N] [--first-seed K] [--floor N]
     twin demo [--out demo.png] [--seed N] [--camera] [--lidar-range 8]
     twin world list
     twin world export PRESET [--floor N] [--floors 4,5,6] [--resolution R]
                              [--laser-height H] --out DIR
-    twin world export --spec FILE.yaml ... (an inline world spec instead of a preset)
+    twin world export --spec FILE.yaml ... (a world spec file instead of a preset)
+    twin world export --map map.yaml ...   (a map world: its own map back)
 
 Exit codes: 0 success, 1 a check failed, 2 bad input (the message names the file/field).
 """
@@ -25,7 +27,7 @@ import sys
 from pathlib import Path
 
 from twin.map_export import DEFAULT_LASER_HEIGHT, DEFAULT_RESOLUTION, EXPORT_FILES, export_map
-from twin.presets import PRESETS, preset
+from twin.presets import PRESETS, map_world, preset
 from twin.robots import RobotProfileError
 from twin.world_spec import WorldSpecError, load_world_spec
 from stack.localizer import StackConfigError
@@ -47,6 +49,32 @@ def _floors(text: str) -> list[int]:
     if not floors:
         raise argparse.ArgumentTypeError("expected at least one floor number")
     return floors
+
+
+def _start(text: str) -> tuple[float, float, float]:
+    try:
+        x, y, yaw = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y,YAW_DEG like 1.0,5.9,0, got {text!r}") from None
+    if not all(math.isfinite(v) for v in (x, y, yaw)):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    return x, y, math.radians(yaw)
+
+
+def _world(args, command: str):
+    """The world named on the command line: a preset (with --floors), --spec FILE or --map FILE."""
+    given = [k for k, v in (("a preset", args.preset), ("--spec", args.spec), ("--map", getattr(args, "map", None)))
+             if v is not None]
+    if len(given) != 1:
+        raise BadInput(f"{command}: give one of a preset name, --spec FILE" + (", --map FILE" if hasattr(args, "map") else "")
+                       + (f"; got {' and '.join(given)}" if given else ""))
+    if args.floors and args.preset is None:
+        raise BadInput(f"{command}: --floors builds a preset with those floors; a spec or map file names its own")
+    if args.spec is not None:
+        return load_world_spec(args.spec)
+    if getattr(args, "map", None) is not None:
+        return map_world(str(args.map))
+    return preset(args.preset, {"floors": args.floors} if args.floors else None)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -71,6 +99,8 @@ def _add_twin_commands(sub) -> None:
     export = world_sub.add_parser("export", help="write map.yaml + map.pgm (nav2 format) and landmarks.yaml")
     export.add_argument("preset", nargs="?", help=f"one of: {', '.join(sorted(PRESETS))}")
     export.add_argument("--spec", type=Path, help="a world spec YAML file instead of a preset")
+    export.add_argument("--map", type=Path, metavar="map.yaml",
+                        help="a nav2 map YAML as the world: writes that map back (its own resolution) and no landmarks")
     export.add_argument("--floor", type=int, help="the floor whose map to write (default: the lowest)")
     export.add_argument("--floors", type=_floors, help="build the preset with these floors, e.g. 4,5,6")
     export.add_argument("--resolution", type=float, default=DEFAULT_RESOLUTION, help="m per cell (default 0.05)")
@@ -110,11 +140,19 @@ def _add_scenario_commands(sub) -> None:
 
 def _add_experiment_commands(sub) -> None:
     tmap = sub.add_parser("map-text", help="a text-mapping run (paper 001 sec. 3.3): read every doorplate")
-    tmap.add_argument("preset", help="a corridor world preset, e.g. paper001_corridor")
+    tmap.add_argument("preset", nargs="?", help="a world preset, e.g. paper001_corridor")
+    tmap.add_argument("--spec", type=Path, help="a world spec YAML file instead of a preset")
+    tmap.add_argument("--map", type=Path, metavar="map.yaml", help="a nav2 map YAML as the world (no plates: "
+                      "nothing to read; give plates in a --spec with map.plates)")
     tmap.add_argument("--floors", type=_floors, help="build the preset with these floors, e.g. 4,5,6")
-    tmap.add_argument("--floor", type=int, help="the floor to map (default: the lowest)")
+    tmap.add_argument("--floor", type=int, help="map only this floor (default: every floor, one run each)")
+    tmap.add_argument("--start", type=_start, metavar="X,Y,YAW_DEG",
+                      help="where each run starts (default: a corridor world's west end, x = 1 m on its centre line)")
     tmap.add_argument("--seed", type=int, default=0)
-    tmap.add_argument("--out", type=Path, required=True, help="directory: writes text_landmarks.yaml")
+    tmap.add_argument("--merge", type=Path, nargs="+", metavar="FILE.yaml",
+                      help="no run: merge these landmark files (e.g. one per floor) into --out")
+    tmap.add_argument("--out", type=Path, required=True,
+                      help="FILE.yaml, or a directory to write text_landmarks.yaml into")
 
     rec = sub.add_parser("recognize", help="paper 001 Table 1: read every doorplate from the strategy's capture poses")
     rec.add_argument("preset", help="a corridor world preset, e.g. paper001_corridor")
@@ -155,12 +193,7 @@ def main(argv: list[str] | None = None) -> int:
 def _export(args) -> int:
     from harness.trace.outputs import OutputError, describe_os_error
 
-    if (args.preset is None) == (args.spec is None):
-        raise BadInput("world export: give a preset name or --spec FILE, not both")
-    if args.spec is not None:
-        spec = load_world_spec(args.spec)
-    else:
-        spec = preset(args.preset, {"floors": args.floors} if args.floors else None)
+    spec = _world(args, "world export")
     if args.floor is not None and args.floor not in spec.floors:
         raise BadInput(f"--floor {args.floor}: the world has floors {list(spec.floors)}")
     if not (math.isfinite(args.resolution) and args.resolution > 0):
@@ -169,7 +202,8 @@ def _export(args) -> int:
         raise BadInput(f"--laser-height: must be between 0 and the wall height {spec.wall_height} m, "
                        f"got {args.laser_height}")
     outputs = [("--out", args.out / name) for name in EXPORT_FILES]
-    _refuse_inputs(outputs, [("the world spec", args.spec)] if args.spec is not None else [])
+    _refuse_inputs(outputs, [("the world spec", args.spec)] if args.spec is not None else []
+                   + ([("the map", Path(spec.map.file))] if spec.map is not None else []))
     if args.out.exists() and not args.out.is_dir():
         raise BadInput(f"--out {args.out}: is a file; give a directory to write {', '.join(EXPORT_FILES)} into")
     try:
@@ -402,25 +436,53 @@ def _recognize(args) -> int:
 
 
 def _map_text(args) -> int:
-    from harness.text_mapping import compare, map_text
+    from stack.text.landmark_map import LandmarkMapError
+    from twin.geometry import floor_geometry
+    from harness.text_mapping import TextMappingError, compare, map_floor_of, map_text_floors, merge_files
 
-    spec = preset(args.preset, {"floors": args.floors} if args.floors else None)
-    if spec.corridor is None:
-        raise BadInput(f"map-text: {args.preset} is not a corridor world")
-    floor = spec.floors[0] if args.floor is None else args.floor
-    if floor not in spec.floors:
-        raise BadInput(f"--floor {floor}: the world has floors {list(spec.floors)}")
-    result = map_text(spec, floor, seed=args.seed)
-    args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / "text_landmarks.yaml"
-    result.landmarks.save(path, map_floor=floor)
-    errors = compare(result.landmarks, spec, floor)
+    out = args.out if args.out.suffix in (".yaml", ".yml") else args.out / "text_landmarks.yaml"
+    if args.merge is not None:
+        if args.preset or args.spec or args.map or args.floors or args.floor is not None or args.start:
+            raise BadInput("map-text --merge: merges files; give no world, --floor(s) or --start")
+        _refuse_inputs([("--out", out)], [("a merged file", p) for p in args.merge])
+        try:
+            merged = merge_files(args.merge)
+        except (LandmarkMapError, TextMappingError) as err:
+            raise BadInput(str(err)) from None
+        _write_landmarks(merged, out, map_floor_of(merged))
+        print(f"{len(merged)} landmarks from {len(args.merge)} files -> {out}")
+        return EXIT_OK
+    spec = _world(args, "map-text")
+    if args.floor is not None and args.floor not in spec.floors:
+        raise BadInput(f"--floor {args.floor}: the world has floors {list(spec.floors)}")
+    floors = tuple(spec.floors) if args.floor is None else (args.floor,)
+    if not any(floor_geometry(spec, f).texts for f in floors):
+        raise BadInput(f"map-text: world {spec.name!r} has no plates on floor(s) {list(floors)}: nothing to map"
+                       + (" (a map world's plates are its map.plates, docs/worlds.md)" if spec.map is not None else ""))
+    try:
+        result = map_text_floors(spec, floors, seed=args.seed, start=args.start)
+    except TextMappingError as err:
+        raise BadInput(f"map-text: {err}") from None
+    _write_landmarks(result.landmarks, out, map_floor_of(result.landmarks))
+    errors = compare(result.landmarks, spec, floors)
     for text, err in errors.items():
         print(f"  {text:6s} {'not found' if err is None else f'{err:.3f} m from the true plate'}")
     found = sum(e is not None for e in errors.values())
-    print(f"{found}/{len(errors)} plates mapped in {result.visits} door visits ({result.sim_time:.0f} s simulated) "
-          f"-> {path}")
-    return EXIT_OK if found == len(errors) else EXIT_FAILED
+    if result.gave_up:
+        print(f"  the moving strategy gave up: {result.gave_up}")
+    print(f"{found}/{len(errors)} plates mapped on floor(s) {', '.join(map(str, floors))} in {result.visits} door visits "
+          f"({result.sim_time:.0f} s simulated) -> {out}")
+    return EXIT_OK if found == len(errors) and not result.gave_up else EXIT_FAILED
+
+
+def _write_landmarks(lm_map, out: Path, map_floor: int | None) -> None:
+    from harness.trace.outputs import describe_os_error
+
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        lm_map.save(out, map_floor=map_floor)
+    except OSError as err:
+        raise BadInput(f"--out {out}: cannot write: {describe_os_error(err)}") from None
 
 
 def _demo(args) -> int:
