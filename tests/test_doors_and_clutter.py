@@ -134,3 +134,10 @@ def test_lidar_and_camera_see_clutter():
     assert far > 8.0  # down the corridor to the end wall (or no return)
     assert near == pytest.approx(4.0 - 0.29 - laser_x, abs=0.02)  # the bin's face
     assert np.mean(plain_image != bin_image) > 0.05  # the camera sees it too
+
+
+def test_walls_and_furniture_in_a_corridor_world_are_refused_not_ignored():
+    for name, item in (("walls", {"start": [1.0, 0.0], "end": [1.0, 1.0]}),
+                       ("furniture", {"centre": [1.0, 1.0], "size": [0.5, 0.5], "height": 1.0})):
+        with pytest.raises(WorldSpecError, match=f"field '{name}': only an outline world"):
+            world_spec_from_dict({**spec(), name: [item]})

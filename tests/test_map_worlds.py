@@ -109,7 +109,7 @@ def test_map_world_fields_and_clutter_in_the_stacks_map():
     ij = grid.world_to_cell([[3.0, 3.8], [3.0, 7.2]])
     assert grid.is_occupied(ij).tolist() == [True, False]  # the box is in the map, the bin is not
     assert changed.sum() == 100  # 0.5 m x 0.5 m at 5 cm
-    assert world.name == "map" and world.floors == (1,)
+    assert world.name == "warehouse" and world.floors == (1,)
 
 
 def write_map(tmp_path: Path, meta: str, image: bytes | None, image_name: str = "m.pgm") -> Path:

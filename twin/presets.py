@@ -114,9 +114,11 @@ def preset(name: str, overrides: dict[str, Any] | None = None) -> WorldSpec:
 
 
 def map_world(path: str, overrides: dict[str, Any] | None = None) -> WorldSpec:
-    """A world built from a nav2 map YAML (named after its file), optionally with fields
-    overridden as for a preset: wall_height, wall_colour, floors, clutter, map.plates."""
-    base = {"name": Path(path).stem, "map": {"file": str(path)}}
+    """A world built from a nav2 map YAML, optionally with fields overridden as for a preset:
+    wall_height, wall_colour, floors, clutter, map.plates. Named after the file, or after its
+    directory when the file is map_saver's default map.yaml."""
+    name = Path(path).stem if Path(path).stem != "map" else Path(path).resolve().parent.name or "map"
+    base = {"name": name, "map": {"file": str(path)}}
     return world_spec_from_dict(_merge(base, overrides or {}), source=f"map {path} with overrides")
 
 

@@ -1,14 +1,17 @@
 """The world spec: a typed description of a building, loadable from YAML.
 
-A world is either a straight corridor with a row of recessed doors (paper 001's
-building, possibly several identical floors) or a rectangular outline with interior
-walls and furniture (paper 000's lab and corridor). Every number that shapes a world
-lives here or in `presets.py`, never inside the builder or the map exporter.
+A world is a straight corridor with recessed doors in either wall (paper 001's building,
+possibly several identical floors), a rectangular outline with interior walls and
+furniture (paper 000's lab and corridor), or a nav2 occupancy map whose occupied cells
+are the walls (a robot team's own map, twin/map_world.py); any of them can hold clutter.
+Every number that shapes a world lives here or in `presets.py`, never inside the builder
+or the map exporter. Every field, with its unit, default and bound: docs/worlds.md.
 
 Coordinates: x, y in metres on each floor's plane, z up from that floor's surface.
 In a corridor world the corridor runs along +x from x = 0 to x = length, its walls'
-inner faces are at y = 0 and y = width, and doors are recessed into the wall on
-`door_side` ("left" = the y = width wall, seen when driving along +x).
+inner faces are at y = 0 and y = width, and each door is recessed into the wall on its
+`side`, by default the corridor's `door_side` ("left" = the y = width wall, seen when
+driving along +x). A map world's coordinates are its map's.
 
 `load_world_spec` and `world_spec_from_dict` refuse impossible specs with a
 `WorldSpecError` naming the offending field, e.g. "corridor.doors[3].position".
@@ -18,7 +21,8 @@ finite; every length and coordinate is at most MAX_WORLD_EXTENT (1000 m) in magn
 floor's map (its bounding box with the exporter's 0.5 m margin, at the runner's 0.05 m per
 cell) is at most stack.maps.occupancy_grid.MAX_CELLS (25 M cells, i.e. 62 500 m^2); at
 most MAX_FLOORS floors numbered 1 to MAX_FLOOR_NUMBER, MAX_DOORS doors, MAX_WALLS interior
-walls and MAX_FURNITURE pieces of furniture.
+walls, MAX_FURNITURE pieces of furniture, MAX_CLUTTER clutter objects and MAX_MAP_PLATES
+plates of a map world (whose map has the bounds of twin/map_world.py).
 """
 
 from __future__ import annotations
@@ -267,6 +271,10 @@ def validate(spec: WorldSpec) -> WorldSpec:
         if not isinstance(spec.corridor, CorridorSpec):
             raise WorldSpecError(f"field 'corridor': expected a mapping, got {_short(spec.corridor)}")
         _validate_corridor(spec.corridor, spec)
+    for name in ("walls", "furniture"):  # the corridor builder has no place for them: refuse, never ignore
+        if spec.corridor is not None and getattr(spec, name):
+            raise WorldSpecError(f"field '{name}': only an outline world has {name}; in a corridor world "
+                                 "put objects in clutter")
     _count(spec.walls, "walls", MAX_WALLS, "MAX_WALLS")
     for i, w in enumerate(spec.walls):
         _positive(w.thickness, f"walls[{i}].thickness")
@@ -330,7 +338,7 @@ def _validate_map_world(spec: WorldSpec) -> None:
     for name in ("walls", "furniture"):
         if getattr(spec, name):
             raise WorldSpecError(f"field '{name}': a map world's walls are its map's occupied cells; "
-                                 "add objects as clutter")
+                                 "put objects in clutter")
     try:
         cells = map_cells(m.file)
     except MapWorldError as err:
