@@ -49,18 +49,27 @@ def default_start(world: WorldSpec) -> tuple[float, float, float]:
     return START_X, world.corridor.width / 2, 0.0
 
 
+def strategy_params(world: WorldSpec) -> StrategyParams:
+    """A corridor world's width and door depth are given to the strategy, as paper 001 ran it
+    (eqs. 3 to 5 with the building's 1.85 m and 0.15 m); in any other world it measures them."""
+    c = world.corridor
+    if c is None:
+        return StrategyParams()
+    return StrategyParams(corridor_width=c.width, door_depth=min([d.depth for d in c.doors] or [0.15]))
+
+
 def map_text(world: WorldSpec, floor: int | None = None, seed: int = 0, lidar_range: float = 8.0,
              time_limit: float = 600.0, start: tuple[float, float, float] | None = None) -> MappingResult:
     """One run along one floor's corridor, from `start` (default: default_start) until the
-    moving strategy reaches the corridor's far end; the corridor's width and doors are what
-    the strategy measures with the laser, so any world (spec or map) can be mapped."""
+    moving strategy reaches the corridor's far end (strategy_params: outside a corridor world
+    the strategy measures the corridor and its doors with the laser, so any world can be mapped)."""
     floor = world.floors[0] if floor is None else floor
     world.floor_z(floor)
     start = default_start(world) if start is None else start
     profile = with_lidar(robot_profile("kobuki"), range_max=lidar_range)
     mount = UrdfModel(profile.urdf).fixed_transform(profile.lidar.frame_id)
     laser, laser_yaw = mount.t, math.atan2(mount.r[1, 0], mount.r[0, 0])
-    strategy = MovingStrategy(StrategyParams(), stream(seed, "strategy"))
+    strategy = MovingStrategy(strategy_params(world), stream(seed, "strategy"))
     reader = DoorplateReader()
     landmarks = TextLandmarkMap()
     readings: list[list[str | None]] = []
