@@ -194,3 +194,18 @@ def test_scenario_map_is_relative_to_the_scenario_and_the_start_must_be_on_free_
     scenario.write_text(SCENARIO.format(map=rel / "missing.yaml", x=1.0, y=5.925))
     with pytest.raises(ScenarioError, match=r"x.yaml:3: field 'world.map': .*missing.yaml: cannot read"):
         load_scenario(scenario)
+
+
+def test_map_world_round_trips_and_overrides_are_located(tmp_path):
+    from twin.world_spec import spec_to_dict, world_spec_from_dict
+
+    world = load_world_spec(OFFICE.parent / "building.yaml")
+    clutter = {"clutter": [{"kind": "bench", "centre": [5.0, 6.0], "in_map": False}]}
+    assert world_spec_from_dict(spec_to_dict(world)) == world
+    with_clutter = map_world(str(OFFICE), clutter)
+    assert world_spec_from_dict(spec_to_dict(with_clutter)) == with_clutter
+    scenario = tmp_path / "x.yaml"
+    scenario.write_text(SCENARIO.format(map=OFFICE, x=1.0, y=5.925).replace(
+        "robot:", "  overrides:\n    clutter:\n      - {kind: sofa, centre: [5.0, 6.0]}\nrobot:"))
+    with pytest.raises(ScenarioError, match=r"x.yaml:6: field 'world.overrides.clutter\[0\].kind': one of box"):
+        load_scenario(scenario)
