@@ -209,3 +209,9 @@ def test_map_world_round_trips_and_overrides_are_located(tmp_path):
         "robot:", "  overrides:\n    clutter:\n      - {kind: sofa, centre: [5.0, 6.0]}\nrobot:"))
     with pytest.raises(ScenarioError, match=r"x.yaml:6: field 'world.overrides.clutter\[0\].kind': one of box"):
         load_scenario(scenario)
+
+
+def test_office_text_mcl_scenario_builds_the_office_of_building_yaml():
+    """The scenario writes the office inline (a scenario names no world spec file): the same world."""
+    scenario = load_scenario(ROOT / "scenarios" / "map_office_text_mcl_global.yaml")
+    assert scenario.world.build() == load_world_spec(OFFICE.parent / "building.yaml")
