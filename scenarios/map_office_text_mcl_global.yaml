@@ -6,8 +6,7 @@ name: map_office_text_mcl_global
 description: >
   No initial pose. The Kobuki drives the office corridor by paper 001's moving strategy,
   stops at the first closed door, reads its plate (301 from the west start, 302 from the
-  middle), and Text-MCL seeds
-  its particles there; AMCL tracks from then on, 2 m further along.
+  middle), and Text-MCL seeds its particles there; AMCL tracks from then on, 2 m further.
 world:
   spec:
     name: office
