@@ -196,6 +196,9 @@ def _export(args) -> int:
     spec = _world(args, "world export")
     if args.floor is not None and args.floor not in spec.floors:
         raise BadInput(f"--floor {args.floor}: the world has floors {list(spec.floors)}")
+    if spec.map is not None and args.resolution != DEFAULT_RESOLUTION:
+        raise BadInput("--resolution: a map world's map is its own map file, at its own resolution; "
+                       "leave --resolution out")
     if not (math.isfinite(args.resolution) and args.resolution > 0):
         raise BadInput(f"--resolution: must be a positive number, got {args.resolution}")
     if not 0 < args.laser_height < spec.wall_height:  # outside it the slice misses every wall

@@ -347,7 +347,8 @@ def _validate_map_world(spec: WorldSpec) -> None:
     for i, plate in enumerate(m.plates):
         where = f"map.plates[{i}]"
         if not isinstance(plate.text, str) or not plate.text:
-            raise WorldSpecError(f"field '{where}.text': must be a non-empty text, got {_short(plate.text)}")
+            raise WorldSpecError(f"field '{where}.text': must be a non-empty text (quote a number: '301'), "
+                                 f"got {_short(plate.text)}")
         _number(plate.x, f"{where}.x")
         _number(plate.y, f"{where}.y")
         _number(plate.yaw, f"{where}.yaw")
