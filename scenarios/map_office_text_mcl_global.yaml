@@ -39,5 +39,5 @@ script:
 duration_limit: 150
 expect:
   run:
-    - {metric: success, "==": 1, source: "paper 001 success criterion (0.05 m, 0.5 deg) at the end of the run"}
+    - {metric: success, "==": 1, source: "paper 001 success criterion (0.05 m and 0.5 deg) at the end of the run"}
     - {metric: wrong_floor, "==": 0, source: "goal"}

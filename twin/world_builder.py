@@ -5,7 +5,8 @@ every body on every step (measured in the corridor: 73 us per step with a body p
 6 us with these):
 - compounds of boxes that the robot collides with (no visual);
 - one triangle mesh that only the lidar's rays hit (see twin/collision.py);
-- one visual-only mesh per colour (walls, doors, elevator, furniture, slabs) for the camera;
+- one visual-only mesh per colour (walls, doors, elevator, furniture, each kind of clutter, slabs) for
+  the camera;
 - one visual-only quad per doorplate (twin/doorplate.py).
 """
 
