@@ -14,6 +14,7 @@ assumes, and deliberately not symmetric so a global localizer has a unique answe
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from twin.world_spec import (CorridorSpec, DoorSpec, ElevatorSpec, FurnitureSpec, WallSpec,
@@ -112,6 +113,15 @@ def preset(name: str, overrides: dict[str, Any] | None = None) -> WorldSpec:
     return world_spec_from_dict(merged, source=f"preset {name} with overrides")
 
 
+def map_world(path: str, overrides: dict[str, Any] | None = None) -> WorldSpec:
+    """A world built from a nav2 map YAML, optionally with fields overridden as for a preset:
+    wall_height, wall_colour, floors, clutter, map.plates. Named after the file, or after its
+    directory when the file is map_saver's default map.yaml."""
+    name = Path(path).stem if Path(path).stem != "map" else Path(path).resolve().parent.name or "map"
+    base = {"name": name, "map": {"file": str(path)}}
+    return world_spec_from_dict(_merge(base, overrides or {}), source=f"map {path} with overrides")
+
+
 def _merge(base: Any, over: Any) -> Any:
     if isinstance(base, dict) and isinstance(over, dict):
         out = dict(base)
@@ -121,4 +131,4 @@ def _merge(base: Any, over: Any) -> Any:
     return over
 
 
-__all__ = ["PRESETS", "preset", "paper001_corridor", "paper000_lab", "paper000_corridor"]
+__all__ = ["PRESETS", "preset", "map_world", "paper001_corridor", "paper000_lab", "paper000_corridor"]
