@@ -13,24 +13,38 @@ description: >
   updates at AMCL's motion gate from start-up for all three rows (paper 001 counts from
   start-up); success is converged and within 0.05 m / 0.5 deg at the end, on the right floor.
   The corridor is paper 001's with what a real corridor has at the laser's height (0.25 m
-  on the Kobuki) and what the paper's AMCL could have told doors apart by: a copier, a
-  pair of recycling bins, a bench and a radiator along the wall without doors, and a
-  fire-hose cabinet on the door wall between two doors. All are in the map the stack gets
-  (a SLAM map of that corridor would hold them) and none is near a start location; the
-  doorplates are unchanged. A notice board (at 1.0 to 2.0 m) is above the scan plane and
-  would change nothing for the laser, so it is left out.
+  on the Kobuki), the kind of thing the paper's AMCL could have told doors apart by: a
+  copier, a pair of recycling bins, a bench and a radiator along the wall without doors
+  (y = 0), a fire-hose cabinet on the door wall (y = 1.85) between doors 9 and 10, and
+  door 6 (x = 28.75) propped open flat against its wall (175 deg; its plate turns away
+  with the leaf, as it does on a real propped door). All are in the map the stack gets
+  (a SLAM map of that corridor would hold them) and none is at a start location. A notice
+  board (1.0 to 2.0 m up) is above the scan plane and would change nothing for the laser,
+  so it is left out.
 tags: [long]
 world:
   preset: paper001_corridor
   floor: 5
   overrides:
     floors: [5, 6]
-    furniture:   # y = 1.85 is the wall without doors, y = 0 the door wall (doors at x = 3.00 + 5.15 k)
-      - {centre: [8.3, 1.55], size: [0.6, 0.6], height: 1.0}     # copier
-      - {centre: [15.8, 1.65], size: [0.8, 0.4], height: 0.9}    # two recycling bins
-      - {centre: [26.3, 1.65], size: [1.5, 0.4], height: 0.45}   # bench
-      - {centre: [36.6, 1.79], size: [1.2, 0.12], height: 0.6}   # radiator
-      - {centre: [43.5, 0.10], size: [0.6, 0.2], height: 0.8}    # fire-hose cabinet, between doors 8 and 9
+    corridor:
+      doors:   # paper 001's ten (x = 3.00 + 5.15 k), door 6 propped open
+        - {position: 3.0, depth: 0.15}
+        - {position: 8.15, depth: 0.15}
+        - {position: 13.3, depth: 0.15}
+        - {position: 18.45, depth: 0.15}
+        - {position: 23.6, depth: 0.15}
+        - {position: 28.75, depth: 0.15, open_deg: 175}
+        - {position: 33.9, depth: 0.15}
+        - {position: 39.05, depth: 0.15}
+        - {position: 44.2, depth: 0.15}
+        - {position: 49.35, depth: 0.15}
+    clutter:   # y = 0 is the wall without doors, y = 1.85 the door wall
+      - {kind: box, centre: [8.3, 0.30], size: [0.6, 0.6], height: 1.0}     # copier
+      - {kind: bin, centre: [15.8, 0.20], size: [0.8, 0.4], height: 0.9}    # two recycling bins
+      - {kind: bench, centre: [23.6, 0.20]}                                 # bench, 1.5 x 0.4 x 0.45 m
+      - {kind: box, centre: [36.6, 0.06], size: [1.2, 0.12], height: 0.6}   # radiator
+      - {kind: box, centre: [46.8, 1.75], size: [0.6, 0.2], height: 0.8}    # fire-hose cabinet, between doors 9 and 10
 robot: {name: kobuki, lidar: {range_max: 8.0}}   # paper 001: 8 m
 compare:
   - label: AMCL 500
