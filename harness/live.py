@@ -91,7 +91,7 @@ class TwinSource:
         sc = self.scenario
         camera_hz = CAMERA_STREAM_HZ if sc.robot.camera else None
         with Simulation(self.world, self.profile, self.pose, floor=self.floor, seed=self.seed,
-                        calibration=self.calibration, camera_rate_hz=camera_hz) as sim:
+                        calibration=self.calibration, camera_rate_hz=camera_hz, people=sc.people) as sim:
             run = RunControl(sim, self.operator, self.path)
             yield Delivery(0.0, TF_STATIC, tuple(self.mounts))
             yield Delivery(0.0, MAP, self.grid)

@@ -46,6 +46,9 @@ class SimulatedLidar:
         self._scan_start = first_scan_at
         self._last_beam_offset = (n - 1) * spec.time_increment
         self._track: list[tuple[float, tuple]] = []  # (time, laser pose) of the steps of this scan
+        self.moving_world = False  # True: cast beams step by step (things move; see advance)
+        self._true = np.full(n, np.inf)  # true ranges cast so far in this scan (moving_world)
+        self._cast_upto = 0  # beams of this scan cast so far (moving_world)
 
     def beam_time(self, i) -> np.ndarray:
         return self._scan_start + np.asarray(i) * self.spec.time_increment
@@ -55,18 +58,30 @@ class SimulatedLidar:
 
         The laser's pose at every step of the scan is kept, and when the scan's last beam
         falls due all beams are cast in one batch, each from the pose interpolated at its
-        own moment. The world is static, so this equals casting each beam as it falls due,
-        at a fraction of the cost of a ray batch per step.
+        own moment. In a static world this equals casting each beam as it falls due, at a
+        fraction of the cost of a ray batch per step. When things move (`moving_world`:
+        people, twin/people.py) the beams that fell due in this step are cast now, against
+        the world as it stands at the step's end (within one physics step of each beam).
         """
         if not self._track:
             self._track.append((t0, pose0))
         self._track.append((t1, pose1))
         scans = []
-        while self._scan_start + self._last_beam_offset <= t1:
-            scan = self._finish_scan(self._cast_scan())
+        while True:
+            if self.moving_world:
+                due = int(np.searchsorted(self.beam_time(np.arange(self.spec.beam_count)), t1, side="right"))
+                if due > self._cast_upto:
+                    beams = np.arange(self._cast_upto, due)
+                    self._true[beams] = self._cast_beams(beams)
+                    self._cast_upto = due
+            if self._scan_start + self._last_beam_offset > t1:
+                break
+            true = self._true.copy() if self.moving_world else self._cast_scan()
+            scan = self._finish_scan(true)
             if self.enabled:  # a lidar that dropped out publishes nothing, as its driver does
                 scans.append(scan)
             self._scan_start += self.spec.scan_time
+            self._cast_upto = 0
             self._track = self._track[-2:]  # the next scan's first beams may fall between these
         return scans
 
@@ -75,16 +90,20 @@ class SimulatedLidar:
         self._track = [(t, pose)]
 
     def _cast_scan(self) -> np.ndarray:
+        return self._cast_beams(np.arange(self.spec.beam_count))
+
+    def _cast_beams(self, beams: np.ndarray) -> np.ndarray:
+        """True ranges of the given beams of the current scan, each cast from its own moment."""
         times = np.array([t for t, _ in self._track])
         positions = np.array([pose[0] for _, pose in self._track])
         rotations = _rotation_matrices(np.array([pose[1] for _, pose in self._track]))
         yaws = np.unwrap(np.arctan2(rotations[:, 1, 0], rotations[:, 0, 0]))
-        beam_t = self.beam_time(np.arange(self.spec.beam_count))
+        beam_t = self.beam_time(beams)
         origins = np.stack([np.interp(beam_t, times, positions[:, k]) for k in range(3)], axis=1)
         # Roll and pitch (the robot rocking on its casters) from the step nearest each beam,
         # the yaw interpolated to the beam's moment.
         nearest = np.clip(np.searchsorted(times, beam_t), 0, len(times) - 1)
-        dirs = np.einsum("bij,bj->bi", rotations[nearest], self._local_dirs)
+        dirs = np.einsum("bij,bj->bi", rotations[nearest], self._local_dirs[beams])
         back = np.interp(beam_t, times, yaws) - yaws[nearest]
         c, s = np.cos(back), np.sin(back)
         dirs[:, 0], dirs[:, 1] = c * dirs[:, 0] - s * dirs[:, 1], s * dirs[:, 0] + c * dirs[:, 1]

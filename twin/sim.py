@@ -17,6 +17,7 @@ from twin.camera import SimulatedCamera
 from twin.drive import DiffDriveController
 from twin.lidar import SimulatedLidar
 from twin.odometry import Calibration, DiffDriveOdometry, YawGyro
+from twin.people_bodies import People
 from twin.random_streams import stream
 from twin.robot import SimRobot, TruePose
 from twin.robots import NominalGeometry, RobotProfile, nominal_geometry
@@ -47,7 +48,7 @@ class Simulation:
     def __init__(self, world: WorldSpec, robot: RobotProfile, start: tuple[float, float, float], *,
                  floor: int | None = None, seed: int = 0, physics_hz: float = DEFAULT_PHYSICS_HZ,
                  calibration: Calibration = Calibration(), camera_rate_hz: float | None = None,
-                 with_plates: bool = True):
+                 with_plates: bool = True, people: tuple = ()):
         self.world_spec = world
         self.profile = robot
         self.seed = seed
@@ -62,13 +63,13 @@ class Simulation:
         self._camera_every = None if not camera_rate_hz else max(1, int(round(physics_hz / camera_rate_hz)))
         self.client = p.connect(p.DIRECT)
         try:
-            self._setup(world, robot, start, calibration, with_plates)
+            self._setup(world, robot, start, calibration, with_plates, people)
         except Exception:
             p.disconnect(self.client)
             raise
         self.step_count = 0
 
-    def _setup(self, world, robot, start, calibration, with_plates) -> None:
+    def _setup(self, world, robot, start, calibration, with_plates, people) -> None:
         c = self.client
         p.resetSimulation(physicsClientId=c)
         p.setPhysicsEngineParameter(fixedTimeStep=self.dt, deterministicOverlappingPairs=1, physicsClientId=c)
@@ -86,6 +87,12 @@ class Simulation:
         self.lidar = SimulatedLidar(c, robot.lidar, stream(self.seed, "lidar"))
         self.camera = SimulatedCamera(c, robot.camera, stream(self.seed, "camera"))
         self._laser_pose = self.robot.link_pose(robot.lidar.frame_id)
+        self._robot_radius = self.robot.model.footprint(robot.base_frame)[0]
+        self.people = None  # twin/people.py: walkers the map does not show
+        if people:
+            self.people = People(c, tuple(people), self.world.floors, world.floor_z, self.floor,
+                                 (start[0], start[1], self._robot_radius), self.seed)
+            self.lidar.moving_world = True
         self._first_odometry = self._read_odometry(0.0)
 
     @property
@@ -96,6 +103,9 @@ class Simulation:
         """Command (v, omega) for one physics step and collect the messages that fell due."""
         left, right = self.controller.wheel_speeds(v, omega, self.dt)
         self.robot.set_wheel_speeds(left, right)
+        if self.people is not None:
+            x, y, _, _ = self.robot.planar_pose()
+            self.people.advance(self.dt, (x, y), self._robot_radius, self.floor)
         t0, pose0 = self.time, self._laser_pose
         p.stepSimulation(physicsClientId=self.client)
         self.step_count += 1

@@ -24,6 +24,7 @@ from twin.odometry import Calibration
 from twin.presets import PRESETS
 from twin.robots import LIDAR_OVERRIDES, PROFILES, RobotProfileError, with_lidar
 from harness.scenario.fields import ANGLE, COORDINATE, DISTANCE, DURATION, Context, Field, index_lines
+from harness.scenario.people import check_people, parse_people
 from harness.scenario.placement import check_placements
 from harness.scenario.model import (
     MAX_COMPARED_STACKS, MAX_RUNS, MAX_SEEDS, MAX_START_LOCATIONS,
@@ -36,7 +37,8 @@ from harness.scenario.model import (
 
 __all__ = ["load_scenario", "ScenarioError"]
 
-TOP_KEYS = ("name", "description", "tags", "world", "robot", "stack", "compare", "start", "script", "events", "allow_contact",
+TOP_KEYS = ("name", "description", "tags", "world", "robot", "stack", "compare", "start", "script", "events", "people",
+            "allow_contact",
             "seeds", "success", "expect", "duration_limit")
 TOP_REQUIRED = ("name", "world", "robot", "start", "script")
 VARIANT_KEYS = ("label", "stack", "script", "expect")
@@ -75,8 +77,10 @@ def load_scenario(path: str | Path) -> Scenario:
         top.fail(f"a scenario is a mapping of fields ({', '.join(TOP_KEYS)}), got {top.describe()}")
     lines: dict[str, int] = {}
     index_lines(root, "", lines)
-    scenario = _Parser(ctx, top, path, lines).scenario()
+    parser = _Parser(ctx, top, path, lines)
+    scenario = parser.scenario()
     check_placements(scenario)  # every pose the robot is put at is on the free floor
+    check_people(scenario, *parser.people)  # every walker's path and region too
     return scenario
 
 
@@ -89,6 +93,7 @@ class _Parser:
     def __init__(self, ctx: Context, top: Field, path: Path, lines: dict[str, int]):
         self.ctx, self.top, self.path, self.lines = ctx, top, path, lines
         self.camera_off_fields: list[Field] = []
+        self.people: tuple = ([], {})  # walkers and the field of each (harness/scenario/people.py)
 
     def scenario(self) -> Scenario:
         f = self.top.mapping(TOP_KEYS, TOP_REQUIRED)
@@ -107,6 +112,8 @@ class _Parser:
         events = tuple(self.event(item, robot, duration_limit)
                        for item in (f["events"].sequence("a list of events") if "events" in f
                                     and not f["events"].is_null else []))
+        if "people" in f:
+            self.people = parse_people(f["people"])
         success = self.success(f["success"]) if "success" in f else SuccessCriterion()
         expect = self.expect(f["expect"], events) if "expect" in f else Expectations()
         variants = self.compare(f["compare"], robot.name, drive, events) if "compare" in f else ()
@@ -124,6 +131,7 @@ class _Parser:
                         stack=stack, start=start, script=script, events=events, seeds=seeds, expect=expect,
                         success=success, duration_limit=duration_limit, tags=tags, variants=variants,
                         allow_contact=f["allow_contact"].boolean() if "allow_contact" in f else False,
+                        people=tuple(self.people[0]),
                         lines=dict(self.lines))
 
     def script(self, node: Field, robot: str, drive) -> tuple[Step, ...]:

@@ -355,6 +355,7 @@ class Scenario:
     tags: tuple[str, ...] = ()  # free labels; "long" keeps a scenario out of the default suite
     allow_contact: bool = False  # True: touching a wall or obstacle does not fail the run
     variants: tuple[Variant, ...] = ()  # compare: several stacks on the same runs
+    people: tuple = ()  # twin.people.Walker: who walks the floor (harness/scenario/people.py)
     label: str = ""  # the variant this scenario is, once expanded (see `expand`)
     lines: Mapping[str, int] = field(default_factory=dict, compare=False, repr=False)
 
