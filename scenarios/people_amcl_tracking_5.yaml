@@ -28,8 +28,7 @@ script:
 people:   # in the two lanes, clear of the robot's line y = 0.925 (docs/scenarios.md, People)
   - {path: [[2.0, 0.35], [30.0, 0.35]], speed: 1.2, loop: true}                   # walks the plain-wall lane
   - {random: {count: 2, region: {x: [2.0, 30.0], y: [0.25, 0.45]}}, speed: 0.8}
-  - {random: {count: 1, region: {x: [2.0, 30.0], y: [1.40, 1.60]}}, speed: 1.0}   # door lane
-  - {random: {count: 1, region: {x: [2.0, 30.0], y: [1.40, 1.60]}}, speed: 0.6, shape: cart}
+  - {random: {count: 2, region: {x: [2.0, 30.0], y: [1.40, 1.60]}}, speed: 1.0}   # door lane
 seeds: 5
 duration_limit: 200
 expect:

@@ -15,7 +15,7 @@ from harness.scenario.loader import ScenarioError, load_scenario
 from harness.scenario.runner import run_scenario
 from stack.maps import cast_rays
 from twin.geometry import floor_geometry
-from twin.people import PERSON_RADIUS, STOP_GAP, WALL_CLEARANCE, Walker, discs_free
+from twin.people import CART_SIZE, PERSON_RADIUS, STOP_GAP, WALL_CLEARANCE, Walker, discs_free
 from twin.presets import preset
 from twin.robots import robot_profile
 from twin.sim import Simulation
@@ -132,3 +132,17 @@ def test_a_bad_people_entry_is_refused_with_file_line_field(tmp_path, people, fi
     assert err.value.field == field, str(err.value)
     assert err.value.line == 11, str(err.value)  # the entry's line in the file
     assert str(err.value).startswith(f"{path}:11: field '{field}'") and fragment in str(err.value), str(err.value)
+
+
+def test_a_cart_beside_the_robot_does_not_swing_its_corners_into_it():
+    # a cart side by side with the robot, 0.03 m from its footprint, whose path turns away
+    # from the robot there: turning on the spot would put its corners through the robot
+    hall = preset("paper000_corridor")  # 25 m x 7 m: room for a cart's 1.1 m circle
+    side = 3.5 + 0.178 + CART_SIZE[1] / 2 + 0.03
+    cart = (Walker("people[0]", shape="cart", speed=0.5, path=((6.0, side), (6.05, side), (6.05, 6.0))),)
+    with Simulation(hall, KOBUKI, (6.0, 3.5, 0.0), people=cart) as sim:
+        for _ in range(300):
+            sim.step(0.0, 0.0)
+            assert sim.bumper_contact() is None
+        x, y, heading, _ = sim.people.poses()[0]
+    assert (x, y, heading) == pytest.approx((6.05, side, 0.0))  # it waits, square to the robot

@@ -7,8 +7,10 @@ them; the simulator builds them as bodies the lidar and the camera see
 (twin/people_bodies.py) and moves them kinematically every physics step.
 
 Meeting the robot: a walker whose next step would bring it closer to the robot than
-`radius + robot radius + STOP_GAP` stops and waits where it is, as people do, and walks on
-once the robot has moved away (or its next step leads away from the robot). A walker never
+`radius + robot radius + STOP_GAP` (or, a cart, turn it that close) stops and waits where
+it is, as people do, and walks on once the robot has moved away (or its next step leads
+away from the robot). A cart is kept clear of walls by its bounding circle (`radius`,
+0.54 m), so it needs 1.1 m of free width. A walker never
 pushes into the robot; the robot driving into a waiting walker is the robot's contact
 (its bumper), counted like a contact with a wall. Walkers pass through each other.
 
@@ -186,14 +188,16 @@ class WalkerMotion:
         dist = float(np.hypot(*gap))
         step = self.walker.speed * dt
         new = goal.copy() if dist <= step else self.xy + gap / dist * step
+        heading = math.atan2(gap[1], gap[0]) if dist > 1e-9 else self.heading
         if robot is not None:
             rx, ry, rr = robot
             keep = self.walker.radius + rr + STOP_GAP
             now, then = math.hypot(self.xy[0] - rx, self.xy[1] - ry), math.hypot(new[0] - rx, new[1] - ry)
-            if then < keep and then < now:
+            # a cart turning on the spot swings its corners: near the robot it waits for that too
+            turns = self.walker.shape == "cart" and abs(heading - self.heading) > 1e-6
+            if then < keep and (then < now or turns):
                 return  # waits for the robot
-        if dist > 1e-9:
-            self.heading = math.atan2(gap[1], gap[0])
+        self.heading = heading
         self.xy = new
         if dist <= step:
             self._arrived()
