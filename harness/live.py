@@ -86,12 +86,17 @@ class TwinSource:
         self._progress = (-1, 0.0, 0.0)  # (step index, time, metres) of the last progress
 
     def __iter__(self) -> Iterator[Delivery]:
+        from twin.people import PeopleError
         from twin.sim import Simulation  # the simulator loads only for a live run
 
         sc = self.scenario
         camera_hz = CAMERA_STREAM_HZ if sc.robot.camera else None
-        with Simulation(self.world, self.profile, self.pose, floor=self.floor, seed=self.seed,
-                        calibration=self.calibration, camera_rate_hz=camera_hz, people=sc.people) as sim:
+        try:
+            sim = Simulation(self.world, self.profile, self.pose, floor=self.floor, seed=self.seed,
+                             calibration=self.calibration, camera_rate_hz=camera_hz, people=sc.people)
+        except PeopleError as err:  # random walkers that found no free place at this seed
+            raise sc.error(err.field, str(err)) from None
+        with sim:
             run = RunControl(sim, self.operator, self.path)
             yield Delivery(0.0, TF_STATIC, tuple(self.mounts))
             yield Delivery(0.0, MAP, self.grid)

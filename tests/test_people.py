@@ -146,3 +146,12 @@ def test_a_cart_beside_the_robot_does_not_swing_its_corners_into_it():
             assert sim.bumper_contact() is None
         x, y, heading, _ = sim.people.poses()[0]
     assert (x, y, heading) == pytest.approx((6.05, side, 0.0))  # it waits, square to the robot
+
+
+def test_random_walkers_with_no_room_left_are_a_scenario_error_not_a_traceback(tmp_path):
+    # 20 people in a 1 m x 0.2 m strip fit one by one at load time, not all together at run time
+    path = write(tmp_path, "  - {random: {count: 20, region: {x: [5.0, 6.0], y: [0.8, 1.0]}}}")
+    with pytest.raises(ScenarioError) as err:
+        run_scenario(load_scenario(path), seed=0)
+    assert err.value.field == "people[0].random.region" and err.value.line == 11, str(err.value)
+    assert "no free place" in str(err.value)

@@ -44,7 +44,12 @@ START_DRAWS = 1000  # points drawn for a random walker's start before the run is
 
 
 class PeopleError(ValueError):
-    """People that cannot be placed as asked (the message says which and why)."""
+    """People that cannot be placed as asked (the message says which and why); `field` is
+    the scenario field of the walker's entry."""
+
+    def __init__(self, message: str, field: str = "people"):
+        super().__init__(message)
+        self.field = field
 
 
 @dataclass(frozen=True)
@@ -60,6 +65,14 @@ class Walker:
     loop: bool = False
     region: tuple[float, float, float, float] | None = None
     floor: int | None = None  # None: the floor the robot starts on
+
+    def __post_init__(self):
+        if self.shape not in SHAPES:
+            raise PeopleError(f"{self.name}: shape must be one of {', '.join(SHAPES)}, got {self.shape!r}")
+        if not (isinstance(self.speed, (int, float)) and math.isfinite(self.speed) and self.speed > 0):
+            raise PeopleError(f"{self.name}: speed must be a positive number of m/s, got {self.speed!r}")
+        if (len(self.path) >= 2) == (self.region is not None):
+            raise PeopleError(f"{self.name}: give a path of at least two waypoints or a region, not both or neither")
 
     @property
     def radius(self) -> float:
@@ -160,7 +173,8 @@ class WalkerMotion:
         if not ok.any():
             raise PeopleError(f"{w.name}: no free place for a {w.shape} in region x [{x0:g}, {x1:g}] y [{y0:g}, "
                               f"{y1:g}] clear of the walls, the robot and the walkers placed before it "
-                              f"({START_DRAWS} points drawn)")
+                              f"({START_DRAWS} points drawn); make the region larger or the walkers fewer",
+                              field=f"{w.name.split(' ')[0]}.random.region")
         return pts[int(np.argmax(ok))].copy()
 
     def _draw_leg_end(self) -> np.ndarray | None:
