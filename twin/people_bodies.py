@@ -9,10 +9,12 @@ resetBasePositionAndOrientation before the physics step.
 
 from __future__ import annotations
 
+import math
+
 from twin.bullet import pybullet as p
 
 from twin.collision import RAY_TARGET_GROUP, RAY_TARGET_MASK, SOLID_GROUP, SOLID_MASK
-from twin.people import CART_RGBA, CART_SIZE, PERSON_RGBA, Walker, WalkerMotion
+from twin.people import CART_RGBA, CART_SIZE, PERSON_RGBA, STOP_GAP, PeopleError, Walker, WalkerMotion
 from twin.random_streams import stream
 
 
@@ -31,6 +33,10 @@ class People:
             floor = w.floor if w.floor is not None else start_floor
             avoid = placed.setdefault(floor, [robot] if floor == start_floor else [])
             motion = WalkerMotion(w, floors[floor], stream(seed, f"people {w.name}"), list(avoid))
+            if w.path and floor == start_floor and math.hypot(motion.xy[0] - robot[0], motion.xy[1] - robot[1]) \
+                    < w.radius + robot[2] + STOP_GAP:  # a random start drawn onto a scripted walker
+                raise PeopleError(f"{w.name}: its path starts at ({motion.xy[0]:g}, {motion.xy[1]:g}), on the robot's "
+                                  f"start ({robot[0]:.2f}, {robot[1]:.2f})", field=f"{w.name}.path[0]")
             avoid.append((float(motion.xy[0]), float(motion.xy[1]), w.radius))
             self.floors.append(floor)
             self.motions.append(motion)
