@@ -2,6 +2,8 @@
 # parameters and thresholds; the people are not in the map, so every scan has returns the
 # map does not explain. The 0-people row is amcl_corridor_tracking itself
 # (twin sweep scenarios/amcl_corridor_tracking.yaml --seeds 5).
+# Measured (seeds 0-9): 10/10 within paper 001's criterion after the first metre; worst
+# 0.044 m and 0.27 deg (without people: 0.042 m and 0.13 deg).
 name: people_amcl_tracking_2
 description: >
   AMCL (the Kobuki's nav2 file) is told the start pose and tracks the Kobuki 20 m down
@@ -28,7 +30,7 @@ script:
 people:   # one in each lane, clear of the robot's line y = 0.925 (docs/scenarios.md, People)
   - {random: {count: 1, region: {x: [2.0, 30.0], y: [0.25, 0.45]}}, speed: 1.0}   # plain-wall lane
   - {random: {count: 1, region: {x: [2.0, 30.0], y: [1.40, 1.60]}}, speed: 1.0}   # door lane
-seeds: 5
+seeds: 10
 duration_limit: 200
 expect:
   run:

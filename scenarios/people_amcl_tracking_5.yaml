@@ -2,6 +2,8 @@
 # parameters and thresholds; the people are not in the map, so every scan has returns the
 # map does not explain. The 0-people row is amcl_corridor_tracking itself
 # (twin sweep scenarios/amcl_corridor_tracking.yaml --seeds 5).
+# Measured (seeds 0-9): 9/10, so this sweep FAILS its goal: seed 2's heading error reaches
+# 0.52 deg (> 0.5); worst position error 0.045 m (without people: 10/10, 0.042 m, 0.13 deg).
 name: people_amcl_tracking_5
 description: >
   AMCL (the Kobuki's nav2 file) is told the start pose and tracks the Kobuki 20 m down
@@ -29,7 +31,7 @@ people:   # in the two lanes, clear of the robot's line y = 0.925 (docs/scenario
   - {path: [[2.0, 0.35], [30.0, 0.35]], speed: 1.2, loop: true}                   # walks the plain-wall lane
   - {random: {count: 2, region: {x: [2.0, 30.0], y: [0.25, 0.45]}}, speed: 0.8}
   - {random: {count: 2, region: {x: [2.0, 30.0], y: [1.40, 1.60]}}, speed: 1.0}   # door lane
-seeds: 5
+seeds: 10
 duration_limit: 200
 expect:
   run:

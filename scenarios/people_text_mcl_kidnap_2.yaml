@@ -2,6 +2,9 @@
 # stack and thresholds; the people are in no map, and those in the door lane can stand
 # between the camera and a doorplate. The 0-people row is paper001_kidnap itself
 # (twin sweep scenarios/paper001_kidnap.yaml --variant Text-MCL).
+# Measured (seeds 0-9): 9/10 recovered (2.48 to 2.56 m after the kidnap), so this sweep FAILS
+# its goal: in seed 8 Text-MCL re-seeds at 505 but stays 0.055 m off (without people: 10/10,
+# 2.49 to 2.50 m).
 name: people_text_mcl_kidnap_2
 description: >
   The Kobuki drives by paper 001's moving strategy from x = 1 m, is kidnapped after 4.65 m
@@ -32,7 +35,7 @@ events:
 people:   # one in each lane, clear of the robot's line y = 0.925 (docs/scenarios.md, People)
   - {random: {count: 1, region: {x: [2.0, 30.0], y: [0.25, 0.45]}}, speed: 1.0}   # plain-wall lane
   - {random: {count: 1, region: {x: [2.0, 30.0], y: [1.40, 1.60]}}, speed: 1.0}   # door lane: between robot and plates
-seeds: 5
+seeds: 10
 duration_limit: 150
 expect:
   run:

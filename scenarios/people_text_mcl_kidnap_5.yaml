@@ -2,6 +2,11 @@
 # stack and thresholds; the people are in no map, and those in the door lane can stand
 # between the camera and a doorplate. The 0-people row is paper001_kidnap itself
 # (twin sweep scenarios/paper001_kidnap.yaml --variant Text-MCL).
+# Measured (seeds 0-9): 8/10 recovered (2.22 to 2.59 m after the kidnap), so this sweep FAILS
+# its goal: in seed 6 a person in the door lane hides plate 505 from two of the three
+# captures (no agreement, no re-seeding), in seed 9 the moving strategy takes people along
+# the plain wall for its wall line and the wall between them for a door 0.59 m deep, faces
+# it and reads nothing (without people: 10/10, 2.49 to 2.50 m).
 name: people_text_mcl_kidnap_5
 description: >
   The Kobuki drives by paper 001's moving strategy from x = 1 m, is kidnapped after 4.65 m
@@ -33,7 +38,7 @@ people:   # in the two lanes, clear of the robot's line y = 0.925 (docs/scenario
   - {path: [[2.0, 0.35], [30.0, 0.35]], speed: 1.2, loop: true}                   # walks the plain-wall lane
   - {random: {count: 2, region: {x: [2.0, 30.0], y: [0.25, 0.45]}}, speed: 0.8}
   - {random: {count: 2, region: {x: [2.0, 30.0], y: [1.40, 1.60]}}, speed: 1.0}   # door lane: between robot and plates
-seeds: 5
+seeds: 10
 duration_limit: 150
 expect:
   run:

@@ -72,7 +72,7 @@ class SimulatedLidar:
                 due = int(np.searchsorted(self.beam_time(np.arange(self.spec.beam_count)), t1, side="right"))
                 if due > self._cast_upto:
                     beams = np.arange(self._cast_upto, due)
-                    self._true[beams] = self._cast_beams(beams)
+                    self._true[beams] = self._cast_beams(beams, self._track[-2:])  # they fell in this step
                     self._cast_upto = due
             if self._scan_start + self._last_beam_offset > t1:
                 break
@@ -92,11 +92,13 @@ class SimulatedLidar:
     def _cast_scan(self) -> np.ndarray:
         return self._cast_beams(np.arange(self.spec.beam_count))
 
-    def _cast_beams(self, beams: np.ndarray) -> np.ndarray:
-        """True ranges of the given beams of the current scan, each cast from its own moment."""
-        times = np.array([t for t, _ in self._track])
-        positions = np.array([pose[0] for _, pose in self._track])
-        rotations = _rotation_matrices(np.array([pose[1] for _, pose in self._track]))
+    def _cast_beams(self, beams: np.ndarray, track: list | None = None) -> np.ndarray:
+        """True ranges of the given beams of the current scan, each cast from its own moment
+        interpolated on `track` (default: the scan's whole track)."""
+        track = self._track if track is None else track
+        times = np.array([t for t, _ in track])
+        positions = np.array([pose[0] for _, pose in track])
+        rotations = _rotation_matrices(np.array([pose[1] for _, pose in track]))
         yaws = np.unwrap(np.arctan2(rotations[:, 1, 0], rotations[:, 0, 0]))
         beam_t = self.beam_time(beams)
         origins = np.stack([np.interp(beam_t, times, positions[:, k]) for k in range(3)], axis=1)
