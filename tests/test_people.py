@@ -140,7 +140,8 @@ def test_a_cart_beside_the_robot_does_not_swing_its_corners_into_it():
     hall = preset("paper000_corridor")  # 25 m x 7 m: room for a cart's 1.1 m circle
     side = 3.5 + 0.178 + CART_SIZE[1] / 2 + 0.03
     cart = (Walker("people[0]", shape="cart", speed=0.5, path=((6.0, side), (6.05, side), (6.05, 6.0))),)
-    with Simulation(hall, KOBUKI, (6.0, 3.5, 0.0), people=cart) as sim:
+    with Simulation(hall, KOBUKI, (3.0, 3.5, 0.0), people=cart) as sim:
+        sim.kidnap(6.0, 3.5, 0.0)  # put down beside the cart (a path may not start on the robot)
         for _ in range(300):
             sim.step(0.0, 0.0)
             assert sim.bumper_contact() is None
