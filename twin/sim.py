@@ -85,7 +85,7 @@ class Simulation:
         self.gyro = YawGyro(robot.odometry, stream(self.seed, "gyro"), self.physics_hz) \
             if robot.odometry.use_gyro_heading else None
         self.lidar = SimulatedLidar(c, robot.lidar, stream(self.seed, "lidar"))
-        self.camera = SimulatedCamera(c, robot.camera, stream(self.seed, "camera"))
+        self.camera = SimulatedCamera(c, robot.camera, stream(self.seed, "camera")) if robot.camera else None
         self._laser_pose = self.robot.link_pose(robot.lidar.frame_id)
         self._robot_radius = self.robot.model.footprint(robot.base_frame)[0]
         self.people = None  # twin/people.py: walkers the map does not show
@@ -133,6 +133,9 @@ class Simulation:
         return self.odometry.update(enc.read(left), enc.read(right), stamp, heading)
 
     def capture_image(self) -> tuple[Image, CameraInfo] | None:
+        """An image from the camera; None when it is off or the robot has none."""
+        if self.camera is None:
+            return None
         return self.camera.capture(self.robot.link_pose(self.profile.camera.frame_id), self.time)
 
     def true_pose(self) -> TruePose:
@@ -169,7 +172,8 @@ class Simulation:
         self.lidar.noise_scale = float(scale)
 
     def set_camera_enabled(self, enabled: bool) -> None:
-        self.camera.enabled = bool(enabled)
+        if self.camera is not None:
+            self.camera.enabled = bool(enabled)
 
     def set_odometry_slip(self, factor: float) -> None:
         """The wheels report `factor` times their motion (1.0: no slip)."""
