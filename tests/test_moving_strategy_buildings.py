@@ -38,7 +38,7 @@ world:
       door_side: right
       doors:
 {doors}
-{furniture}robot: {{name: kobuki, lidar: {{range_max: 8.0}}}}
+{clutter}robot: {{name: kobuki, lidar: {{range_max: 8.0}}}}
 stack: {{method: dead_reckoning}}
 start: {{pose: {{x: 2.0, y: 1.0, yaw_deg: 0}}, initial_pose_known: true}}
 script:
@@ -57,11 +57,11 @@ def _run(tmp_path, text, seed=0):
     return run_scenario(load_scenario(path), seed=seed)
 
 
-def _building(doors, visits, length=30.0, furniture=()):
+def _building(doors, visits, length=30.0, clutter=()):
     rows = "\n".join(f"        - {{position: {x}, width: {w}, depth: {d}}}" for x, w, d in doors)
-    boxes = "".join(f"      - {{centre: [{x}, {y}], size: [{sx}, {sy}], height: {h}}}\n" for x, y, sx, sy, h in furniture)
-    return BUILDING.format(length=length, doors=rows, visits=visits,
-                           furniture=f"    furniture:\n{boxes}" if boxes else "")
+    boxes = "".join(f"      - {{kind: box, centre: [{x}, {y}], size: [{sx}, {sy}], height: {h}}}\n"
+                    for x, y, sx, sy, h in clutter)
+    return BUILDING.format(length=length, doors=rows, visits=visits, clutter=f"    clutter:\n{boxes}" if boxes else "")
 
 
 def _notes(result, pattern):
@@ -101,7 +101,7 @@ def test_doors_of_different_depths_and_widths_are_measured_at_each_visit(tmp_pat
 def test_clutter_along_the_walls_neither_makes_doors_nor_hides_them(tmp_path):
     """A 1.5 m bench and a bin against the far wall, a cabinet on the door wall between doors."""
     clutter = [(6.5, 2.2, 1.5, 0.4, 0.45), (11.5, 2.2, 0.4, 0.4, 0.8), (16.0, 0.15, 0.6, 0.3, 0.7)]
-    result = _run(tmp_path, _building(MIXED, visits=4, furniture=clutter))
+    result = _run(tmp_path, _building(MIXED, visits=4, clutter=clutter))
     assert result.verdict, result.failures
     _facing_doors(result, [x for x, _, _ in MIXED])
     assert len(_notes(result, r"door at ")) == 4 and not _notes(result, "recess at|no door found")

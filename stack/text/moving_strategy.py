@@ -26,12 +26,14 @@ from scipy import ndimage
 
 from stack.core.se2 import wrap_angle
 from stack.msgs import LaserScan, Odometry
-from stack.text.corridor_gauge import CorridorGauge, narrowest_cluster
+from stack.text.corridor_gauge import CorridorGauge
 from stack.text.laser_areas import AreaReading, CorridorModel, analyse
 
 ALONG_WINDOW = 1.2  # m either side of the robot in which recess points are looked for
 WALL_REACH = 1.4  # m beyond ALONG_WINDOW over which the plain wall's level is found
-WALL_SHARE, WALL_TOLERANCE = 0.1, 0.02  # the wall: the nearest lateral distance held by a tenth of the beams
+WALL_TOLERANCE = 0.02  # m: beams this close to a lateral distance are on it
+WALL_SHARE, WALL_EXTENT = 0.1, 0.7  # the wall: the nearest lateral distance held by a tenth of the
+#                                     beams and spanning 0.7 of the widest span along
 MIN_RECESS_BEAMS = 3
 NO_RECESS_TRAVEL = 0.5  # m of side sums reading a door with no recess seen before it is a note
 FULL_TURN = 2 * math.pi
@@ -370,7 +372,7 @@ def _wall_line(along: np.ndarray, lateral: np.ndarray, at: np.ndarray) -> np.nda
     distance (recesses only lie behind the wall, so doors of any width, even doors that
     cover most of a wall, do not move it; a heading a degree off the wall tilts it by
     centimetres over the window, hence a line)."""
-    level = narrowest_cluster(lateral, WALL_SHARE, WALL_TOLERANCE)
+    level = _wall_level(along, lateral)
     on = np.abs(lateral - level) <= 2 * WALL_TOLERANCE
     if on.sum() < MIN_RECESS_BEAMS or np.ptp(along[on]) < 0.5:
         return np.full_like(at, level)
@@ -380,6 +382,20 @@ def _wall_line(along: np.ndarray, lateral: np.ndarray, at: np.ndarray) -> np.nda
         if on.sum() < MIN_RECESS_BEAMS:
             break
     return offset + slope * at
+
+
+def _wall_level(along: np.ndarray, lateral: np.ndarray) -> float:
+    """The nearest lateral distance held by WALL_SHARE of the beams whose beams reach along
+    the wall nearly as far as any level's do (WALL_EXTENT of the widest): the wall runs the length of the window, seen
+    between doors and past objects, while a bench, a cart or a person beside it spans only
+    its own length, and a door surface behind the wall line is farther away."""
+    levels = np.unique(np.round(lateral / WALL_TOLERANCE)) * WALL_TOLERANCE
+    member = np.abs(lateral[None, :] - levels[:, None]) <= 1.5 * WALL_TOLERANCE
+    spread = np.where(member, along[None, :], np.nan)
+    enough = member.sum(axis=1) >= max(MIN_RECESS_BEAMS, WALL_SHARE * len(lateral))
+    extent = np.where(enough, np.nanmax(spread, axis=1, initial=-np.inf) - np.nanmin(spread, axis=1, initial=np.inf), 0.0)
+    wide = extent >= WALL_EXTENT * extent.max()
+    return float(levels[np.argmax(wide)])
 
 
 def _beam_runs(mask: np.ndarray) -> list[np.ndarray]:
