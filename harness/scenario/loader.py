@@ -24,7 +24,9 @@ from twin.odometry import Calibration
 from twin.presets import PRESETS
 from twin.robots import LIDAR_OVERRIDES, PROFILES, RobotProfileError, with_lidar
 from harness.scenario.fields import ANGLE, COORDINATE, DISTANCE, DURATION, Context, Field, index_lines
+from harness.scenario.changes import CHANGE_KINDS, NOT_YET, check_changes
 from harness.scenario.placement import check_placements
+from harness.scenario.stack_map import check_stack_maps, load_stack_map
 from harness.scenario.model import (
     MAX_COMPARED_STACKS, MAX_RUNS, MAX_SEEDS, MAX_START_LOCATIONS,
     DEFAULT_DURATION_LIMIT, DEFAULT_INITIAL_STD, DEFAULT_METHOD, DEFAULT_SEEDS, EVENT_KINDS, OPERATORS, RUN_METRICS,
@@ -37,7 +39,7 @@ from harness.scenario.model import (
 __all__ = ["load_scenario", "ScenarioError"]
 
 TOP_KEYS = ("name", "description", "tags", "world", "robot", "stack", "compare", "start", "script", "events", "allow_contact",
-            "seeds", "success", "expect", "duration_limit")
+            "seeds", "success", "expect", "duration_limit", "changes")
 TOP_REQUIRED = ("name", "world", "robot", "start", "script")
 VARIANT_KEYS = ("label", "stack", "script", "expect")
 POSE_KEYS = ("x", "y", "yaw_deg", "floor")
@@ -77,6 +79,8 @@ def load_scenario(path: str | Path) -> Scenario:
     index_lines(root, "", lines)
     scenario = _Parser(ctx, top, path, lines).scenario()
     check_placements(scenario)  # every pose the robot is put at is on the free floor
+    check_changes(scenario)  # the world can take each change made after mapping
+    check_stack_maps(scenario)  # a stack's own map covers the starts
     return scenario
 
 
@@ -124,7 +128,7 @@ class _Parser:
                         stack=stack, start=start, script=script, events=events, seeds=seeds, expect=expect,
                         success=success, duration_limit=duration_limit, tags=tags, variants=variants,
                         allow_contact=f["allow_contact"].boolean() if "allow_contact" in f else False,
-                        lines=dict(self.lines))
+                        changes=self.changes(f["changes"]) if "changes" in f else (), lines=dict(self.lines))
 
     def script(self, node: Field, robot: str, drive) -> tuple[Step, ...]:
         items = node.sequence("a list of steps")
@@ -216,10 +220,25 @@ class _Parser:
         return RobotRef(name=name, lidar=lidar, calibration=calibration, camera=camera)
 
     def stack(self, node: Field) -> StackRef:
-        f = node.mapping(("method", "params"))
+        f = node.mapping(("method", "params", "map"))
         method = f["method"].text() if "method" in f else DEFAULT_METHOD
         params = f["params"].free_mapping() if "params" in f else {}
-        return StackRef(method=method, params=self._files_relative_to_scenario(params))
+        map_path = None
+        if "map" in f:
+            given = Path(f["map"].text())
+            map_path = str(given if given.is_absolute() else self.path.parent / given)
+            load_stack_map(map_path, f["map"])  # a bad map file fails here, naming file and field
+        return StackRef(method=method, params=self._files_relative_to_scenario(params), map=map_path)
+
+    def changes(self, node: Field) -> tuple:
+        """`changes:` (harness/scenario/changes.py): what changed in the world after mapping."""
+        out = []
+        for item in [] if node.is_null else node.sequence("a list of changes"):
+            kind, body = _one_kind(item, {**CHANGE_KINDS, **NOT_YET}, "change")
+            if kind in NOT_YET:
+                body.fail(f"{kind} is not available: {NOT_YET[kind]}")
+            out.append(CHANGE_KINDS[kind].parse(body))
+        return tuple(out)
 
     def _files_relative_to_scenario(self, params: dict) -> dict:
         """Paths in a method's parameters (at any depth: text_mcl's amcl.params_file) are

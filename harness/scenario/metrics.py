@@ -77,6 +77,12 @@ def convergence_index(samples: list[Sample]) -> int | None:
 
 
 FIRST_METRE = 1.0  # m of true path: the start-up transient that tracking metrics leave out
+# A wrong jump (docs/scenarios.md, "Definitions"): the estimate moves more than WRONG_JUMP m
+# in one iteration to a pose more than WRONG_JUMP m from the truth, from a pose within
+# TRACKING_ERROR of it. 1 m: a door width (paper 001: 0.90 m), five times less than the door
+# spacing, so a plate read at the wrong door always counts and tracking noise never does.
+WRONG_JUMP = 1.0  # m
+TRACKING_ERROR = 0.5  # m
 WRONG_DOOR_TOLERANCE = 0.25  # of a door spacing
 
 
@@ -117,6 +123,7 @@ def run_metrics(record: RunRecord, max_position: float, max_heading: float,
         doors = round(last.position_error / door_spacing)
         off = abs(last.position_error - doors * door_spacing)
         m["wrong_door"] = float(converged and doors >= 1 and off <= WRONG_DOOR_TOLERANCE * door_spacing)
+    m["wrong_jumps"] = float(wrong_jumps(samples))
     kidnaps = [e for e in record.events if e.kind == "kidnap"]
     if kidnaps:
         m["recovered_after_kidnap_distance"] = _recovery_distance(samples, kidnaps[-1], max_position, max_heading)
@@ -125,6 +132,22 @@ def run_metrics(record: RunRecord, max_position: float, max_heading: float,
     if math.isfinite(record.baseline_seconds) and record.baseline_seconds > 0:
         m["mean_update_time_ratio"] = float(updates.mean() / record.baseline_seconds)
     return m
+
+
+def wrong_jumps(samples: list[Sample]) -> int:
+    """Iterations at which a tracking estimate jumped away from the truth (a kidnap moves the
+    truth, not the estimate, and a recovery jumps towards it: neither counts). Iterations
+    without a hypothesis (Text-MCL before its first plate) are skipped; a change of
+    estimated floor counts as a jump, a wrong floor as away."""
+    tracked = [s for s in samples if s.hypotheses >= 1]
+    count = 0
+    for before, now in zip(tracked, tracked[1:]):
+        was_tracking = before.position_error <= TRACKING_ERROR and before.estimated_floor in (None, before.true_floor)
+        moved = math.hypot(now.estimate[0] - before.estimate[0], now.estimate[1] - before.estimate[1]) > WRONG_JUMP \
+            or now.estimated_floor != before.estimated_floor
+        away = now.position_error > WRONG_JUMP or now.estimated_floor not in (None, now.true_floor)
+        count += was_tracking and moved and away
+    return count
 
 
 def _recovery_distance(samples: list[Sample], kidnap: RunEvent, max_position: float, max_heading: float) -> float:
@@ -155,6 +178,10 @@ def sweep_metrics(runs: list[dict]) -> dict[str, float]:
         doors = [r["wrong_door"] for r in converged if "wrong_door" in r]
         if doors:
             m["wrong_door_rate"] = float(np.mean(doors))
+    jumps = [r["wrong_jumps"] for r in done if "wrong_jumps" in r]
+    if jumps:
+        m["total_wrong_jumps"] = float(sum(jumps))
+        m["wrong_jump_rate"] = (sum(j > 0 for j in jumps) + len(runs) - len(done)) / len(runs)
     if any("recovered_after_kidnap_distance" in r for r in done):
         recovered = [r["recovered_after_kidnap_distance"] for r in done
                      if math.isfinite(r.get("recovered_after_kidnap_distance", math.inf))]

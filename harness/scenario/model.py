@@ -97,6 +97,8 @@ RUN_METRICS: dict[str, Metric] = _metrics(
            "estimate is taken to be on the floor of the map it was given), else 0", (0, 1)),
     Metric("recovered_after_kidnap_distance", "m", "true distance travelled after the last kidnap until the estimate is within "
            "the success criterion and stays so to the end (inf if it never does)"),
+    Metric("wrong_jumps", "", "iterations at which the estimate, tracking within 0.5 m of the truth, jumped more than "
+           "1 m to a pose more than 1 m from the truth (e.g. re-seeded at a plate that moved after mapping)"),
     Metric("mean_update_time_ratio", "", "mean wall time of one update divided by a reference workload timed in the same run"),
     Metric("distance_travelled", "m", "length of the true path driven (a kidnap's jump not counted)"),
     Metric("collisions", "", "times the robot came into contact with a wall or obstacle (its bumper; /events kind contact)"),
@@ -115,6 +117,9 @@ SWEEP_METRICS: dict[str, Metric] = _metrics(
     Metric("recovery_rate", "", "runs with a kidnap whose estimate came back within the success criterion and stayed "
            "(finite recovered_after_kidnap_distance) / all runs (crashed runs count as failures), a fraction", (0, 1)),
     Metric("mean_recovery_distance", "m", "mean recovered_after_kidnap_distance over the runs that recovered"),
+    Metric("wrong_jump_rate", "", "runs with wrong_jumps >= 1 / all runs (crashed runs count as such runs: a crash "
+           "is no evidence of safety), a fraction", (0, 1)),
+    Metric("total_wrong_jumps", "", "sum of wrong_jumps over the finished runs"),
     Metric("crashed_runs", "", "number of runs that raised an error instead of finishing"),
 )
 
@@ -193,6 +198,7 @@ class RobotRef:
 class StackRef:
     method: str = DEFAULT_METHOD
     params: dict = field(default_factory=dict)  # free-form; the method validates them
+    map: str | None = None  # a nav2 map YAML (path resolved); None: the map exported from the world
 
 
 # --- start -------------------------------------------------------------------------------------
@@ -356,6 +362,7 @@ class Scenario:
     allow_contact: bool = False  # True: touching a wall or obstacle does not fail the run
     variants: tuple[Variant, ...] = ()  # compare: several stacks on the same runs
     label: str = ""  # the variant this scenario is, once expanded (see `expand`)
+    changes: tuple = ()  # harness/scenario/changes.py: what changed in the world after mapping
     lines: Mapping[str, int] = field(default_factory=dict, compare=False, repr=False)
 
     def expand(self) -> list[Scenario]:

@@ -19,18 +19,17 @@ import numpy as np
 
 from harness.live import TwinSource, initial_pose
 from harness.pump import pump
+from harness.scenario.changes import apply_changes
 from harness.scenario.metrics import RunRecord, run_metrics
+from harness.scenario.stack_map import stack_grid
 from harness.scenario.model import Scenario
 from harness.scorer import Scorer, reference_seconds
 from harness.stream import ESTIMATE, Delivery, SensorMount
 from stack.registry import create_localizer
 from stack.maps import OccupancyGrid
-from twin.geometry import floor_geometry
-from twin.map_export import rasterise
 from twin.random_streams import stream
 from twin.urdf_frames import Transform, UrdfModel
 
-MAP_RESOLUTION = 0.05  # m per cell of the map handed to the stack
 PROGRESS_EVERY = 0.5  # s of wall time between progress lines on a terminal
 
 
@@ -108,10 +107,11 @@ def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None,
     floor = start_floor or scenario.world.floor or world.floors[0]
     profile, calibration = scenario.robot.build()
     laser_height = float(UrdfModel(profile.urdf).fixed_transform(profile.lidar.frame_id).t[2])
-    grid = rasterise(floor_geometry(world, floor), MAP_RESOLUTION, laser_height)
+    grid = stack_grid(scenario, world, floor, laser_height)  # the world as mapped
     localizer = create_localizer(scenario.stack.method, grid, scenario.stack.params, stream(seed, "stack"))
     initial = initial_pose(pose, scenario.start.initial_covariance) if scenario.start.initial_pose_known else None
-    source = TwinSource(scenario, seed, pose, floor, world, profile, calibration, grid, sensor_mounts(profile),
+    simulated = apply_changes(world, scenario.changes)  # the twin runs the world as it is now
+    source = TwinSource(scenario, seed, pose, floor, simulated, profile, calibration, grid, sensor_mounts(profile),
                         initial, stream(seed, "strategy"))
     scorer = Scorer(map_floor=floor, baseline_seconds=reference_seconds(grid))
     line = ProgressLine(scenario.name, scorer) if progress and sys.stderr.isatty() else None

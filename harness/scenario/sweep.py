@@ -34,11 +34,10 @@ from multiprocessing.connection import wait
 from pathlib import Path
 
 from harness.scenario.metrics import sweep_metrics
-from harness.scenario.runner import MAP_RESOLUTION, Check, evaluate, run_scenario, start_locations
+from harness.scenario.stack_map import stack_grid
+from harness.scenario.runner import Check, evaluate, run_scenario, start_locations
 from stack.localizer import StackConfigError
 from stack.registry import create_localizer
-from twin.geometry import floor_geometry
-from twin.map_export import rasterise
 from twin.random_streams import stream
 from twin.urdf_frames import UrdfModel
 
@@ -173,7 +172,7 @@ def _stack_map(row):
     wanted = [f for _, _, f in start_locations(row, 0)] + [row.world.floor]
     floor = next((f for f in wanted if f in world.floors), world.floors[0])
     laser_height = float(UrdfModel(profile.urdf).fixed_transform(profile.lidar.frame_id).t[2])
-    return rasterise(floor_geometry(world, floor), MAP_RESOLUTION, laser_height)
+    return stack_grid(row, world, floor, laser_height)
 
 
 def _located(row, field_path: str, message: str):
@@ -387,6 +386,9 @@ def format_comparison(results: list[SweepResult]) -> str:
     kidnapped = any("recovery_rate" in r.metrics for r in results)
     if kidnapped:
         header += ("recovered after the kidnap (avg distance)",)
+    jumped = any(r.metrics.get("total_wrong_jumps", 0) > 0 for r in results)
+    if jumped:
+        header += ("runs with wrong jumps (jumps)",)
     rows = []
     for r in results:
         m = r.metrics
@@ -400,6 +402,9 @@ def format_comparison(results: list[SweepResult]) -> str:
             rate = m.get("recovery_rate", 0.0)
             far = f", {m['mean_recovery_distance']:.2f} m" if "mean_recovery_distance" in m else ""
             row += (f"{100 * rate:.1f} % ({round(rate * n)}/{n}){far}",)
+        if jumped:
+            rate = m.get("wrong_jump_rate", 0.0)
+            row += (f"{100 * rate:.1f} % ({round(rate * n)}/{n}) ({m.get('total_wrong_jumps', 0):.0f})",)
         rows.append(row)
     widths = [max(len(x) for x in col) for col in zip(header, *rows, strict=True)]
     first = results[0].metrics

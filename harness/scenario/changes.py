@@ -1,0 +1,148 @@
+"""Changes made to the world after it was mapped (`changes:` in a scenario file).
+
+The stack keeps what was mapped: the occupancy map rasterised from the world as written
+(or the scenario's own `stack.map`) and the text landmark file it names. The twin
+simulates the world with the changes applied, so a scenario can test a localizer against
+a map that is no longer true (plates swapped or taken down after mapping).
+
+The world spec gives every floor the same doors with the floor as the room number's
+prefix (twin/world_spec.py `room_number`), so a plate change applies to that door on
+every floor: swapping 504 and 506 on a world of floors 5 and 6 swaps 604 and 606 too.
+
+Kinds that need a door state or movable objects in the world spec (`open_door`,
+`close_door`, `move_clutter`) are refused with that reason: today's DoorSpec is a closed
+leaf recessed `depth` behind the wall, with no open state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import ClassVar
+
+from yaml.nodes import ScalarNode, SequenceNode
+
+from twin.world_spec import WorldSpec, WorldSpecError, validate
+
+NOT_YET = {
+    "open_door": "the world spec has no door state (twin/world_spec.py DoorSpec is a closed leaf recessed "
+                 "'depth' behind the wall); open and closed doors come with the clutter objects of branch i12-maps",
+    "close_door": "the world spec has no door state (twin/world_spec.py DoorSpec is a closed leaf recessed "
+                  "'depth' behind the wall); open and closed doors come with the clutter objects of branch i12-maps",
+    "move_clutter": "the world spec has no clutter objects yet (they come with branch i12-maps)",
+}
+
+
+class ChangeError(ValueError):
+    """A change the world cannot take; the message says why (the caller names the field)."""
+
+
+def _room(f) -> str:
+    """A room number as a plate shows it: 504 or '504' (a file field, harness.scenario.fields.Field)."""
+    v = f.value() if isinstance(f.node, ScalarNode) else None
+    if isinstance(v, int) and not isinstance(v, bool) and v >= 0:
+        return str(v)
+    if isinstance(v, str) and v.strip():
+        return v.strip()
+    f.fail(f"must be a room number as its plate shows it (504), got {f.describe()}")
+
+
+def _door_of(world: WorldSpec, room: str) -> tuple[int, int]:
+    """(floor, door index) of the door whose plate shows `room`."""
+    corridor = world.corridor
+    if corridor is None:
+        raise ChangeError(f"the world {world.name!r} has no corridor with doorplates")
+    for floor in world.floors:
+        for i, door in enumerate(corridor.doors):
+            if door.has_plate and world.room_number(floor, i) == room:
+                return floor, i
+    shown = [world.room_number(f, i) for f in world.floors for i, d in enumerate(corridor.doors) if d.has_plate]
+    raise ChangeError(f"no door shows plate {room!r}; the world's plates are {', '.join(shown) or 'none'}")
+
+
+def _suffix(world: WorldSpec, index: int) -> str:
+    door = world.corridor.doors[index]
+    return door.room if door.room is not None else f"{index + 1:02d}"
+
+
+def _with_doors(world: WorldSpec, doors: dict) -> WorldSpec:
+    """The world with some of its corridor's doors replaced (index -> DoorSpec), validated."""
+    new = tuple(doors.get(i, d) for i, d in enumerate(world.corridor.doors))
+    try:
+        return validate(replace(world, corridor=replace(world.corridor, doors=new)))
+    except WorldSpecError as err:
+        raise ChangeError(f"the changed world is impossible: {err}") from None
+
+
+@dataclass(frozen=True)
+class SwapPlates:
+    """The plates of two doors on one floor trade places (files: swap_plates: [504, 506])."""
+
+    kind: ClassVar[str] = "swap_plates"
+    rooms: tuple[str, str]
+
+    @classmethod
+    def parse(cls, body) -> SwapPlates:
+        items = body.sequence("a pair of room numbers like [504, 506]") if isinstance(body.node, SequenceNode) \
+            else None
+        if items is None or len(items) != 2:
+            body.fail(f"must be a pair of room numbers like [504, 506], got {body.describe()}")
+        return cls((_room(items[0]), _room(items[1])))
+
+    def apply(self, world: WorldSpec) -> WorldSpec:
+        a, b = self.rooms
+        if a == b:
+            raise ChangeError(f"swaps plate {a!r} with itself; name two different plates")
+        (floor_a, i), (floor_b, j) = _door_of(world, a), _door_of(world, b)
+        if floor_a != floor_b:
+            raise ChangeError(f"plates {a!r} (floor {floor_a}) and {b!r} (floor {floor_b}) are on different "
+                              "floors; a swap moves plates between doors of one floor")
+        doors = world.corridor.doors
+        return _with_doors(world, {i: replace(doors[i], room=_suffix(world, j)),
+                                   j: replace(doors[j], room=_suffix(world, i))})
+
+    def describe(self) -> str:
+        return f"plates {self.rooms[0]} and {self.rooms[1]} swapped"
+
+
+@dataclass(frozen=True)
+class RemovePlate:
+    """A door's plate is taken down (files: remove_plate: 508)."""
+
+    kind: ClassVar[str] = "remove_plate"
+    room: str
+
+    @classmethod
+    def parse(cls, body) -> RemovePlate:
+        return cls(_room(body))
+
+    def apply(self, world: WorldSpec) -> WorldSpec:
+        _, i = _door_of(world, self.room)
+        return _with_doors(world, {i: replace(world.corridor.doors[i], has_plate=False)})
+
+    def describe(self) -> str:
+        return f"plate {self.room} removed"
+
+
+Change = SwapPlates | RemovePlate
+CHANGE_KINDS: dict[str, type] = {c.kind: c for c in (SwapPlates, RemovePlate)}
+
+
+def apply_changes(world: WorldSpec, changes) -> WorldSpec:
+    """The world after `changes`, in order. Raises ChangeError with the failing change's
+    index (`changes[i].kind: why`)."""
+    for i, change in enumerate(changes):
+        try:
+            world = change.apply(world)
+        except ChangeError as err:
+            raise ChangeError(f"changes[{i}].{change.kind}: {err}") from None
+    return world
+
+
+def check_changes(scenario) -> None:
+    """Raise the scenario's ScenarioError, at the change's line, when the world cannot take it."""
+    world = scenario.world.build()
+    for i, change in enumerate(scenario.changes):
+        try:
+            world = change.apply(world)
+        except ChangeError as err:
+            raise scenario.error(f"changes[{i}].{change.kind}", str(err)) from None
