@@ -32,6 +32,7 @@ compare:
       params:
         landmarks: maps/paper001_text_landmarks.yaml
         particles: 100                    # paper 001
+        plate_confirmation: none          # paper 001 as written: re-seed at every plate (fig. 14a)
         amcl:
           params_file: params/nav2_amcl_kobuki.yaml
           likelihood_field_subdivision: 5

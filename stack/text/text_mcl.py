@@ -22,7 +22,7 @@ import numpy as np
 from stack.amcl.filter import Amcl
 from stack.amcl.resampling import low_variance_indices
 from stack.amcl.params import resolve_params
-from stack.core.params import PATH, POSITIVE, Param, at_least, param_error, params_table, resolve
+from stack.core.params import PATH, POSITIVE, Param, at_least, one_of, param_error, params_table, resolve
 from stack.core.update_policy import Nav2MotionGate
 from stack.localizer import LocalizerBase, PoseEstimate, StackConfigError
 from stack.maps import OccupancyGrid
@@ -30,7 +30,9 @@ from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance
 from stack.text.doorplate_reader import DoorplateReader, OcrUnavailable, check_ocr, vote
 from stack.text.landmark_map import LandmarkMapError, TextLandmarkMap, front_wall
 from stack.text.room_numbers import decode
-from stack.text.seeding import SeedingParams, seed_particles
+from stack.text.plate_confirmation import (CONFIRMATION_TOLERANCE, CONFIRMATIONS, CONTRADICTION_DISTANCE,
+                                           DEFAULT_CONFIRMATION, PlateConfirmation, Sighting)
+from stack.text.seeding import SeedingParams, observation_point, seed_particles
 
 VISIT_GAP = 2.0  # s: captures further apart than this belong to different door visits
 CAPTURES_PER_VISIT = 3
@@ -42,6 +44,13 @@ PARAMS: dict[str, Param] = {
                        check=POSITIVE),
     "captures_per_visit": Param(CAPTURES_PER_VISIT, doc="captures voted on per door visit",
                                 check=at_least(1, "an integer >= 1")),
+    "plate_confirmation": Param(DEFAULT_CONFIRMATION, str, doc="a plate contradicting a confident track: 'none' "
+                                "re-seeds (paper 001), 'second_plate' waits for the next plate to agree "
+                                "(stack/text/plate_confirmation.py)", check=one_of(*CONFIRMATIONS)),
+    "contradiction_distance": Param(CONTRADICTION_DISTANCE, unit="m", doc="a plate whose observation point is "
+                                    "further than this from a confident track contradicts it", check=POSITIVE),
+    "confirmation_tolerance": Param(CONFIRMATION_TOLERANCE, unit="m", doc="second_plate: how well two plates' "
+                                    "displacement must match the odometry's", check=POSITIVE),
     "amcl": Param({}, dict, doc="AMCL's own parameters (stack.amcl.params; min_particles and max_particles "
                                "default to `particles`)"),
     **params_table(SeedingParams),
@@ -61,8 +70,10 @@ def create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> TextM
     seeding = SeedingParams(**{f.name: p[f.name] for f in fields(SeedingParams)})
     amcl_params = {"min_particles": seeding.particles, "max_particles": seeding.particles, **p["amcl"]}
     resolved = resolve_params(amcl_params, where="stack.params.amcl.")
+    confirmation = PlateConfirmation(p["plate_confirmation"], p["contradiction_distance"], p["confirmation_tolerance"])
     return TextMcl(grid, landmarks, seeding, resolved, rng, visit_gap=p["visit_gap"],
-                   captures_per_visit=p["captures_per_visit"], mount_given="base_to_laser" in amcl_params)
+                   captures_per_visit=p["captures_per_visit"], mount_given="base_to_laser" in amcl_params,
+                   confirmation=confirmation)
 
 
 class TextMcl(LocalizerBase):
@@ -70,8 +81,10 @@ class TextMcl(LocalizerBase):
 
     def __init__(self, grid, landmarks: TextLandmarkMap, seeding: SeedingParams, amcl_params, rng,
                  visit_gap: float = VISIT_GAP, captures_per_visit: int = CAPTURES_PER_VISIT,
-                 mount_given: bool | None = None):
+                 mount_given: bool | None = None, confirmation: PlateConfirmation | None = None):
         self.amcl = Amcl(grid, amcl_params, rng, mount_given=mount_given)
+        self.confirmation = confirmation or PlateConfirmation()
+        self.track: tuple[float, float, float] | None = None  # the last estimate, when it was one hypothesis
         self.gate = Nav2MotionGate(self.amcl.params.update_min_d, self.amcl.params.update_min_a)
         self.landmarks, self.seeding, self.rng = landmarks, seeding, rng
         self.visit_gap, self.captures_per_visit = visit_gap, captures_per_visit
@@ -118,6 +131,7 @@ class TextMcl(LocalizerBase):
         est = self.amcl.on_scan(msg)
         if est is None:
             return None
+        self.track = est.pose.pose.xyyaw() if est.hypotheses == 1 else None
         return PoseEstimate(est.stamp, est.pose, est.hypotheses, est.particles, est.weights, floor=self.floor)
 
     def take_notes(self) -> list[tuple[float, str]]:
@@ -159,6 +173,13 @@ class TextMcl(LocalizerBase):
         laser_x, _, laser_yaw = self.amcl.laser.pose
         # the foot of the perpendicular lies straight ahead when the robot faces the wall square on
         turned = -(foot + laser_yaw)
+        mx, my, facing = observation_point(landmark, distance + laser_x)
+        seen = Sighting(t, text, landmark.floor, (mx, my, facing + turned), self.amcl.odometry_at(t))
+        decision = self.confirmation.judge(seen, self.track if self.localized else None, self.floor)
+        if decision.note:
+            self._notes.append((t, decision.note))
+        if not decision.reseed:
+            return
         self.amcl.initialize_from_particles(*self._seed(landmark, distance + laser_x, turned))
         self.floor = landmark.floor
         self.localized = True
