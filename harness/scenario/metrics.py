@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -141,7 +142,7 @@ def wrong_jumps(samples: list[Sample]) -> int:
     estimated floor counts as a jump, a wrong floor as away."""
     tracked = [s for s in samples if s.hypotheses >= 1]
     count = 0
-    for before, now in zip(tracked, tracked[1:]):
+    for before, now in itertools.pairwise(tracked):
         was_tracking = before.position_error <= TRACKING_ERROR and before.estimated_floor in (None, before.true_floor)
         moved = math.hypot(now.estimate[0] - before.estimate[0], now.estimate[1] - before.estimate[1]) > WRONG_JUMP \
             or now.estimated_floor != before.estimated_floor

@@ -7,6 +7,7 @@ stack:
   params:
     landmarks: ../maps/paper001_text_landmarks.yaml   # relative to this file
     particles: 100
+    plate_confirmation: none                          # re-seed at 605 (default second_plate: one door later)
     amcl:                                             # AMCL between plates, as in the AMCL examples
       params_file: ../params/nav2_amcl_kobuki.yaml
       likelihood_field_subdivision: 5

@@ -8,7 +8,10 @@ captures; their best-two-of-three reading, looked up in the text landmark map, r
 the particle filter in the ellipse at the observation point (stack/text/seeding.py). In
 between, AMCL tracks with the laser. A new plate re-seeds again, which is also how a
 kidnap, even to another floor, is recovered. A reading that names no room, names a room
-that is not in the map, or whose votes disagree is ignored: AMCL carries on.
+that is not in the map, or whose votes disagree is ignored: AMCL carries on. A plate that
+contradicts a confident track (it moved after mapping, or the robot was kidnapped) is
+reported, and by default re-seeds only once the next plate agrees
+(stack/text/plate_confirmation.py, `plate_confirmation`).
 """
 
 from __future__ import annotations
