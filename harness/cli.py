@@ -245,6 +245,8 @@ def _scenario_inputs(scenario, rows) -> list[tuple[str, Path]]:
 
     for row in rows:
         walk(row.stack.params or {})
+        if row.stack.map is not None:
+            inputs.append(("the stack.map file", Path(row.stack.map)))
     return inputs
 
 
