@@ -78,8 +78,8 @@ def test_loader_reads_changes_and_names_file_line_field(tmp_path):
 
 
 # --- stack.map --------------------------------------------------------------------------------
-def save_map(tmp_path: Path, origin=None) -> Path:
-    grid = rasterise(floor_geometry(preset("paper001_corridor"), 5), 0.05, 0.25)
+def save_map(tmp_path: Path, origin=None, resolution=0.05) -> Path:
+    grid = rasterise(floor_geometry(preset("paper001_corridor"), 5), resolution, 0.25)
     if origin is not None:
         grid = OccupancyGrid(grid.data, grid.resolution, origin)
     (tmp_path / "maps").mkdir(exist_ok=True)
@@ -94,6 +94,19 @@ def test_stack_map_is_relative_to_the_scenario_and_must_cover_the_start(tmp_path
     with pytest.raises(ScenarioError, match=r"stale\.yaml:10: field 'stack\.map': .* does not cover the world's "
                                             r"start \(start\.pose, x=6 y=0\.925\): it is outside its extent"):
         load_scenario(scenario_file(tmp_path, "stack: {method: dead_reckoning, map: maps/map.yaml}\n"))
+
+
+def test_the_run_hands_the_stack_its_own_map_and_twin_run_will_not_overwrite_it(tmp_path, capsys):
+    from harness.cli import main
+    from harness.scenario.runner import run_scenario
+
+    save_map(tmp_path, resolution=0.1)  # the exported map would be 0.05 m
+    path = tmp_path / "maps" / "map.yaml"
+    sc = load_scenario(scenario_file(tmp_path, "stack: {method: dead_reckoning, map: maps/map.yaml}\n"))
+    assert run_scenario(sc, seed=0).grid.resolution == pytest.approx(0.1)
+    before = path.read_bytes()
+    assert main(["run", str(sc.path), "--record", str(path)]) == 2
+    assert "is the stack.map file" in capsys.readouterr().err and path.read_bytes() == before
 
 
 def test_a_missing_or_broken_stack_map_names_file_and_field(tmp_path):
