@@ -18,8 +18,8 @@ import numpy as np
 
 from harness.scenario.operator import Operator, ScriptError
 from harness.scorer import PathLength
-from harness.stream import (BEHAVIOUR, CONTACT, EVENT, GROUND_TRUTH, IMAGE, INITIAL_POSE, MAP, ODOM, SCAN, TF_STATIC, Delivery,
-                            Event, SensorMount, TruePose)
+from harness.stream import (BEHAVIOUR, CONTACT, EVENT, GROUND_TRUTH, IMAGE, INITIAL_POSE, MAP, ODOM, SCAN, TF_STATIC,
+                            WORLD_CHANGE, Delivery, Event, SensorMount, TruePose)
 from stack.msgs import CameraInfo, Image, Pose, PoseWithCovariance
 
 CAMERA_STREAM_HZ = 1.0  # robot.camera: true streams images at this rate (TinyRenderer is slow)
@@ -97,6 +97,8 @@ class TwinSource:
             yield Delivery(0.0, MAP, self.grid)
             yield Delivery(0.0, INITIAL_POSE, self.initial)
             yield Delivery(0.0, GROUND_TRUTH, self._truth(sim))
+            for change in sc.changes:  # made after mapping: the twin has them, the stack's map does not
+                yield Delivery(0.0, EVENT, Event(WORLD_CHANGE, change.describe()))
             pending, active = list(sc.events), []
             while sim.time < sc.duration_limit:
                 pending = yield from self._fire_events(run, pending, active)

@@ -35,6 +35,7 @@ ESTIMATE = "/estimate"
 LOCALIZER_NOTE = "localizer"  # Event.kind of what a localizer says it decided (an output, not an input)
 BEHAVIOUR = "behaviour"  # Event.kind of what a script's behaviour noted (a door found, why it gave up)
 CONTACT = "contact"  # Event.kind of the robot touching a wall or obstacle (detail "end" when it stops)
+WORLD_CHANGE = "world_change"  # Event.kind, at t = 0, of each change made to the world after mapping
 
 
 class Delivery(NamedTuple):

@@ -96,14 +96,17 @@ def test_stack_map_is_relative_to_the_scenario_and_must_cover_the_start(tmp_path
         load_scenario(scenario_file(tmp_path, "stack: {method: dead_reckoning, map: maps/map.yaml}\n"))
 
 
-def test_the_run_hands_the_stack_its_own_map_and_twin_run_will_not_overwrite_it(tmp_path, capsys):
+def test_the_run_hands_the_stack_its_own_map_logs_the_changes_and_twin_run_will_not_overwrite_the_map(tmp_path, capsys):
     from harness.cli import main
     from harness.scenario.runner import run_scenario
 
     save_map(tmp_path, resolution=0.1)  # the exported map would be 0.05 m
     path = tmp_path / "maps" / "map.yaml"
-    sc = load_scenario(scenario_file(tmp_path, "stack: {method: dead_reckoning, map: maps/map.yaml}\n"))
-    assert run_scenario(sc, seed=0).grid.resolution == pytest.approx(0.1)
+    sc = load_scenario(scenario_file(tmp_path, "stack: {method: dead_reckoning, map: maps/map.yaml}\n"
+                                               "changes: [{remove_plate: 502}]\n"))
+    result = run_scenario(sc, seed=0)
+    assert result.grid.resolution == pytest.approx(0.1)
+    assert [(e.time, e.detail) for e in result.record.events if e.kind == "world_change"] == [(0.0, "plate 502 removed")]
     before = path.read_bytes()
     assert main(["run", str(sc.path), "--record", str(path)]) == 2
     assert "is the stack.map file" in capsys.readouterr().err and path.read_bytes() == before
