@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 from harness.scenario import ScenarioError, load_scenario
-from harness.scenario.changes import ChangeError, RemovePlate, SwapPlates, apply_changes
+from harness.scenario.changes import (ChangeError, CloseDoor, MoveClutter, OpenDoor, RemovePlate, SwapPlates,
+                                      apply_changes)
 from harness.scenario.metrics import Sample, sweep_metrics, wrong_jumps
 from stack.maps import OccupancyGrid
 from stack.text.plate_confirmation import PlateConfirmation, Sighting
@@ -62,14 +63,31 @@ def test_changes_the_world_cannot_take_are_refused():
         apply_changes(world, (RemovePlate("508"), RemovePlate("508")))
 
 
+def test_doors_opened_or_closed_and_clutter_moved_change_the_simulated_world_not_the_map():
+    mapped = preset("paper001_corridor", {"clutter": [{"kind": "bin", "centre": [20.0, 0.4]}],
+                                          "corridor": {"doors": [{"position": 3.0}, {"position": 8.15, "open_deg": 90}]}})
+    now = apply_changes(mapped, (OpenDoor("501", 175.0), CloseDoor("502"), MoveClutter(0, (30.0, 0.4), None)))
+    assert [d.open_deg for d in now.corridor.doors] == [175.0, 0.0]
+    assert now.clutter[0].centre == (30.0, 0.4) and mapped.clutter[0].centre == (20.0, 0.4)
+    grid = rasterise(floor_geometry(mapped, 5), 0.05, 0.25)  # the stack's map: the world as mapped
+    occupied = lambda g, x, y: g.data[int((y - g.origin[1]) / g.resolution), int((x - g.origin[0]) / g.resolution)] > 50
+    moved = rasterise(floor_geometry(now, 5), 0.05, 0.25)
+    assert occupied(grid, 20.0, 0.4) and not occupied(grid, 30.0, 0.4)
+    assert occupied(moved, 30.0, 0.4) and not occupied(moved, 20.0, 0.4)
+
+
 def test_loader_reads_changes_and_names_file_line_field(tmp_path):
     sc = load_scenario(scenario_file(tmp_path, "changes:\n  - swap_plates: [504, 506]\n  - remove_plate: '508'\n"))
     assert sc.changes == (SwapPlates(("504", "506")), RemovePlate("508"))
     for text, where, what in [
         ("changes:\n  - swap_plates: [504]\n", ":11: field 'changes[0].swap_plates'", "a pair of room numbers"),
         ("changes:\n  - swap_plates: [504, 599]\n", ":11: field 'changes[0].swap_plates'", "no door shows plate '599'"),
-        ("changes:\n  - open_door: 505\n", ":11: field 'changes[0].open_door'", "no door state"),
-        ("changes:\n  - move_clutter: {}\n", ":11: field 'changes[0].move_clutter'", "i12-maps"),
+        ("changes:\n  - open_door: {room: 505, open_deg: 200}\n", ":11: field 'changes[0].open_door.open_deg'",
+         "at most 180 deg"),
+        ("changes:\n  - close_door: 505\n", ":11: field 'changes[0].close_door'", "door 505 is closed already"),
+        ("changes:\n  - move_clutter: {index: 0, centre: [1, 1]}\n", ":11: field 'changes[0].move_clutter'",
+         "the world has 0 clutter object(s)"),
+        ("changes:\n  - move_clutter: {}\n", ":11: field 'changes[0].move_clutter.index'", "required"),
         ("changes:\n  - paint_wall: 1\n", ":11: field 'changes[0].paint_wall'", "allowed: swap_plates, remove_plate"),
     ]:
         with pytest.raises(ScenarioError) as err:

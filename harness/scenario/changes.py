@@ -9,9 +9,9 @@ The world spec gives every floor the same doors with the floor as the room numbe
 prefix (twin/world_spec.py `room_number`), so a plate change applies to that door on
 every floor: swapping 504 and 506 on a world of floors 5 and 6 swaps 604 and 606 too.
 
-Kinds that need a door state or movable objects in the world spec (`open_door`,
-`close_door`, `move_clutter`) are refused with that reason: today's DoorSpec is a closed
-leaf recessed `depth` behind the wall, with no open state.
+A door opened or closed, or an object moved, after mapping changes the simulated world
+only: the map still shows the door as it was mapped (its `leaf_in_map`) and the object
+where it stood.
 """
 
 from __future__ import annotations
@@ -19,17 +19,13 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import ClassVar
 
-from yaml.nodes import ScalarNode, SequenceNode
+import math
 
-from twin.world_spec import WorldSpec, WorldSpecError, validate
+from yaml.nodes import MappingNode, ScalarNode, SequenceNode
 
-NOT_YET = {
-    "open_door": "the world spec has no door state (twin/world_spec.py DoorSpec is a closed leaf recessed "
-                 "'depth' behind the wall); open and closed doors come with the clutter objects of branch i12-maps",
-    "close_door": "the world spec has no door state (twin/world_spec.py DoorSpec is a closed leaf recessed "
-                  "'depth' behind the wall); open and closed doors come with the clutter objects of branch i12-maps",
-    "move_clutter": "the world spec has no clutter objects yet (they come with branch i12-maps)",
-}
+from twin.world_spec import MAX_OPEN_DEG, WorldSpec, WorldSpecError, validate
+
+NOT_YET: dict[str, str] = {}  # kinds the loader knows but the world cannot take yet, with the reason
 
 
 class ChangeError(ValueError):
@@ -123,8 +119,94 @@ class RemovePlate:
         return f"plate {self.room} removed"
 
 
-Change = SwapPlates | RemovePlate
-CHANGE_KINDS: dict[str, type] = {c.kind: c for c in (SwapPlates, RemovePlate)}
+OPEN_DEG = 90.0  # an opened door stands at right angles to its wall unless the change says how far
+
+
+@dataclass(frozen=True)
+class OpenDoor:
+    """A door is opened (files: open_door: 504, or open_door: {room: 504, open_deg: 175}):
+    its leaf swings into the corridor about its hinge, its plate with it."""
+
+    kind: ClassVar[str] = "open_door"
+    room: str
+    open_deg: float = OPEN_DEG
+
+    @classmethod
+    def parse(cls, body) -> OpenDoor:
+        if not isinstance(body.node, MappingNode):
+            return cls(_room(body))
+        f = body.mapping(("room", "open_deg"), required=("room",))
+        deg = f["open_deg"].number() if "open_deg" in f else OPEN_DEG
+        if not 0.0 < deg <= MAX_OPEN_DEG:
+            f["open_deg"].fail(f"must be above 0 and at most {MAX_OPEN_DEG:g} deg (close_door closes it), got {deg:g}")
+        return cls(_room(f["room"]), deg)
+
+    def apply(self, world: WorldSpec) -> WorldSpec:
+        _, i = _door_of(world, self.room)
+        return _with_doors(world, {i: replace(world.corridor.doors[i], open_deg=self.open_deg)})
+
+    def describe(self) -> str:
+        return f"door {self.room} opened to {self.open_deg:g} deg"
+
+
+@dataclass(frozen=True)
+class CloseDoor:
+    """A door is closed (files: close_door: 504)."""
+
+    kind: ClassVar[str] = "close_door"
+    room: str
+
+    @classmethod
+    def parse(cls, body) -> CloseDoor:
+        return cls(_room(body))
+
+    def apply(self, world: WorldSpec) -> WorldSpec:
+        _, i = _door_of(world, self.room)
+        if world.corridor.doors[i].open_deg == 0:
+            raise ChangeError(f"door {self.room} is closed already")
+        return _with_doors(world, {i: replace(world.corridor.doors[i], open_deg=0.0)})
+
+    def describe(self) -> str:
+        return f"door {self.room} closed"
+
+
+@dataclass(frozen=True)
+class MoveClutter:
+    """An object of the world's `clutter` list is moved (files: move_clutter: {index: 0,
+    centre: [x, y], yaw_deg: 90}; yaw kept when not given)."""
+
+    kind: ClassVar[str] = "move_clutter"
+    index: int
+    centre: tuple[float, float]
+    yaw: float | None = None
+
+    @classmethod
+    def parse(cls, body) -> MoveClutter:
+        f = body.mapping(("index", "centre", "yaw_deg"), required=("index", "centre"))
+        items = f["centre"].sequence("[x, y] in m")
+        if len(items) != 2:
+            f["centre"].fail(f"must be [x, y] in m, got {f['centre'].describe()}")
+        yaw = math.radians(f["yaw_deg"].number()) if "yaw_deg" in f else None
+        return cls(f["index"].integer(0, "an index into the world's clutter list"),
+                   (items[0].number(), items[1].number()), yaw)
+
+    def apply(self, world: WorldSpec) -> WorldSpec:
+        if self.index >= len(world.clutter):
+            raise ChangeError(f"index {self.index}: the world has {len(world.clutter)} clutter object(s)")
+        clutter = list(world.clutter)
+        item = clutter[self.index]
+        clutter[self.index] = replace(item, centre=self.centre, yaw=item.yaw if self.yaw is None else self.yaw)
+        try:
+            return validate(replace(world, clutter=tuple(clutter)))
+        except WorldSpecError as err:
+            raise ChangeError(f"the changed world is impossible: {err}") from None
+
+    def describe(self) -> str:
+        return f"clutter[{self.index}] moved to ({self.centre[0]:g}, {self.centre[1]:g})"
+
+
+Change = SwapPlates | RemovePlate | OpenDoor | CloseDoor | MoveClutter
+CHANGE_KINDS: dict[str, type] = {c.kind: c for c in (SwapPlates, RemovePlate, OpenDoor, CloseDoor, MoveClutter)}
 
 
 def apply_changes(world: WorldSpec, changes) -> WorldSpec:
