@@ -7,6 +7,7 @@ from __future__ import annotations
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from harness.scenario import ScenarioError, load_scenario
@@ -70,8 +71,11 @@ def test_doors_opened_or_closed_and_clutter_moved_change_the_simulated_world_not
     assert [d.open_deg for d in now.corridor.doors] == [175.0, 0.0]
     assert now.clutter[0].centre == (30.0, 0.4) and mapped.clutter[0].centre == (20.0, 0.4)
     grid = rasterise(floor_geometry(mapped, 5), 0.05, 0.25)  # the stack's map: the world as mapped
-    occupied = lambda g, x, y: g.data[int((y - g.origin[1]) / g.resolution), int((x - g.origin[0]) / g.resolution)] > 50
     moved = rasterise(floor_geometry(now, 5), 0.05, 0.25)
+
+    def occupied(g, x, y):
+        return bool(g.is_occupied(g.world_to_cell(np.array([[x, y]])))[0])
+
     assert occupied(grid, 20.0, 0.4) and not occupied(grid, 30.0, 0.4)
     assert occupied(moved, 30.0, 0.4) and not occupied(moved, 20.0, 0.4)
 
