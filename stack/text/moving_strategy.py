@@ -233,25 +233,19 @@ class MovingStrategy:
                 else (reading.d_right, reading.d_left)
             lateral = (left - right) / 2  # > 0: the middle is to the left
         omega = p.heading_gain * heading_error + p.centring_gain * lateral
-        door_read = reading.kind in ("door", "elevator")  # eqs. 3 to 5 on the side sums
-        # with the building measured, a recess is looked for on each side on its own, so a bench
-        # or a bin opposite a door (a side sum that reads narrower) does not hide the door
-        measuring = p.door_depth is None and self.model.width is not None
-        if door_read or measuring or s.mode == "centre":  # centring goes on through a scan that lost the corridor
-            if s.mode != "centre":  # the cut holds while centring on one door
-                s.depth_cut = self._depth_cut(reading) if door_read else p.min_door_depth
+        door_here = reading.kind in ("door", "elevator")
+        if door_here or s.mode == "centre":  # centring goes on through a scan that lost the corridor
+            if door_here and s.mode != "centre":  # the cut holds while centring on one door
+                s.depth_cut = self._depth_cut(reading)
             recesses = _recesses(scan, wrap_angle(s.direction - yaw), s.depth_cut / 2)
-            if p.door_depth is None:
-                recesses = [r for r in recesses if p.min_door_depth <= r[2] <= p.max_door_depth]
             if not recesses:
-                if door_read:
-                    self._no_recess_seen(reading, x, y)
+                self._no_recess_seen(reading, x, y)
             else:
                 s.no_recess_since = None
                 new = [r for r in recesses if r[1] > -r[3] / 2 and not self._visited(r, x, y)]  # not passed
                 if new:
                     return self._door_step(min(new, key=lambda r: abs(r[1])), x, y, heading_error)
-        if not door_read:
+        else:
             s.no_recess_since = None
         s.mode = "cruise"
         return Command(p.speed, max(-p.turn_rate, min(p.turn_rate, omega)), note="cruise")
