@@ -98,20 +98,20 @@ def invalid_areas(scan: LaserScan) -> list[InvalidArea]:
     return areas
 
 
-def width_bounds(model: CorridorModel, max_range: float) -> tuple[float, float]:
-    """theta_min and theta_max of eqs. 6 and 7 (while w is unknown: any width up to max_width)."""
+def width_bounds(model: CorridorModel, max_range: float, recesses: bool = False) -> tuple[float, float]:
+    """theta_min and theta_max of eqs. 6 and 7 (while w is unknown: any width up to max_width);
+    `recesses`: theta_max for walls D_max away that are recessed by up to recess[1]."""
     if model.width is None:
         return 0.0, math.asin(min(1.0, model.max_width / max_range))
-    # with recesses of any depth the walls D_max away may lie up to recess[1] further out
-    widest = model.width + (model.recess[1] if model.recess is not None else 0.0)
+    widest = model.width + (model.recess[1] if recesses and model.recess is not None else 0.0)
     return math.asin(min(1.0, model.width / (2 * max_range))), math.asin(min(1.0, widest / max_range))
 
 
 def analyse(scan: LaserScan, model: CorridorModel) -> AreaReading:
     areas = invalid_areas(scan)
-    lo, hi = width_bounds(model, scan.range_max)
-    slack = AREA_TOLERANCE_BEAMS * scan.angle_increment
-    fitting = [a for a in areas if lo - slack <= a.width <= hi + slack]
+    fitting = _fitting(areas, model, scan, recesses=False)
+    if not fitting and model.recess is not None:  # doors at D_max widen the areas past eq. 7's bound
+        fitting = _fitting(areas, model, scan, recesses=True)
     axis = None
     along = False
     if len(fitting) >= 2:
@@ -127,6 +127,13 @@ def analyse(scan: LaserScan, model: CorridorModel) -> AreaReading:
     d_left = _side_distance(scan, axis + math.pi / 2)
     d_right = _side_distance(scan, axis - math.pi / 2)
     return AreaReading(classify(d_left, d_right, model), axis, d_left, d_right, tuple(areas), along)
+
+
+def _fitting(areas: list[InvalidArea], model: CorridorModel, scan: LaserScan, recesses: bool) -> list[InvalidArea]:
+    """The invalid areas within eqs. 6 and 7's bounds, give or take a beam at each edge."""
+    lo, hi = width_bounds(model, scan.range_max, recesses)
+    slack = AREA_TOLERANCE_BEAMS * scan.angle_increment
+    return [a for a in areas if lo - slack <= a.width <= hi + slack]
 
 
 def classify(d_left: float | None, d_right: float | None, model: CorridorModel) -> str:
