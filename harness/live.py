@@ -43,6 +43,8 @@ class Simulator(Protocol):
 
     def kidnap(self, x: float, y: float, yaw: float, floor: int | None = None) -> None: ...
 
+    def swing_door(self, floor: int, index: int, open_deg: float, seconds: float) -> None: ...
+
     def set_lidar_enabled(self, enabled: bool) -> None: ...
 
     def set_lidar_noise_scale(self, scale: float) -> None: ...
@@ -92,8 +94,10 @@ class TwinSource:
         sc = self.scenario
         camera_hz = CAMERA_STREAM_HZ if sc.robot.camera else None
         try:
+            swinging = frozenset(e.door(self.world) for e in sc.events if e.kind == "door_open")
             sim = Simulation(self.world, self.profile, self.pose, floor=self.floor, seed=self.seed,
-                             calibration=self.calibration, camera_rate_hz=camera_hz, people=sc.people)
+                             calibration=self.calibration, camera_rate_hz=camera_hz, people=sc.people,
+                             swinging_doors=swinging)
         except PeopleError as err:  # random walkers that found no free place at this seed
             raise sc.error(err.field, str(err)) from None
         with sim:

@@ -33,6 +33,7 @@ class Box:
     kind: str = "wall"  # wall | door | elevator | furniture | clutter | slab
     rgba: tuple[float, float, float, float] = WALL_RGBA
     in_map: bool = True  # rasterised into the exported map (clutter and open leaves may say no)
+    door: int | None = None  # a corridor door's leaf: that door's index (a door event swings it)
 
     def corners_xy(self) -> list[tuple[float, float]]:
         c, s = math.cos(self.yaw), math.sin(self.yaw)
@@ -94,7 +95,7 @@ def _corridor_geometry(spec: WorldSpec, c: CorridorSpec, floor: int) -> FloorGeo
     """Both walls along +x, each with its openings (doors and elevator on their own side),
     the end walls closing them; the default door side is built first, as one door wall
     always was."""
-    t, h, wall = spec.wall_thickness, spec.wall_height, _wall_rgba(spec)
+    t, h, wall = spec.wall_thickness, spec.wall_height, wall_rgba(spec)
     openings: dict[str, list] = {"left": [], "right": []}
     for i, d in enumerate(c.doors):
         openings[d.side or c.door_side].append((d.position, d.width, d.depth, d.height, "door", i))
@@ -131,7 +132,7 @@ def _door_wall(spec: WorldSpec, c: CorridorSpec, floor: int, side: str, openings
                boxes: list[Box], free: list[Rect], texts: list[TextRegion]) -> None:
     """One wall with its openings: wall between them, a lintel above each, the leaf in its
     recess (or swung open into the corridor), the plate on the leaf."""
-    h, wall = spec.wall_height, _wall_rgba(spec)
+    h, wall = spec.wall_height, wall_rgba(spec)
     door_sign = 1.0 if side == "left" else -1.0
     wall_face = c.width if door_sign > 0 else 0.0  # inner face of this wall
     facing = -door_sign * math.pi / 2  # plates face across the corridor
@@ -150,12 +151,12 @@ def _door_wall(spec: WorldSpec, c: CorridorSpec, floor: int, side: str, openings
         leaf_face = across(depth)
         leaf = _box_between(lo, leaf_face, hi, across(depth + c.door_thickness), 0, height, kind, rgba)
         swing = None
+        if door is not None:
+            leaf = replace(leaf, door=index)
         if door is not None and door.open_deg > 0:  # the room is not modelled: a wall closes the recess
             boxes.append(_box_between(lo, leaf_face, hi, across(depth + c.door_thickness), 0, height, "wall", wall))
-            hinge_x = lo if door.hinge == "start" else hi
-            turn = math.radians(door.open_deg) * (-door_sign if door.hinge == "start" else door_sign)
-            swing = (hinge_x, leaf_face, turn)
-            leaf = _turned(leaf, swing, in_map=door.leaf_in_map)
+            swing = door_swing(c, index, door.open_deg)
+            leaf = turned(leaf, swing, in_map=door.leaf_in_map)
         boxes.append(leaf)
         if depth + c.door_thickness < back:  # wall behind a shallow leaf
             boxes.append(_box_between(lo, across(depth + c.door_thickness), hi, across(back), 0, height, "wall", wall))
@@ -167,7 +168,7 @@ def _door_wall(spec: WorldSpec, c: CorridorSpec, floor: int, side: str, openings
             text = spec.room_number(floor, index) if kind == "door" else f"{floor}F"
             cx, cy, yaw = pos + plate.offset, leaf_face - door_sign * PLATE_STANDOFF, facing
             if swing is not None:
-                cx, cy = _rotate_about(cx, cy, swing)
+                cx, cy = rotate_about(cx, cy, swing)
                 yaw = facing + swing[2]
             texts.append(TextRegion(text=text, floor=floor, kind=kind, centre=(cx, cy, plate.centre_height),
                                     facing_yaw=yaw, size=(plate.width, plate.height), big=(kind == "elevator")))
@@ -176,15 +177,25 @@ def _door_wall(spec: WorldSpec, c: CorridorSpec, floor: int, side: str, openings
         boxes.append(_box_between(x, wall_face, c.length, across(back), 0, h, "wall", wall))
 
 
-def _rotate_about(x: float, y: float, swing: tuple[float, float, float]) -> tuple[float, float]:
+def door_swing(c: CorridorSpec, index: int, open_deg: float) -> tuple[float, float, float]:
+    """(hinge x, hinge y, turn [rad]) of door `index` swung open_deg into the corridor about
+    its hinge: the jamb at its leaf's face."""
+    door = c.doors[index]
+    door_sign = 1.0 if (door.side or c.door_side) == "left" else -1.0
+    leaf_face = (c.width if door_sign > 0 else 0.0) + door_sign * door.depth
+    hinge_x = door.position - door.width / 2 if door.hinge == "start" else door.position + door.width / 2
+    return hinge_x, leaf_face, math.radians(open_deg) * (-door_sign if door.hinge == "start" else door_sign)
+
+
+def rotate_about(x: float, y: float, swing: tuple[float, float, float]) -> tuple[float, float]:
     hx, hy, turn = swing
     c, s = math.cos(turn), math.sin(turn)
     return hx + c * (x - hx) - s * (y - hy), hy + s * (x - hx) + c * (y - hy)
 
 
-def _turned(box: Box, swing: tuple[float, float, float], in_map: bool) -> Box:
+def turned(box: Box, swing: tuple[float, float, float], in_map: bool) -> Box:
     """A box turned by swing[2] about the vertical axis through (swing[0], swing[1])."""
-    cx, cy = _rotate_about(box.centre[0], box.centre[1], swing)
+    cx, cy = rotate_about(box.centre[0], box.centre[1], swing)
     return replace(box, centre=(cx, cy, box.centre[2]), yaw=box.yaw + swing[2], in_map=in_map)
 
 
@@ -197,13 +208,13 @@ def _clutter(spec: WorldSpec) -> list[Box]:
     return out
 
 
-def _wall_rgba(spec: WorldSpec) -> tuple[float, float, float, float]:
+def wall_rgba(spec: WorldSpec) -> tuple[float, float, float, float]:
     return (*spec.wall_colour, 1.0)
 
 
 def _outline_geometry(spec: WorldSpec) -> FloorGeometry:
     sx, sy = spec.outline
-    t, h, wall = spec.wall_thickness, spec.wall_height, _wall_rgba(spec)
+    t, h, wall = spec.wall_thickness, spec.wall_height, wall_rgba(spec)
     boxes = [
         _box_between(-t, -t, sx + t, 0.0, 0, h, "wall", wall),
         _box_between(-t, sy, sx + t, sy + t, 0, h, "wall", wall),
@@ -231,7 +242,7 @@ def _map_geometry(spec: WorldSpec, floor: int) -> FloorGeometry:
     from twin.map_world import map_cells
 
     cells = map_cells(spec.map.file)
-    h, wall = spec.wall_height, _wall_rgba(spec)
+    h, wall = spec.wall_height, wall_rgba(spec)
     boxes = [_box_between(x0, y0, x1, y1, 0, h, "wall", wall) for x0, y0, x1, y1 in cells.world_rects(cells.walls).tolist()]
     free = tuple(Rect(*r) for r in cells.world_rects(cells.free).tolist())
     texts = tuple(TextRegion(text=pl.text, floor=floor, kind="elevator" if pl.text.upper().endswith("F") else "door",

@@ -17,6 +17,7 @@ from twin.camera import SimulatedCamera
 from twin.drive import DiffDriveController
 from twin.lidar import SimulatedLidar
 from twin.odometry import Calibration, DiffDriveOdometry, YawGyro
+from twin.door_bodies import SwingingDoors
 from twin.people_bodies import People
 from twin.random_streams import stream
 from twin.robot import SimRobot, TruePose
@@ -48,7 +49,7 @@ class Simulation:
     def __init__(self, world: WorldSpec, robot: RobotProfile, start: tuple[float, float, float], *,
                  floor: int | None = None, seed: int = 0, physics_hz: float = DEFAULT_PHYSICS_HZ,
                  calibration: Calibration = Calibration(), camera_rate_hz: float | None = None,
-                 with_plates: bool = True, people: tuple = ()):
+                 with_plates: bool = True, people: tuple = (), swinging_doors: frozenset = frozenset()):
         self.world_spec = world
         self.profile = robot
         self.seed = seed
@@ -63,18 +64,18 @@ class Simulation:
         self._camera_every = None if not camera_rate_hz else max(1, int(round(physics_hz / camera_rate_hz)))
         self.client = p.connect(p.DIRECT)
         try:
-            self._setup(world, robot, start, calibration, with_plates, people)
+            self._setup(world, robot, start, calibration, with_plates, people, swinging_doors)
         except Exception:
             p.disconnect(self.client)
             raise
         self.step_count = 0
 
-    def _setup(self, world, robot, start, calibration, with_plates, people) -> None:
+    def _setup(self, world, robot, start, calibration, with_plates, people, swinging_doors) -> None:
         c = self.client
         p.resetSimulation(physicsClientId=c)
         p.setPhysicsEngineParameter(fixedTimeStep=self.dt, deterministicOverlappingPairs=1, physicsClientId=c)
         p.setGravity(0, 0, -GRAVITY, physicsClientId=c)
-        self.world: BuiltWorld = build_world(c, world, with_plates=with_plates)
+        self.world: BuiltWorld = build_world(c, world, with_plates=with_plates, swinging=frozenset(swinging_doors))
         z0 = world.floor_z(self.floor)
         self.robot = SimRobot(c, robot, start[0], start[1], start[2], z0)
         geometry = nominal_geometry(robot.urdf)
@@ -93,6 +94,10 @@ class Simulation:
             self.people = People(c, tuple(people), self.world.floors, world.floor_z, self.floor,
                                  (start[0], start[1], self._robot_radius), self.seed)
             self.lidar.moving_world = True
+        self.doors = None  # twin/door_bodies.py: doors that open or close during the run
+        if swinging_doors:
+            self.doors = SwingingDoors(c, world, self.world.floors, self.world.plate_ids, frozenset(swinging_doors))
+            self.lidar.moving_world = True
         self._first_odometry = self._read_odometry(0.0)
 
     @property
@@ -106,6 +111,8 @@ class Simulation:
         if self.people is not None:
             x, y, _, _ = self.robot.planar_pose()
             self.people.advance(self.dt, (x, y), self._robot_radius, self.floor)
+        if self.doors is not None:
+            self.doors.advance(self.dt)
         t0, pose0 = self.time, self._laser_pose
         p.stepSimulation(physicsClientId=self.client)
         self.step_count += 1
@@ -141,6 +148,12 @@ class Simulation:
     def true_pose(self) -> TruePose:
         x, y, yaw, _ = self.robot.planar_pose()
         return TruePose(x, y, yaw, self.floor)
+
+    def swing_door(self, floor: int, index: int, open_deg: float, seconds: float) -> None:
+        """Turn corridor door `index` on `floor` (one given in swinging_doors) to open_deg over `seconds`."""
+        if self.doors is None or (floor, index) not in self.doors.doors:
+            raise SimulationError(f"door {index} on floor {floor} was not built to swing (swinging_doors)")
+        self.doors.swing(floor, index, open_deg, seconds)
 
     def kidnap(self, x: float, y: float, yaw: float, floor: int | None = None) -> None:
         """Carry the robot elsewhere without telling its sensors or the stack."""

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +22,7 @@ from twin.bullet import pybullet as p
 
 from twin.collision import RAY_TARGET_GROUP, RAY_TARGET_MASK, SOLID_GROUP, SOLID_MASK
 from twin.doorplate import add_plate
-from twin.geometry import Box, FloorGeometry, TextRegion, floor_geometry
+from twin.geometry import Box, FloorGeometry, TextRegion, floor_geometry, wall_rgba
 from twin.world_spec import WorldSpec
 
 COMPOUND_MAX_SHAPES = 16  # pybullet's createCollisionShapeArray silently keeps only the first 16
@@ -57,7 +57,10 @@ class BuiltWorld:
 
 
 def build_world(client: int, spec: WorldSpec, *, with_plates: bool = True,
-                asset_cache: Path | None = None) -> BuiltWorld:
+                asset_cache: Path | None = None, swinging: frozenset = frozenset()) -> BuiltWorld:
+    """`swinging`: (floor, door index) of doors whose leaves move during the run
+    (twin/door_bodies.py makes them bodies of their own); the static solids keep a wall
+    where each such leaf stands closed, since the room behind is not modelled."""
     bodies: list[int] = []
     plates: dict[tuple[int, str], int] = {}
     floors = {}
@@ -66,14 +69,16 @@ def build_world(client: int, spec: WorldSpec, *, with_plates: bool = True,
         geom = floor_geometry(spec, floor)
         floors[floor] = geom
         z0 = spec.floor_z(floor)
+        static = [replace(b, kind="wall", rgba=wall_rgba(spec), door=None) if (floor, b.door) in swinging else b
+                  for b in geom.boxes]
         # PyBullet's compounds hold at most 16 shapes; neighbours along x share one, so
         # each compound's bounding box stays local and few of them touch the robot.
-        by_x = sorted(geom.boxes, key=lambda b: (b.centre[0], b.centre[1], b.centre[2]))
+        by_x = sorted(static, key=lambda b: (b.centre[0], b.centre[1], b.centre[2]))
         for i in range(0, len(by_x), COMPOUND_MAX_SHAPES):
             bodies.append(_add_collision_compound(client, by_x[i:i + COMPOUND_MAX_SHAPES], z0))
-        bodies.append(_add_ray_mesh(client, [b for b in geom.boxes if b.kind != "slab"], z0))
-        for rgba in sorted({b.rgba for b in geom.boxes}):
-            bodies.append(_add_visual_mesh(client, [b for b in geom.boxes if b.rgba == rgba], z0, rgba))
+        bodies.append(_add_ray_mesh(client, [b for b in static if b.kind != "slab"], z0))
+        for rgba in sorted({b.rgba for b in static}):
+            bodies.append(_add_visual_mesh(client, [b for b in static if b.rgba == rgba], z0, rgba))
         if with_plates:
             for text in geom.texts:
                 cx, cy, cz = text.centre

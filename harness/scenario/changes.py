@@ -42,7 +42,7 @@ def _room(f) -> str:
     f.fail(f"must be a room number as its plate shows it (504), got {f.describe()}")
 
 
-def _door_of(world: WorldSpec, room: str) -> tuple[int, int]:
+def door_of(world: WorldSpec, room: str) -> tuple[int, int]:
     """(floor, door index) of the door whose plate shows `room`."""
     corridor = world.corridor
     if corridor is None:
@@ -88,7 +88,7 @@ class SwapPlates:
         a, b = self.rooms
         if a == b:
             raise ChangeError(f"swaps plate {a!r} with itself; name two different plates")
-        (floor_a, i), (floor_b, j) = _door_of(world, a), _door_of(world, b)
+        (floor_a, i), (floor_b, j) = door_of(world, a), door_of(world, b)
         if floor_a != floor_b:
             raise ChangeError(f"plates {a!r} (floor {floor_a}) and {b!r} (floor {floor_b}) are on different "
                               "floors; a swap moves plates between doors of one floor")
@@ -112,7 +112,7 @@ class RemovePlate:
         return cls(_room(body))
 
     def apply(self, world: WorldSpec) -> WorldSpec:
-        _, i = _door_of(world, self.room)
+        _, i = door_of(world, self.room)
         return _with_doors(world, {i: replace(world.corridor.doors[i], has_plate=False)})
 
     def describe(self) -> str:
@@ -142,7 +142,7 @@ class OpenDoor:
         return cls(_room(f["room"]), deg)
 
     def apply(self, world: WorldSpec) -> WorldSpec:
-        _, i = _door_of(world, self.room)
+        _, i = door_of(world, self.room)
         return _with_doors(world, {i: replace(world.corridor.doors[i], open_deg=self.open_deg)})
 
     def describe(self) -> str:
@@ -161,7 +161,7 @@ class CloseDoor:
         return cls(_room(body))
 
     def apply(self, world: WorldSpec) -> WorldSpec:
-        _, i = _door_of(world, self.room)
+        _, i = door_of(world, self.room)
         if world.corridor.doors[i].open_deg == 0:
             raise ChangeError(f"door {self.room} is closed already")
         return _with_doors(world, {i: replace(world.corridor.doors[i], open_deg=0.0)})
@@ -228,3 +228,13 @@ def check_changes(scenario) -> None:
             world = change.apply(world)
         except ChangeError as err:
             raise scenario.error(f"changes[{i}].{change.kind}", str(err)) from None
+    for i, event in enumerate(scenario.events):  # a door event needs a closed door of the simulated world
+        if event.kind == "door_open":
+            where = f"events[{i}].door_open.room"
+            try:
+                _, index = door_of(world, event.room)
+            except ChangeError as err:
+                raise scenario.error(where, str(err)) from None
+            if world.corridor.doors[index].open_deg != 0:
+                raise scenario.error(where, f"door {event.room} is open in the world as simulated; door_open "
+                                            "swings a closed door (use changes: open_door for a door open all run)")

@@ -153,5 +153,53 @@ class OdometrySlip(_Interval):
         run.sim.set_odometry_slip(1.0)
 
 
-Event = Kidnap | LidarDropout | LidarNoiseBurst | CameraOff | OdometrySlip
-EVENT_KINDS: dict[str, type] = {c.kind: c for c in (Kidnap, LidarDropout, LidarNoiseBurst, CameraOff, OdometrySlip)}
+MAX_SWING_S = 60.0  # s a door takes to swing, at most
+
+
+@dataclass(frozen=True)
+class DoorOpen(_Interval):
+    """A corridor door opens (its leaf swings into the corridor about its hinge over swing_s)
+    and, after `duration`, closes again; the map keeps it as mapped. The door must be closed
+    in the world as written."""
+
+    kind: ClassVar[str] = "door_open"
+    keys: ClassVar[tuple[str, ...]] = ("room", "open_deg", "swing_s", "duration")
+    required: ClassVar[tuple[str, ...]] = ("room",)
+    trigger: Trigger
+    room: str
+    open_deg: float = 90.0
+    swing_s: float = 2.0
+    duration: float | None = None  # s open; None: open to the end of the run
+
+    @classmethod
+    def parse(cls, f, trigger: Trigger) -> DoorOpen:
+        room = f["room"].value()
+        if isinstance(room, bool) or not isinstance(room, int | str) or not str(room).strip():
+            f["room"].fail(f"must be a room number as its plate shows it (504), got {f['room'].describe()}")
+        open_deg = f["open_deg"].number("positive") if "open_deg" in f else 90.0
+        if open_deg > 180.0:
+            f["open_deg"].fail(f"must be at most 180 deg, got {open_deg:g}")
+        swing = f["swing_s"].number("non_negative") if "swing_s" in f else 2.0
+        if swing > MAX_SWING_S:
+            f["swing_s"].fail(f"must be at most {MAX_SWING_S:g} s, got {swing:g}")
+        duration = None if "duration" not in f or f["duration"].is_null else f["duration"].number("positive")
+        return cls(trigger=trigger, room=str(room).strip(), open_deg=open_deg, swing_s=swing, duration=duration)
+
+    def door(self, world) -> tuple[int, int]:
+        """(floor, door index) of the door in `world` (twin.world_spec.WorldSpec); ChangeError if none."""
+        from harness.scenario.changes import door_of
+        return door_of(world, self.room)
+
+    def start(self, run: RunControl) -> None:
+        run.sim.swing_door(*self.door(run.sim.world_spec), self.open_deg, self.swing_s)
+
+    def end(self, run: RunControl) -> None:
+        run.sim.swing_door(*self.door(run.sim.world_spec), 0.0, self.swing_s)
+
+    def describe(self) -> str:
+        return f"door {self.room} opens to {self.open_deg:g} deg over {self.swing_s:g} s"
+
+
+Event = Kidnap | LidarDropout | LidarNoiseBurst | CameraOff | OdometrySlip | DoorOpen
+EVENT_KINDS: dict[str, type] = {c.kind: c for c in (Kidnap, LidarDropout, LidarNoiseBurst, CameraOff, OdometrySlip,
+                                                    DoorOpen)}
