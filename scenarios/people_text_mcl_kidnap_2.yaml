@@ -19,6 +19,7 @@ stack:
   params:
     landmarks: maps/paper001_text_landmarks.yaml
     particles: 100                    # paper 001
+    plate_confirmation: none          # paper 001 as written: re-seed at every plate (fig. 14a), as paper001_kidnap.yaml
     amcl:
       params_file: params/nav2_amcl_kobuki.yaml
       likelihood_field_subdivision: 5
