@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import itertools
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -156,7 +157,9 @@ def write_report_png(results: RunResult | list[RunResult], path: Path) -> Path:
     ax_err.set_xlabel("distance travelled [m]")
     ax_err.set_ylabel("position error [m]")
     ax_err.grid(True, alpha=0.3)
-    fig.tight_layout()
+    with warnings.catch_warnings():  # a long corridor at equal aspect leaves tight_layout no room: it says so
+        warnings.filterwarnings("ignore", "Tight layout not applied", UserWarning)
+        fig.tight_layout()
     png = io.BytesIO()
     try:
         fig.savefig(png, dpi=100, format="png")
