@@ -32,7 +32,7 @@ class ChangeError(ValueError):
     """A change the world cannot take; the message says why (the caller names the field)."""
 
 
-def _room(f) -> str:
+def parse_room(f) -> str:
     """A room number as a plate shows it: 504 or '504' (a file field, harness.scenario.fields.Field)."""
     v = f.value() if isinstance(f.node, ScalarNode) else None
     if isinstance(v, int) and not isinstance(v, bool) and v >= 0:
@@ -53,6 +53,12 @@ def door_of(world: WorldSpec, room: str) -> tuple[int, int]:
                 return floor, i
     shown = [world.room_number(f, i) for f in world.floors for i, d in enumerate(corridor.doors) if d.has_plate]
     raise ChangeError(f"no door shows plate {room!r}; the world's plates are {', '.join(shown) or 'none'}")
+
+
+def _change_door(world: WorldSpec, room: str, **fields) -> WorldSpec:
+    """The world with the door that shows plate `room` changed by `fields` (DoorSpec's)."""
+    _, i = door_of(world, room)
+    return _with_doors(world, {i: replace(world.corridor.doors[i], **fields)})
 
 
 def _suffix(world: WorldSpec, index: int) -> str:
@@ -82,7 +88,7 @@ class SwapPlates:
             else None
         if items is None or len(items) != 2:
             body.fail(f"must be a pair of room numbers like [504, 506], got {body.describe()}")
-        return cls((_room(items[0]), _room(items[1])))
+        return cls((parse_room(items[0]), parse_room(items[1])))
 
     def apply(self, world: WorldSpec) -> WorldSpec:
         a, b = self.rooms
@@ -109,11 +115,10 @@ class RemovePlate:
 
     @classmethod
     def parse(cls, body) -> RemovePlate:
-        return cls(_room(body))
+        return cls(parse_room(body))
 
     def apply(self, world: WorldSpec) -> WorldSpec:
-        _, i = door_of(world, self.room)
-        return _with_doors(world, {i: replace(world.corridor.doors[i], has_plate=False)})
+        return _change_door(world, self.room, has_plate=False)
 
     def describe(self) -> str:
         return f"plate {self.room} removed"
@@ -134,16 +139,15 @@ class OpenDoor:
     @classmethod
     def parse(cls, body) -> OpenDoor:
         if not isinstance(body.node, MappingNode):
-            return cls(_room(body))
+            return cls(parse_room(body))
         f = body.mapping(("room", "open_deg"), required=("room",))
         deg = f["open_deg"].number() if "open_deg" in f else OPEN_DEG
         if not 0.0 < deg <= MAX_OPEN_DEG:
             f["open_deg"].fail(f"must be above 0 and at most {MAX_OPEN_DEG:g} deg (close_door closes it), got {deg:g}")
-        return cls(_room(f["room"]), deg)
+        return cls(parse_room(f["room"]), deg)
 
     def apply(self, world: WorldSpec) -> WorldSpec:
-        _, i = door_of(world, self.room)
-        return _with_doors(world, {i: replace(world.corridor.doors[i], open_deg=self.open_deg)})
+        return _change_door(world, self.room, open_deg=self.open_deg)
 
     def describe(self) -> str:
         return f"door {self.room} opened to {self.open_deg:g} deg"
@@ -158,13 +162,13 @@ class CloseDoor:
 
     @classmethod
     def parse(cls, body) -> CloseDoor:
-        return cls(_room(body))
+        return cls(parse_room(body))
 
     def apply(self, world: WorldSpec) -> WorldSpec:
         _, i = door_of(world, self.room)
         if world.corridor.doors[i].open_deg == 0:
             raise ChangeError(f"door {self.room} is closed already")
-        return _with_doors(world, {i: replace(world.corridor.doors[i], open_deg=0.0)})
+        return _change_door(world, self.room, open_deg=0.0)
 
     def describe(self) -> str:
         return f"door {self.room} closed"

@@ -14,6 +14,8 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
+from harness.scenario.changes import door_of, parse_room
+
 if TYPE_CHECKING:
     from harness.live import RunControl
 
@@ -173,9 +175,7 @@ class DoorOpen(_Interval):
 
     @classmethod
     def parse(cls, f, trigger: Trigger) -> DoorOpen:
-        room = f["room"].value()
-        if isinstance(room, bool) or not isinstance(room, int | str) or not str(room).strip():
-            f["room"].fail(f"must be a room number as its plate shows it (504), got {f['room'].describe()}")
+        room = parse_room(f["room"])
         open_deg = f["open_deg"].number("positive") if "open_deg" in f else 90.0
         if open_deg > 180.0:
             f["open_deg"].fail(f"must be at most 180 deg, got {open_deg:g}")
@@ -183,11 +183,10 @@ class DoorOpen(_Interval):
         if swing > MAX_SWING_S:
             f["swing_s"].fail(f"must be at most {MAX_SWING_S:g} s, got {swing:g}")
         duration = None if "duration" not in f or f["duration"].is_null else f["duration"].number("positive")
-        return cls(trigger=trigger, room=str(room).strip(), open_deg=open_deg, swing_s=swing, duration=duration)
+        return cls(trigger=trigger, room=room, open_deg=open_deg, swing_s=swing, duration=duration)
 
     def door(self, world) -> tuple[int, int]:
         """(floor, door index) of the door in `world` (twin.world_spec.WorldSpec); ChangeError if none."""
-        from harness.scenario.changes import door_of
         return door_of(world, self.room)
 
     def start(self, run: RunControl) -> None:
