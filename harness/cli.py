@@ -5,6 +5,7 @@
                         [--baseline OLD.json [--alpha A] [--margin M] [--timing-margin T]]
                         [--progress auto|bar|log|none] [--progress-every S]
     twin scenarios list | twin scenarios copy DIR   (the shipped scenarios, harness/shipped.py)
+    twin layout foxglove [PATH|-]   (the Foxglove layout for traces, docs/traces.md "Foxglove")
     twin replay BAG [--map map.yaml] [--method M] [--params JSON|nav2.yaml] [--start initialpose|truth|global]
                 [--scan-topic T --odom-topic T --truth-topic T --truth-tf PARENT:CHILD --base-frame F ...]
                 [--rate R] [--progress] [--record DIR|OUT.mcap] [--report FILE.png] [--tum DIR]
@@ -192,6 +193,13 @@ def _add_scenario_commands(sub) -> None:
     copy = shipped_sub.add_parser("copy", help="copy them, with their params/, maps/ and robots/, into a folder")
     copy.add_argument("dest", type=Path, metavar="DIR", help="a new or empty folder")
 
+    layout = sub.add_parser("layout", help="the Foxglove layout for a run's trace (docs/traces.md)")
+    layout_sub = layout.add_subparsers(dest="layout_command", required=True)
+    foxglove = layout_sub.add_parser("foxglove", help="write the Foxglove layout (import it in Foxglove: Layouts > "
+                                                      "Import from file); refuses to overwrite a file")
+    foxglove.add_argument("path", type=Path, nargs="?", default=Path("foxglove_layout.json"), metavar="PATH",
+                          help="file to write (default foxglove_layout.json; - prints it)")
+
     rep = sub.add_parser("replay", help="feed a recorded trace or a robot's ROS 2 bag through the stack")
     rep.add_argument("trace", type=Path, metavar="BAG",
                      help="a rosbag2 directory (MCAP or sqlite3 storage, split files), its metadata.yaml, "
@@ -296,6 +304,8 @@ def main(argv: list[str] | None = None) -> int:
             return _recognize(args)
         if args.command == "scenarios":
             return _scenarios(args)
+        if args.command == "layout":
+            return _layout(args)
         if args.world_command == "list":
             for name in sorted(PRESETS):
                 print(name)
@@ -487,6 +497,30 @@ def _scenarios(args) -> int:
     written = shipped.copy_to(args.dest)
     print(f"copied {len(written)} scenarios with their params/, maps/ and robots/ from {shipped.scenarios_dir()} "
           f"to {args.dest}; run one with: twin run {args.dest / 'NAME.yaml'}")
+    return EXIT_OK
+
+
+def _layout(args) -> int:
+    from harness.trace.foxglove import foxglove_layout
+    from harness.trace.outputs import describe_os_error
+
+    text = foxglove_layout()
+    if str(args.path) == "-":
+        sys.stdout.write(text)
+        return EXIT_OK
+    try:
+        with open(args.path, "x", encoding="utf-8") as f:
+            try:
+                f.write(text)
+            except OSError:
+                args.path.unlink(missing_ok=True)  # no half-written layout left behind
+                raise
+    except FileExistsError:
+        raise BadInput(f"layout foxglove: {args.path} exists; refusing to overwrite it "
+                       f"(remove it or give another PATH)") from None
+    except OSError as err:
+        raise BadInput(f"layout foxglove: cannot write {args.path}: {describe_os_error(err)}") from None
+    print(f"wrote {args.path}: in Foxglove, open the trace's MCAP, then Layouts > Import from file")
     return EXIT_OK
 
 

@@ -73,6 +73,7 @@ def test_the_wheel_holds_the_robots_scenarios_and_typing_markers(wheel):
     assert not [n for n in names if n.startswith(f"harness/{SHIPPED_DIR}/") and n.endswith(".py")], \
         "the scenarios' pytest conftest is not shipped"
     assert {"twin/py.typed", "stack/py.typed", "harness/py.typed", "twin/__main__.py"} <= names
+    assert "harness/trace/foxglove_layout.json" in names  # `twin layout foxglove` (harness/trace/foxglove.py)
     assert not [n for n in names if n.startswith(("tests/", "benchmarks/", "tools/"))]
 
 
