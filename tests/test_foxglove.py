@@ -44,7 +44,7 @@ world: {preset: paper001_corridor, overrides: {floors: [5]}, floor: 5}
 robot: {name: kobuki, camera: true, lidar: {range_max: 8.0}}
 stack:
   method: sfml
-  params: {cell_size: 0.1, heading_step_deg: 4.0, heading_window_deg: 10.0}
+  params: {cell_size: 0.2, heading_step_deg: 8.0, heading_window_deg: 16.0}  # coarse: a quick run
 start:
   pose: {x: 1.0, y: 0.925, yaw_deg: 0}
   initial_pose_known: true
@@ -362,26 +362,34 @@ def _check_every_message(decoder, trace, *extra, script_probes=None):
     return fox, expected
 
 
-def test_foxglove_decodes_every_message_of_a_run_and_runs_the_layout_scripts(decoder, run_bag, tmp_path):
-    layout = tmp_path / LAYOUT_FILE
-    layout.write_text(foxglove_layout())
-    fox, expected = _check_every_message(decoder, run_bag, "--layout", str(layout), script_probes=SCRIPT_PROBES)
-    assert set(expected) == set(TOPICS) - {"/camera/image_raw"}  # the recorder's every topic
+def _check_scripts(fox, expected):
+    """The layout's user scripts' outputs: one per input message, the input's poses."""
     for output, paths in SCRIPT_PROBES.items():
         (source,) = {topic for topic, _ in paths.values()}
         assert fox[output]["count"] == fox[output]["decoded"] == expected[source][0], output
         for path, (topic, source_path) in paths.items():
             assert fox[output]["probes"][path] == expected[topic][1][source_path], f"{output} {path}"
-    assert fox["/studio_script/true_pose"]["first"]["frame_id"] == "map"
-    assert fox["/studio_script/particle_poses"]["first"]["frame_id"] == "map"
-    assert max(expected["/particle_cloud"][1]["particles.length"]) > 1
+        assert fox[output]["first"]["frame_id"] == "map"
+
+
+def test_foxglove_decodes_every_message_of_a_run_and_runs_the_layout_scripts(decoder, run_bag, tmp_path):
+    layout = tmp_path / LAYOUT_FILE
+    layout.write_text(foxglove_layout())
+    fox, expected = _check_every_message(decoder, run_bag, "--layout", str(layout), script_probes=SCRIPT_PROBES)
+    assert set(expected) == set(TOPICS) - {"/camera/image_raw"}  # the recorder's every topic
+    _check_scripts(fox, expected)
     assert fox["/rosout"]["probes"]["level"] == [30]  # the kidnap, WARN
 
 
-def test_foxglove_decodes_every_topic_the_writer_has(decoder, every_topic_trace):
-    _, expected = _check_every_message(decoder, every_topic_trace)
+def test_foxglove_decodes_every_topic_the_writer_has(decoder, every_topic_trace, tmp_path):
+    layout = tmp_path / LAYOUT_FILE
+    layout.write_text(foxglove_layout())
+    fox, expected = _check_every_message(decoder, every_topic_trace, "--layout", str(layout),
+                                         script_probes=SCRIPT_PROBES)
     assert set(expected) == set(TOPICS) == set(PROBES)
     assert "NaN" in expected["/scan"][1]["ranges"][0] and "Infinity" in expected["/scan"][1]["ranges"][0]
+    _check_scripts(fox, expected)
+    assert expected["/particle_cloud"][1]["particles.length"] == [3]
 
 
 def test_the_decoder_reports_a_message_its_schema_does_not_describe(decoder, tmp_path):

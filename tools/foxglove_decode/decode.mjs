@@ -25,7 +25,6 @@ import { parse } from "@foxglove/rosmsg";
 import { MessageReader } from "@foxglove/rosmsg2-serialization";
 import * as zstd from "@foxglove/wasm-zstd";
 import lz4 from "@foxglove/wasm-lz4";
-import ts from "typescript";
 
 function usage(message) {
   process.stderr.write(`decode.mjs: ${message}\nusage: node decode.mjs TRACE [--probe TOPIC=PATH ...] [--layout LAYOUT.json]\n`);
@@ -54,7 +53,8 @@ function parseArgs(argv) {
 }
 
 /** The layout's user scripts, each transpiled and loaded: {name, inputs, output, run}. */
-function userScripts(layoutPath) {
+async function userScripts(layoutPath) {
+  const ts = (await import("typescript")).default; // loaded only for --layout: it takes a second
   let layout;
   try {
     layout = JSON.parse(readFileSync(layoutPath, "utf8"));
@@ -143,7 +143,7 @@ function probe(value, segments) {
 
 async function main() {
   const { trace, probes, layout } = parseArgs(process.argv.slice(2));
-  const scripts = layout === undefined ? [] : userScripts(layout);
+  const scripts = layout === undefined ? [] : await userScripts(layout);
   await zstd.isLoaded;
   await lz4.isLoaded;
   const decompressHandlers = {
