@@ -6,8 +6,9 @@ the layout's user scripts run on them (docs/traces.md "Foxglove").
 
 The decode tests need node and the tool's node_modules (`npm ci --prefix
 tools/foxglove_decode`, run here when missing, as .ci/run does). Without node they skip:
-no other decoder stands in, since rosbags' deserialiser is the writer's own encoder's
-counterpart and would not be an independent check."""
+no other decoder stands in. rosbags, the comparison's other side, decodes with its own type
+store (where the schemas come from), not with the file's schema text, which is what
+Foxglove's decoders read."""
 
 import json
 import os
