@@ -285,6 +285,16 @@ def test_twin_layout_foxglove_writes_the_layout_and_never_overwrites(tmp_path, m
 
 
 # ------------------------------------------------------------------ Foxglove's decoders
+def _installed() -> bool:
+    """node_modules holds what package-lock.json pins (npm ci's record, .package-lock.json)."""
+    record = TOOL / "node_modules" / ".package-lock.json"
+    if not record.is_file():
+        return False
+    have = json.loads(record.read_text())["packages"]
+    want = json.loads((TOOL / "package-lock.json").read_text())["packages"]
+    return all(have.get(name, {}).get("version") == v["version"] for name, v in want.items() if name)
+
+
 @pytest.fixture(scope="module")
 def decoder():
     """The node command that runs tools/foxglove_decode/decode.mjs, its packages installed."""
@@ -292,7 +302,7 @@ def decoder():
     if node is None:
         pytest.skip("node is not on PATH: Foxglove's decoders (tools/foxglove_decode) cannot run here, "
                     "and no other decoder stands in for them")
-    if not (TOOL / "node_modules").is_dir():
+    if not _installed():
         if npm is None:
             pytest.skip(f"npm is not on PATH to install {TOOL}'s packages (npm ci --prefix {TOOL})")
         done = subprocess.run([npm, "ci", "--no-audit", "--no-fund", "--prefix", str(TOOL)], capture_output=True,
