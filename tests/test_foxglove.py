@@ -2,7 +2,7 @@
 checked against a recorded run's trace, and every message of a trace decoded with
 Foxglove's own decoders (tools/foxglove_decode: @mcap/core, @foxglove/rosmsg,
 @foxglove/rosmsg2-serialization from npm), the decoded values compared with rosbags' and
-the layout's user scripts run on them (docs/traces.md "Foxglove").
+the layout's user scripts type-checked and run on them (docs/traces.md "Foxglove").
 
 The decode tests need node and the tool's node_modules (`npm ci --prefix
 tools/foxglove_decode`, run here when missing, as .ci/run does). Without node they skip:
@@ -422,3 +422,21 @@ def test_the_decoder_reports_a_message_its_schema_does_not_describe(decoder, tmp
     reasons = [f["reason"] for f in fox["/bad"]["failures"]]
     assert [f["index"] for f in fox["/bad"]["failures"]] == [1, 2]
     assert "7 bytes left over" in reasons[0] and reasons[1].startswith("decode: ")
+
+
+def test_a_user_script_that_does_not_fit_the_messages_fails_its_type_check(decoder, every_topic_trace, tmp_path):
+    """The scripts are type-checked against the trace's definitions as Foxglove's editor
+    does: a field the message does not have, or one the returned schema does not, is an
+    error naming the script's line."""
+    layout = json.loads(foxglove_layout())
+    particles, truth = layout["userNodes"]["loctwin-particles"], layout["userNodes"]["loctwin-truth"]
+    particles["sourceCode"] = particles["sourceCode"].replace("particle.pose)", "particle.pos)")
+    truth["sourceCode"] = truth["sourceCode"].replace('frame_id: "map",', 'frame: "map",')
+    path = tmp_path / "broken_layout.json"
+    path.write_text(json.dumps(layout))
+    rc, fox = _decode(decoder, every_topic_trace, {}, "--layout", str(path))
+    assert rc == 1
+    (poses,) = [f["reason"] for f in fox["/studio_script/particle_poses"]["failures"]]
+    (pose,) = [f["reason"] for f in fox["/studio_script/true_pose"]["failures"]]
+    assert poses.startswith("type check: loctwin-particles.ts:") and "Property 'pos' does not exist" in poses
+    assert pose.startswith("type check: loctwin-truth.ts:") and "'frame' does not exist" in pose

@@ -13,9 +13,10 @@
 // the array `name`; `.length` of an array is its length. Non-finite floats are written as
 // the strings "NaN", "Infinity", "-Infinity"; 64-bit integers as numbers when exact, else
 // strings. With --layout, each of the layout's user scripts (`userNodes`, TypeScript) is
-// transpiled with TypeScript and run on the decoded messages of its inputs, as Foxglove runs
-// it (not type-checked: Foxglove's generated ./types module is not here); its output topic
-// is listed like a recorded one (schema "user script"), so --probe works on it too.
+// type-checked against the trace's message definitions and run on the decoded messages of
+// its inputs, as Foxglove runs it (user_scripts.mjs); its output topic is listed like a
+// recorded one (schema "user script", type errors among its failures), so --probe works on
+// it too.
 // Exit 0 when everything decoded, 1 when a message or a script failed, 2 on bad input.
 import { readFileSync, readdirSync, statSync } from "node:fs";
 import { join } from "node:path";
@@ -25,6 +26,8 @@ import { parse } from "@foxglove/rosmsg";
 import { MessageReader } from "@foxglove/rosmsg2-serialization";
 import * as zstd from "@foxglove/wasm-zstd";
 import lz4 from "@foxglove/wasm-lz4";
+
+import { loadUserScripts, typeCheck } from "./user_scripts.mjs";
 
 function usage(message) {
   process.stderr.write(`decode.mjs: ${message}\nusage: node decode.mjs TRACE [--probe TOPIC=PATH ...] [--layout LAYOUT.json]\n`);
@@ -50,37 +53,6 @@ function parseArgs(argv) {
   }
   if (trace === undefined) usage("give a trace");
   return { trace, probes, layout };
-}
-
-/** The layout's user scripts, each transpiled and loaded: {name, inputs, output, run}. */
-async function userScripts(layoutPath) {
-  const ts = (await import("typescript")).default; // loaded only for --layout: it takes a second
-  let layout;
-  try {
-    layout = JSON.parse(readFileSync(layoutPath, "utf8"));
-  } catch (err) {
-    usage(`--layout ${layoutPath}: ${err.message}`);
-  }
-  return Object.entries(layout.userNodes ?? {}).map(([id, node]) => {
-    const { outputText, diagnostics } = ts.transpileModule(node.sourceCode, {
-      compilerOptions: { module: ts.ModuleKind.CommonJS, target: ts.ScriptTarget.ES2020 },
-      reportDiagnostics: true,
-    });
-    if (diagnostics.length) {
-      usage(`--layout ${layoutPath}: user script ${id}: ${ts.flattenDiagnosticMessageText(diagnostics[0].messageText, " ")}`);
-    }
-    const module = { exports: {} };
-    const require = (name) => {
-      if (name === "./types") return {}; // type-only imports
-      throw new Error(`user script ${id} requires ${name}`);
-    };
-    new Function("module", "exports", "require", outputText)(module, module.exports, require);
-    const { inputs, output, default: run } = module.exports;
-    if (!Array.isArray(inputs) || typeof output !== "string" || typeof run !== "function") {
-      usage(`--layout ${layoutPath}: user script ${id} must export inputs, output and a default function`);
-    }
-    return { id, name: node.name, inputs, output, run };
-  });
 }
 
 function mcapFiles(trace) {
@@ -143,7 +115,16 @@ function probe(value, segments) {
 
 async function main() {
   const { trace, probes, layout } = parseArgs(process.argv.slice(2));
-  const scripts = layout === undefined ? [] : await userScripts(layout);
+  const ts = layout === undefined ? undefined : (await import("typescript")).default; // takes a second: only for --layout
+  let scripts = [];
+  if (layout !== undefined) {
+    try {
+      scripts = loadUserScripts(ts, layout);
+    } catch (err) {
+      usage(`--layout ${layout}: ${err.message}`);
+    }
+  }
+  const definitions = {}; // topic -> {schemaName, definitions}, for the scripts' type check
   await zstd.isLoaded;
   await lz4.isLoaded;
   const decompressHandlers = {
@@ -181,7 +162,9 @@ async function main() {
           if (schema.encoding !== "ros2msg") throw new Error(`schema encoding ${schema.encoding}, not ros2msg`);
           if (record.messageEncoding !== "cdr") throw new Error(`message encoding ${record.messageEncoding}, not cdr`);
           const text = new TextDecoder().decode(schema.data);
-          entry.decoder = new MessageReader(parse(text, { ros2: true }));
+          const parsed = parse(text, { ros2: true });
+          entry.decoder = new MessageReader(parsed);
+          definitions[record.topic] = { schemaName: schema.name, definitions: parsed };
         } catch (err) {
           entry.error = `schema: ${err.message}`;
         }
@@ -230,6 +213,15 @@ async function main() {
       }
     }
     if (!reader.done()) throw new Error(`${file}: the MCAP ends inside a record`);
+  }
+  if (scripts.length) {
+    const errors = typeCheck(ts, scripts, definitions);
+    for (const script of scripts) {
+      for (const message of errors[script.id]) {
+        failed++;
+        topics[script.output].failures.push({ index: null, reason: `type check: ${message}` });
+      }
+    }
   }
   for (const [topic, paths] of Object.entries(probes)) {
     if (!(topic in topics)) usage(`--probe ${topic}=${paths[0]}: the trace has no topic ${topic}`);
