@@ -516,6 +516,8 @@ def _layout(args) -> int:
                 args.path.unlink(missing_ok=True)  # no half-written layout left behind
                 raise
     except FileExistsError:
+        if args.path.is_dir():
+            raise BadInput(f"layout foxglove: {args.path} is a directory; give a file to write") from None
         raise BadInput(f"layout foxglove: {args.path} exists; refusing to overwrite it "
                        f"(remove it or give another PATH)") from None
     except OSError as err:

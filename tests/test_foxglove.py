@@ -280,6 +280,8 @@ def test_twin_layout_foxglove_writes_the_layout_and_never_overwrites(tmp_path, m
     assert mine.read_text() == "my own layout"
     assert main(["layout", "foxglove", str(tmp_path / "no" / "such" / "dir.json")]) == 2
     assert "cannot write" in capsys.readouterr().err and not (tmp_path / "no").exists()
+    assert main(["layout", "foxglove", str(tmp_path)]) == 2
+    assert "is a directory" in capsys.readouterr().err
     assert main(["layout", "foxglove", "-"]) == 0
     assert json.loads(capsys.readouterr().out) == LAYOUT
 
