@@ -405,6 +405,17 @@ def test_foxglove_decodes_every_topic_the_writer_has(decoder, every_topic_trace,
     assert expected["/particle_cloud"][1]["particles.length"] == [3]
 
 
+@pytest.mark.parametrize("compression", ["lz4", "none"])
+def test_foxglove_decodes_the_writer_s_other_chunk_compressions(decoder, tmp_path, compression):
+    path = tmp_path / f"every_topic_{compression}.mcap"
+    write_all(path, make_inputs(), every_topic=True, compression=compression)
+    with open(path, "rb") as f:
+        assert {c.compression for c in make_reader(f).get_summary().chunk_indexes} == {
+            "" if compression == "none" else compression}
+    _, expected = _check_every_message(decoder, path)
+    assert set(expected) == set(TOPICS)
+
+
 def test_the_decoder_reports_a_message_its_schema_does_not_describe(decoder, tmp_path):
     """A schema that does not match its messages' bytes is a failure named per message
     (exit 1), not a silent partial read."""
