@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness import gc_pause
 from harness.pump import pump
 from harness.signals import SIGNALS, StopOnSignal
 from harness.scenario.metrics import RunRecord, run_metrics
@@ -233,7 +234,8 @@ def replay(trace: Path, grid: OccupancyGrid | None = None, method: str | None = 
         if params is None:
             params = meta.get("params")
     seed = int(meta.get("seed", 0)) if seed is None else seed
-    source = TraceSource(trace, inputs)
+    with gc_pause.paused():  # the bag's objects hold no cycles (harness.gc_pause)
+        source = TraceSource(trace, inputs)
     if camera_asked is not None and not source.has(IMAGE):
         raise TraceError(f"{trace}: --camera-topic {camera_asked}: the bag has no images under it "
                          f"({camera_asked}{IMAGE_RAW}[/compressed] with {camera_asked}/camera_info). "
@@ -253,8 +255,9 @@ def replay(trace: Path, grid: OccupancyGrid | None = None, method: str | None = 
                           scans_total=len(scan_times), grid=grid,
                           bag_seconds=scan_times[-1] - scan_times[0] if scan_times else 0.0)
     wall0 = wallclock.perf_counter()
-    result.interrupted = _pump_replay(deliveries, localizer, [scorer, estimates], options, result, meta,
-                                      params, scorer, any(d.topic == MAP for d in deliveries))
+    with gc_pause.frozen():
+        result.interrupted = _pump_replay(deliveries, localizer, [scorer, estimates], options, result, meta,
+                                          params, scorer, any(d.topic == MAP for d in deliveries))
     result.wall_seconds = wallclock.perf_counter() - wall0
     result.scans = estimates.scans
     result.estimates, result.record = estimates.rows, scorer.record

@@ -61,6 +61,7 @@ class InterleavedReference:
         self.work.seconds()  # first call: caches warm, not timed
         self.recent: collections.deque[float] = collections.deque(maxlen=REFERENCE_WINDOW)
         self.reference_total = self.update_total = 0.0
+        self._median = float("nan")  # of `recent`, kept as it changes: tick runs after every scan
 
     def tick(self, update_seconds: float) -> float:
         self.update_total += update_seconds
@@ -68,7 +69,8 @@ class InterleavedReference:
             spent = self.work.seconds()
             self.reference_total += spent
             self.recent.append(spent)
-        return self.seconds()
+            self._median = float(np.median(self.recent))
+        return self._median
 
     def seconds(self) -> float:
-        return float(np.median(self.recent)) if self.recent else float("nan")
+        return self._median

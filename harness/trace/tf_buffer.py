@@ -9,6 +9,7 @@ and the frames the tree has.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -57,9 +58,9 @@ class TfBuffer:
         t, q = tf.transform.translation, tf.transform.rotation
         quat = (float(q.x), float(q.y), float(q.z), float(q.w))
         xyz = (float(t.x), float(t.y), float(t.z))
-        if not np.isfinite(quat).all() or not np.any(quat):
+        if not all(map(math.isfinite, quat)) or not any(quat):  # per transform: math, not numpy (a bag has 10^4)
             raise TfError(f"the transform {parent} -> {child} has no valid rotation {quat}")
-        if not np.isfinite(xyz).all():
+        if not all(map(math.isfinite, xyz)):
             raise TfError(f"the transform {parent} -> {child} has a translation that is not finite {xyz}")
         edge = self._edges.get(child)
         if edge is None or edge.parent != parent or edge.static != static:

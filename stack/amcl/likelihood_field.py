@@ -94,10 +94,10 @@ class LikelihoodField:
         self._tables: dict[tuple, tuple[np.ndarray, float]] = {}
         self._scratch: tuple[np.ndarray, np.ndarray] | None = None
 
-    def table(self, key, fn) -> tuple[np.ndarray, float]:
+    def table(self, key, fn, dtype=np.float32) -> tuple[np.ndarray, float]:
         """A per-cell table fn(distance) (cached under `key`) and its value off the map."""
         if key not in self._tables:
-            self._tables[key] = (fn(self.distance).astype(np.float32), float(fn(np.float32(self.max_dist))))
+            self._tables[key] = (fn(self.distance).astype(dtype), float(fn(np.float32(self.max_dist))))
         return self._tables[key]
 
     def lookup(self, table: np.ndarray, outside: float, particles: np.ndarray, ex: np.ndarray, ey: np.ndarray,
@@ -122,9 +122,9 @@ class LikelihoodField:
         cols = np.zeros((4, 2 * b), dtype=np.float32)
         cols[0, 0::2], cols[1, 0::2], cols[2, 0::2] = ex / res, -ey / res, 1.0
         cols[0, 1::2], cols[1, 1::2], cols[3, 1::2] = ey / res, ex / res, 1.0
-        out = np.empty(n, dtype=np.float64) if row_sums else np.empty((n, b), dtype=np.float32)
+        out = np.empty(n, dtype=np.float64) if row_sums else np.empty((n, b), dtype=table.dtype)
         block = max(1, min(REMAP_ROWS, BLOCK_ELEMENTS // max(b, 1), n))
-        uv_buf, val_buf = self._buffers(block, b)
+        uv_buf, val_buf = self._buffers(block, b, table.dtype)
         for lo in range(0, n, block):
             hi = min(lo + block, n)
             uv = np.matmul(rows[lo:hi], cols, out=uv_buf[:hi - lo])
@@ -136,10 +136,11 @@ class LikelihoodField:
                 out[lo:hi] = values
         return out
 
-    def _buffers(self, rows: int, beams: int) -> tuple[np.ndarray, np.ndarray]:
+    def _buffers(self, rows: int, beams: int, dtype=np.float32) -> tuple[np.ndarray, np.ndarray]:
         """Scratch arrays reused between updates (fresh large arrays cost page faults)."""
-        if self._scratch is None or self._scratch[0].shape[0] < rows or self._scratch[1].shape[1] != beams:
-            self._scratch = (np.empty((rows, 2 * beams), dtype=np.float32), np.empty((rows, beams), dtype=np.float32))
+        s = self._scratch
+        if s is None or s[0].shape[0] < rows or s[1].shape[1] != beams or s[1].dtype != dtype:
+            self._scratch = (np.empty((rows, 2 * beams), dtype=np.float32), np.empty((rows, beams), dtype=dtype))
         return self._scratch
 
 
@@ -189,11 +190,18 @@ class LikelihoodFieldProbModel(LikelihoodFieldModel):
             return np.ones(len(particles))
         rm = beams.range_max
         ex, ey = beams.endpoints(keep)
+        self.last_skipped = 0
+        if not (self.do_beamskip and converged):
+            # log pz per cell (float64, from the float32 distance as below) summed over the beams in
+            # the lookup: the same numbers as the per-beam path, without the (P, B) float64 passes
+            table, outside = self.field.table(("log_pz", self.z_hit, self.z_rand, self.sigma_hit, rm),
+                                              lambda d: np.log(self.pz(np.asarray(d, dtype=np.float64), rm)),
+                                              dtype=np.float64)
+            return np.exp(self.field.lookup(table, outside, particles, ex, ey, row_sums=True))
         table = self.field.distance
         d = self.field.lookup(table, self.field.max_dist, particles, ex, ey)
         inside = self._on_map(particles, ex, ey)
         log_pz = np.log(self.pz(d.astype(np.float64), rm))
-        self.last_skipped = 0
         if self.do_beamskip and converged:
             # nav2 counts, per beam, the particles whose end point is near an obstacle (on the map)
             agree = ((d < self.beam_skip_distance) & inside).sum(axis=0) / len(particles)
