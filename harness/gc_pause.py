@@ -1,13 +1,14 @@
 """The cyclic garbage collector around bulk loading (issue 14 part 9).
 
 A replay reads a bag into some 10^5 small long-lived objects (messages, deliveries,
-poses) that hold no reference cycles. While they are being made, every generation-2
-collection walks all of them again: about a third of a replay's CPU time on a 1500-scan
-bag. `paused()` switches the collector off while they are made; `frozen()` then moves
-everything alive into the collector's permanent generation (gc.freeze) for the pump, so
-the collections the pump's own garbage triggers do not walk the bag, and moves it back
-(gc.unfreeze) when the pump ends. Reference counting frees objects as before either way;
-only cyclic garbage made inside waits for the collector to be on again.
+poses) that hold no reference cycles. While they are being made, every collection walks
+the ones made so far again: about a third of a replay's CPU time on a 1500-scan bag.
+`paused()` switches the collector off while they are made and, at its end, moves
+everything alive into the collector's permanent generation (gc.freeze) before switching it
+on again, so no collection walks them; `frozen()` keeps it so for the pump (the pump's own
+garbage is collected as usual) and moves it all back (gc.unfreeze) when the pump ends.
+Reference counting frees objects as before throughout; only cyclic garbage made while
+paused waits for the next collection after the unfreeze.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ def paused():
     try:
         yield
     finally:
+        gc.freeze()  # before enabling: a collection right after would walk every object made here
         if was:
             gc.enable()
 
