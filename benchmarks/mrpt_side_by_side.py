@@ -17,6 +17,10 @@ all of one before the other), each in its own process:
   scenario ran) and seed 0.
 * MRPT: `pf-localization pf.ini` (reading the rawlog, the filter, its per-step log lines).
 
+One untimed round of each comes first (Python's bytecode cache filled, as an installed
+package has it: the worker runs with PYTHONPYCACHEPREFIX in the working folder even where
+PYTHONDONTWRITEBYTECODE is set; both tools' input files in the page cache).
+
 Figures per round: the process's wall and CPU seconds (user + system, from wait4), and the
 work inside it (AMCL: the replay() call; MRPT: its own "Total execution time", wall); the
 ratios AMCL / MRPT per round with their median and range; the load average before and
@@ -47,7 +51,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIO = REPO / "benchmarks" / "mrpt_corridor_drive.yaml"
-TUNE_GRID = ((0.002, 0.1), (0.005, 0.2), (0.005, 0.5), (0.01, 0.2), (0.01, 0.5), (0.02, 0.5), (0.04, 2.0), (0.10, 2.0))
+TUNE_GRID = ((0.001, 0.05), (0.002, 0.1), (0.005, 0.2), (0.005, 0.5), (0.01, 0.2), (0.01, 0.5), (0.02, 0.5), (0.04, 2.0), (0.10, 2.0))
 _ESTIMATE = re.compile(r"PDF estimation: \(([-\d.e+]+),([-\d.e+]+),([-\d.e+]+)deg\)")
 _TOTAL = re.compile(r"Total execution time: ([\d.]+) sec")
 
@@ -99,8 +103,15 @@ def worker(bag: Path, out: Path) -> None:
         "max_position_error_after_first_metre": result.metrics.get("max_position_error_after_first_metre")}))
 
 
-def run_amcl(bag: Path, out_json: Path) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(REPO))
+def amcl_env(pycache: Path) -> dict:
+    """The worker's environment: this tree on the path, and its bytecode cached (in
+    `pycache`) as an installed package's is, even where PYTHONDONTWRITEBYTECODE is set."""
+    env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONPYCACHEPREFIX=str(pycache))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
+def run_amcl(bag: Path, out_json: Path, env: dict) -> dict:
     wall, cpu, _ = run_timed([sys.executable, "-m", "benchmarks.mrpt_side_by_side", "--worker", str(bag),
                               str(out_json)], env=env)
     doc = json.loads(out_json.read_text())
@@ -157,10 +168,13 @@ def side_by_side(bag: Path | None, reps: int, out: Path, do_tune: bool, settings
         settings, tuned = tune(exp, settings, out / "mrpt")
     ini = out / "mrpt" / "pf.ini"
     ini.write_text(ini_text(settings, exp.gridmap, exp.rawlog, out / "mrpt" / "out", exp.box))
+    env = amcl_env(out / "pycache")
+    run_amcl(bag, out / "amcl_warmup.json", env)  # untimed: bytecode cached, the files in the page cache
+    run_mrpt(ini)
     load_before = os.getloadavg()
     rounds = []
     for i in range(reps):
-        a = run_amcl(bag, out / f"amcl_{i}.json")
+        a = run_amcl(bag, out / f"amcl_{i}.json", env)
         b, est = run_mrpt(ini)
         rounds.append((a, b, est))
         print(f"  round {i + 1}/{reps}: AMCL CPU {a['process_cpu']:.2f} s (replay {a['work_cpu']:.2f} s), "

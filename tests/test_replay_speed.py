@@ -1,0 +1,105 @@
+"""The replay speed-ups of issue 14 part 9 compute what the code before them computed.
+
+* likelihood_field_prob sums a per-cell log-pz table inside the lookup; before, it looked
+  up the distance per particle x beam and took log pz of each (the path still taken with
+  beam skipping): the two give the same bits.
+* the collector is paused while a bag is read and its objects frozen for the pump
+  (harness.gc_pause): the collector's state is restored, nothing stays frozen, and a replay
+  reproduces its recorded run's estimates (tests/test_bag_traces.py, test_replay_honest.py
+  check that end to end).
+* TfBuffer.add checks rotations and translations with math instead of numpy: it refuses
+  the same transforms.
+"""
+
+from __future__ import annotations
+
+import gc
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from harness import gc_pause
+from harness.trace.tf_buffer import TfBuffer, TfError
+from stack.amcl.likelihood_field import LikelihoodField, LikelihoodFieldProbModel
+from stack.amcl.scan import scan_beams
+from stack.maps import OccupancyGrid
+from stack.msgs import Header, LaserScan, Time
+
+
+def _room() -> OccupancyGrid:
+    occupied = np.zeros((80, 120), bool)
+    occupied[0, :] = occupied[-1, :] = occupied[:, 0] = occupied[:, -1] = True
+    occupied[30:50, 60:64] = True
+    return OccupancyGrid.from_occupied(occupied, ~occupied, 0.05, (-1.0, -0.5, 0.0))
+
+
+def _beams(n: int = 360, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    ranges = rng.uniform(0.2, 5.0, n).astype(np.float32)
+    ranges[::17] = np.inf  # max-range readings: not usable
+    ranges[::23] = np.nan
+    inc = 2 * math.pi / n
+    scan = LaserScan(Header(Time(), "laser"), -math.pi, math.pi - inc, inc, 0.0, 0.1, 0.1, 8.0, ranges)
+    idx = np.arange(0, n, 4)
+    return scan_beams(scan, idx, (0.1, 0.0, 0.0), 8.0, 0.1, None)
+
+
+@pytest.mark.parametrize("subdivision", [1, 5])
+def test_prob_model_table_sum_equals_the_per_beam_path(subdivision):
+    grid = _room()
+    field = LikelihoodField(grid, 2.0, subdivision)
+    rng = np.random.default_rng(1)
+    n = 3000  # more than one lookup block
+    particles = np.column_stack([rng.uniform(-1.5, 5.5, n), rng.uniform(-1.0, 4.0, n), rng.uniform(-4, 4, n)])
+    beams = _beams()
+    fast = LikelihoodFieldProbModel(field, 0.5, 0.5, 0.1)
+    # beam skipping on, converged, but never applied (error threshold 0): the per-beam path
+    per_beam = LikelihoodFieldProbModel(field, 0.5, 0.5, 0.1, do_beamskip=True, beam_skip_error_threshold=0.0)
+    a = fast.likelihoods(particles, beams, converged=False)
+    b = per_beam.likelihoods(particles, beams, converged=True)
+    assert per_beam.last_skipped == 0
+    assert a.dtype == b.dtype == np.float64
+    assert np.array_equal(a, b)
+    assert (a > 0).all() and np.isfinite(a).all()
+
+
+def test_gc_pause_restores_the_collector_and_unfreezes():
+    assert gc.isenabled()
+    with gc_pause.paused():
+        assert not gc.isenabled()
+        made = [[i] for i in range(1000)]
+    assert gc.isenabled() and gc.get_freeze_count() >= len(made)
+    with gc_pause.frozen():
+        assert gc.get_freeze_count() > 0
+    assert gc.get_freeze_count() == 0
+    gc.disable()
+    try:
+        with gc_pause.paused():
+            pass
+        assert not gc.isenabled()  # a collector that was off stays off
+    finally:
+        gc.unfreeze()
+        gc.enable()
+
+
+def _transform(q, t=(0.0, 0.0, 0.0)):
+    stamp = SimpleNamespace(sec=1, nanosec=0)
+    return SimpleNamespace(header=SimpleNamespace(frame_id="odom", stamp=stamp), child_frame_id="base",
+                           transform=SimpleNamespace(translation=SimpleNamespace(x=t[0], y=t[1], z=t[2]),
+                                                     rotation=SimpleNamespace(x=q[0], y=q[1], z=q[2], w=q[3])))
+
+
+@pytest.mark.parametrize("q, t", [((0, 0, 0, 0), (0, 0, 0)), ((0, 0, math.nan, 1), (0, 0, 0)),
+                                  ((0, 0, 0, math.inf), (0, 0, 0)), ((0, 0, 0, 1), (math.nan, 0, 0)),
+                                  ((0, 0, 0, 1), (0, -math.inf, 0))])
+def test_tf_buffer_refuses_what_it_refused(q, t):
+    with pytest.raises(TfError):
+        TfBuffer().add(_transform(q, t), False, 0.0)
+
+
+def test_tf_buffer_takes_a_valid_transform():
+    tf = TfBuffer()
+    tf.add(_transform((0, 0, 0.3826834, 0.9238795), (1.0, 2.0, 0.0)), False, 0.0)
+    assert tf.has("base") and tf.parent("base") == "odom"
