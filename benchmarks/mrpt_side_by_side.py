@@ -15,6 +15,9 @@ all of one before the other), each in its own process:
   localizer, scoring: what `twin replay BAG` does after its imports) with the recorded run's
   parameters (the Kobuki file plus scan_deskew and likelihood_field_subdivision 5, as the
   scenario ran) and seed 0.
+* AMCL, every scan: the same with update_min_d = update_min_a = 0 (not nav2's gate of
+  0.25 m / 0.2 rad): every scan updates the filter, as pf-localization steps its filter on
+  every scan (and as on the issue's sparse real logs, where every scan passes the gate).
 * MRPT: `pf-localization pf.ini` (reading the rawlog, the filter, its per-step log lines).
 
 One untimed round of each comes first (Python's bytecode cache filled, as an installed
@@ -30,7 +33,8 @@ sweep, benchmarks/mrpt_export.py), median and p90 over its estimates (AMCL estim
 updates, MRPT at every scan).
 
 `--tune` first runs pf-localization over a small grid of its odometry noise floors (the
-settings it is most sensitive to here) and keeps the most accurate (lowest median, then p90).
+settings it is most sensitive to here), TUNE_RUNS times each, and keeps the most accurate
+(lowest median of the runs' median errors, then p90).
 """
 
 from __future__ import annotations
@@ -52,6 +56,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 SCENARIO = REPO / "benchmarks" / "mrpt_corridor_drive.yaml"
 TUNE_GRID = ((0.001, 0.05), (0.002, 0.1), (0.005, 0.2), (0.005, 0.5), (0.01, 0.2), (0.01, 0.5), (0.02, 0.5), (0.04, 2.0), (0.10, 2.0))
+TUNE_RUNS = 3  # runs per setting: MRPT's accuracy varies run to run by ~1 cm here
 _ESTIMATE = re.compile(r"PDF estimation: \(([-\d.e+]+),([-\d.e+]+),([-\d.e+]+)deg\)")
 _TOTAL = re.compile(r"Total execution time: ([\d.]+) sec")
 
@@ -89,13 +94,19 @@ def mrpt_estimates(text: str) -> np.ndarray:
     return np.array([[float(a), float(b)] for a, b, _ in _ESTIMATE.findall(text)])
 
 
-def worker(bag: Path, out: Path) -> None:
+def worker(bag: Path, out: Path, every_scan: bool = False) -> None:
     """One AMCL replay of `bag` in this process: the replay() call's wall and CPU seconds and
-    its estimates, to `out` (JSON)."""
+    its estimates, to `out` (JSON). `every_scan`: the recorded run's parameters with
+    update_min_d = update_min_a = 0, so every scan updates the filter (as pf-localization
+    runs its filter on every scan)."""
     from harness.replay import replay
+    from harness.trace.source import run_metadata
 
+    params = None
+    if every_scan:
+        params = dict(run_metadata(bag)["params"], update_min_d=0.0, update_min_a=0.0)
     t0, c0 = time.perf_counter(), time.process_time()
-    result = replay(bag)
+    result = replay(bag, method="amcl" if every_scan else None, params=params)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     out.write_text(json.dumps({
         "wall": wall, "cpu": cpu, "scans": result.scans, "updates": len(result.estimates),
@@ -111,9 +122,9 @@ def amcl_env(pycache: Path) -> dict:
     return env
 
 
-def run_amcl(bag: Path, out_json: Path, env: dict) -> dict:
+def run_amcl(bag: Path, out_json: Path, env: dict, every_scan: bool = False) -> dict:
     wall, cpu, _ = run_timed([sys.executable, "-m", "benchmarks.mrpt_side_by_side", "--worker", str(bag),
-                              str(out_json)], env=env)
+                              str(out_json)] + (["--every-scan"] if every_scan else []), env=env)
     doc = json.loads(out_json.read_text())
     return {"process_wall": wall, "process_cpu": cpu, "work_wall": doc["wall"], "work_cpu": doc["cpu"], "doc": doc}
 
@@ -142,9 +153,11 @@ def tune(exp, settings, out: Path) -> tuple[object, list[dict]]:
         s = dataclasses.replace(settings, min_std_xy=xy, min_std_phi_deg=phi)
         ini = out / f"tune_{xy}_{phi}.ini"
         ini.write_text(ini_text(s, exp.gridmap, exp.rawlog, out / "tune_out", exp.box))
-        timing, est = run_mrpt(ini)
-        acc = accuracy(errors(exp.scan_times, est, exp.truth))
-        rows.append({"min_std_xy": xy, "min_std_phi_deg": phi, **acc, "process_cpu": timing["process_cpu"]})
+        runs = [run_mrpt(ini) for _ in range(TUNE_RUNS)]  # pf-localization seeds itself from the clock
+        accs = [accuracy(errors(exp.scan_times, est, exp.truth)) for _, est in runs]
+        acc = {k: statistics.median(a[k] for a in accs) for k in ("median_m", "p90_m", "max_m")}
+        rows.append({"min_std_xy": xy, "min_std_phi_deg": phi, **acc,
+                     "process_cpu": statistics.median(t["process_cpu"] for t, _ in runs)})
         print(f"  tune minStdXY {xy} minStdPHI {phi}: median {acc['median_m'] * 100:.2f} cm, "
               f"p90 {acc['p90_m'] * 100:.2f} cm, CPU {timing['process_cpu']:.2f} s", flush=True)
     best = min(rows, key=lambda r: (round(r["median_m"], 3), r["p90_m"]))
@@ -155,7 +168,8 @@ def spread(values) -> dict:
     return {"median": statistics.median(values), "min": min(values), "max": max(values), "all": list(values)}
 
 
-def side_by_side(bag: Path | None, reps: int, out: Path, do_tune: bool, settings=None) -> dict:
+def side_by_side(bag: Path | None, reps: int, out: Path, do_tune: bool, settings=None,
+                 every_scan: bool = True) -> dict:
     from benchmarks.mrpt_export import MrptSettings, export, ini_text, require_tools
 
     require_tools()
@@ -175,51 +189,52 @@ def side_by_side(bag: Path | None, reps: int, out: Path, do_tune: bool, settings
     rounds = []
     for i in range(reps):
         a = run_amcl(bag, out / f"amcl_{i}.json", env)
+        e = run_amcl(bag, out / f"amcl_every_{i}.json", env, every_scan=True) if every_scan else None
         b, est = run_mrpt(ini)
-        rounds.append((a, b, est))
-        print(f"  round {i + 1}/{reps}: AMCL CPU {a['process_cpu']:.2f} s (replay {a['work_cpu']:.2f} s), "
+        rounds.append((a, e, b, est))
+        dense = f", every scan {e['process_cpu']:.2f} s (replay {e['work_cpu']:.2f} s)" if e else ""
+        print(f"  round {i + 1}/{reps}: AMCL CPU {a['process_cpu']:.2f} s (replay {a['work_cpu']:.2f} s){dense}, "
               f"MRPT CPU {b['process_cpu']:.2f} s (its loop {b['work_wall']:.2f} s wall); "
               f"load {os.getloadavg()[0]:.1f}", flush=True)
     load_after = os.getloadavg()
-    amcl_acc = [accuracy(errors(a["doc"]["times"], a["doc"]["xy"], exp.truth)) for a, _, _ in rounds]
-    mrpt_acc = [accuracy(errors(exp.scan_times, est, exp.truth)) for _, _, est in rounds]
-    figures = {}
-    for key in ("process_wall", "process_cpu", "work_wall"):
-        figures[key] = {"amcl": spread([a[key] for a, _, _ in rounds]), "mrpt": spread([b[key] for _, b, _ in rounds]),
-                        "ratio_amcl_over_mrpt": spread([a[key] / b[key] for a, b, _ in rounds])}
-    figures["work_cpu_amcl"] = spread([a["work_cpu"] for a, _, _ in rounds])
-    figures["work_cpu_amcl_over_mrpt_process_cpu"] = spread([a["work_cpu"] / b["process_cpu"] for a, b, _ in rounds])
-    return {
-        "bag": str(bag), "scans": rounds[0][0]["doc"]["scans"], "amcl_updates": rounds[0][0]["doc"]["updates"],
-        "reps": reps, "load_before": load_before, "load_after": load_after, "mrpt_settings": dataclasses.asdict(settings),
-        "tuning": tuned, "figures": figures,
-        "accuracy": {"amcl": amcl_acc, "mrpt": mrpt_acc},
-    }
+    arms = {"amcl": 0, "amcl_every_scan": 1} if every_scan else {"amcl": 0}
+    doc = {"bag": str(bag), "scans": rounds[0][0]["doc"]["scans"], "reps": reps, "load_before": load_before,
+           "load_after": load_after, "mrpt_settings": dataclasses.asdict(settings), "tuning": tuned, "arms": {},
+           "mrpt": {"accuracy": [accuracy(errors(exp.scan_times, r[3], exp.truth)) for r in rounds],
+                    **{k: spread([r[2][k] for r in rounds]) for k in ("process_wall", "process_cpu", "work_wall")}}}
+    for name, k in arms.items():
+        arm = {"updates": rounds[0][k]["doc"]["updates"],
+               "accuracy": [accuracy(errors(r[k]["doc"]["times"], r[k]["doc"]["xy"], exp.truth)) for r in rounds]}
+        for key in ("process_wall", "process_cpu", "work_wall", "work_cpu"):
+            arm[key] = spread([r[k][key] for r in rounds])
+        for key in ("process_wall", "process_cpu", "work_wall"):
+            arm[f"{key}_over_mrpt"] = spread([r[k][key] / r[2][key] for r in rounds])
+        arm["work_cpu_over_mrpt_process_cpu"] = spread([r[k]["work_cpu"] / r[2]["process_cpu"] for r in rounds])
+        doc["arms"][name] = arm
+    return doc
 
 
 def report(doc: dict) -> str:
-    f = doc["figures"]
-
-    def line(name, key):
-        a, b, r = f[key]["amcl"], f[key]["mrpt"], f[key]["ratio_amcl_over_mrpt"]
-        return (f"{name:<28} AMCL {a['median']:6.2f} s ({a['min']:.2f}-{a['max']:.2f})   MRPT {b['median']:6.2f} s "
-                f"({b['min']:.2f}-{b['max']:.2f})   AMCL/MRPT {r['median']:.2f} ({r['min']:.2f}-{r['max']:.2f})")
-
-    acc_a, acc_m = doc["accuracy"]["amcl"], doc["accuracy"]["mrpt"]
+    m = doc["mrpt"]
     med = lambda rows, k: statistics.median(r[k] for r in rows) * 100  # noqa: E731
-    w = f["work_cpu_amcl_over_mrpt_process_cpu"]
-    return "\n".join([
-        f"bag {doc['bag']}: {doc['scans']} scans ({doc['amcl_updates']} AMCL updates); {doc['reps']} interleaved rounds; "
-        f"load average {doc['load_before'][0]:.2f} before, {doc['load_after'][0]:.2f} after",
-        line("process wall", "process_wall"), line("process CPU", "process_cpu"),
-        line("work wall (replay / loop)", "work_wall"),
-        f"{'replay() CPU / MRPT CPU':<28} {w['median']:.2f} ({w['min']:.2f}-{w['max']:.2f})",
-        f"accuracy AMCL: median {med(acc_a, 'median_m'):.2f} cm, p90 {med(acc_a, 'p90_m'):.2f} cm, max "
-        f"{med(acc_a, 'max_m'):.2f} cm over {acc_a[0]['estimates']} estimates",
-        f"accuracy MRPT: median {med(acc_m, 'median_m'):.2f} cm, p90 {med(acc_m, 'p90_m'):.2f} cm, max "
-        f"{med(acc_m, 'max_m'):.2f} cm over {acc_m[0]['estimates']} estimates",
-        "MRPT settings: " + ", ".join(f"{k} {v}" for k, v in doc["mrpt_settings"].items()),
-    ])
+
+    def fig(x):
+        return f"{x['median']:.2f} ({x['min']:.2f}-{x['max']:.2f})"
+
+    lines = [f"bag {doc['bag']}: {doc['scans']} scans; {doc['reps']} interleaved rounds; load average "
+             f"{doc['load_before'][0]:.2f} before, {doc['load_after'][0]:.2f} after",
+             f"MRPT pf-localization ({doc['scans']} filter steps): process CPU {fig(m['process_cpu'])} s, wall "
+             f"{fig(m['process_wall'])} s, its loop {fig(m['work_wall'])} s wall; median error "
+             f"{med(m['accuracy'], 'median_m'):.2f} cm, p90 {med(m['accuracy'], 'p90_m'):.2f} cm"]
+    for name, a in doc["arms"].items():
+        lines += [f"{name} ({a['updates']} updates): process CPU {fig(a['process_cpu'])} s, wall {fig(a['process_wall'])} s,"
+                  f" replay() CPU {fig(a['work_cpu'])} s; median error {med(a['accuracy'], 'median_m'):.2f} cm, p90 "
+                  f"{med(a['accuracy'], 'p90_m'):.2f} cm",
+                  f"  / MRPT: process CPU {fig(a['process_cpu_over_mrpt'])}, process wall "
+                  f"{fig(a['process_wall_over_mrpt'])}, replay() CPU / MRPT process CPU "
+                  f"{fig(a['work_cpu_over_mrpt_process_cpu'])}"]
+    lines.append("MRPT settings: " + ", ".join(f"{k} {v}" for k, v in doc["mrpt_settings"].items()))
+    return "\n".join(lines)
 
 
 def main(argv=None) -> int:
@@ -230,9 +245,10 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, help="write the figures as JSON")
     ap.add_argument("--tune", action="store_true", help="pick MRPT's odometry noise floors on the bag first")
     ap.add_argument("--worker", nargs=2, metavar=("BAG", "OUT_JSON"), help=argparse.SUPPRESS)
+    ap.add_argument("--every-scan", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
-        worker(Path(args.worker[0]), Path(args.worker[1]))
+        worker(Path(args.worker[0]), Path(args.worker[1]), args.every_scan)
         return 0
     if args.reps < 1:
         ap.error("--reps must be at least 1")

@@ -11,7 +11,9 @@ Asserted, as the issue's goal states it: AMCL at least as accurate as MRPT (medi
 error over each tool's estimates) and faster, the median over the rounds of the CPU-second
 ratio AMCL / MRPT below 1, for the whole process (imports included) and for the work
 inside it (the replay() call against MRPT's whole process). Both are ratios measured
-round by round in the same run, never absolute times.
+round by round in the same run, never absolute times. The every-scan arm (AMCL updating
+on every scan, as pf-localization does) is reported, not asserted (docs/amcl_speed.md: it
+is not faster than pf-localization).
 """
 
 from __future__ import annotations
@@ -31,9 +33,9 @@ pytestmark = pytest.mark.skipif(any(shutil.which(t) is None for t in TOOLS),
 def test_amcl_replay_is_faster_than_pf_localization_at_equal_accuracy(tmp_path):
     doc = side_by_side(None, 3, tmp_path, do_tune=False)
     print("\n" + report(doc))
-    acc_a = statistics.median(r["median_m"] for r in doc["accuracy"]["amcl"])
-    acc_m = statistics.median(r["median_m"] for r in doc["accuracy"]["mrpt"])
+    amcl, mrpt = doc["arms"]["amcl"], doc["mrpt"]
+    acc_a = statistics.median(r["median_m"] for r in amcl["accuracy"])
+    acc_m = statistics.median(r["median_m"] for r in mrpt["accuracy"])
     assert acc_a <= acc_m, f"AMCL median error {acc_a:.4f} m vs MRPT {acc_m:.4f} m"
-    f = doc["figures"]
-    assert f["process_cpu"]["ratio_amcl_over_mrpt"]["median"] < 1.0
-    assert f["work_cpu_amcl_over_mrpt_process_cpu"]["median"] < 1.0
+    assert amcl["process_cpu_over_mrpt"]["median"] < 1.0
+    assert amcl["work_cpu_over_mrpt_process_cpu"]["median"] < 1.0

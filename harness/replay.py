@@ -180,8 +180,6 @@ def with_start(deliveries: list[Delivery], start: str | None, trace: Path) -> tu
     scans dropped before it). A tracking start drops the sensor messages before the start
     pose, as nav2's AMCL ignores scans until it has an initial pose; `truth` starts from the
     first true pose with nav2's default initial covariance."""
-    from harness.live import initial_pose
-
     if start not in (None, *STARTS):
         raise StackConfigError(f"--start {start}: must be one of {', '.join(STARTS)}")
     has_initial = any(d.topic == INITIAL_POSE and d.msg is not None for d in deliveries)
@@ -203,6 +201,8 @@ def with_start(deliveries: list[Delivery], start: str | None, trace: Path) -> tu
     if first is None:
         raise StackConfigError(f"{trace}: --start truth: the trace has no /ground_truth to start from")
     truth = others[first]
+    from harness.live import initial_pose  # here: harness.live imports the scenario operator (0.1 s)
+
     pose = initial_pose(truth.msg.pose.xyyaw(), DEFAULT_INITIAL_STD)
     head = [d for d in others[:first] if d.topic not in SENSORS]
     skipped = sum(d.topic == SCAN for d in others[:first])
