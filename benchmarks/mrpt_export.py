@@ -76,8 +76,8 @@ class MrptSettings:
     max_corrs_distance: float = 2.0
     max_range: float = 8.0
     decimation: int = 8
-    min_std_xy: float = 0.002  # the most accurate of --tune's grid on the corridor bag
-    min_std_phi_deg: float = 0.1
+    min_std_xy: float = 0.005  # the most accurate of --tune's grid on the corridor bag (3 runs each)
+    min_std_phi_deg: float = 0.2
     resampling: int = 0  # prMultinomial, MRPT's demo
     beta: float = 0.5  # resample when the ESS falls below this fraction
 

@@ -55,7 +55,8 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIO = REPO / "benchmarks" / "mrpt_corridor_drive.yaml"
-TUNE_GRID = ((0.001, 0.05), (0.002, 0.1), (0.005, 0.2), (0.005, 0.5), (0.01, 0.2), (0.01, 0.5), (0.02, 0.5), (0.04, 2.0), (0.10, 2.0))
+TUNE_GRID = ((0.001, 0.05), (0.002, 0.1), (0.005, 0.2), (0.005, 0.5), (0.01, 0.2), (0.01, 0.5), (0.02, 0.5),
+             (0.04, 2.0), (0.10, 2.0))  # MRPT's minStdXY [m], minStdPHI [deg]
 TUNE_RUNS = 3  # runs per setting: MRPT's accuracy varies run to run by ~1 cm here
 _ESTIMATE = re.compile(r"PDF estimation: \(([-\d.e+]+),([-\d.e+]+),([-\d.e+]+)deg\)")
 _TOTAL = re.compile(r"Total execution time: ([\d.]+) sec")
@@ -159,7 +160,7 @@ def tune(exp, settings, out: Path) -> tuple[object, list[dict]]:
         rows.append({"min_std_xy": xy, "min_std_phi_deg": phi, **acc,
                      "process_cpu": statistics.median(t["process_cpu"] for t, _ in runs)})
         print(f"  tune minStdXY {xy} minStdPHI {phi}: median {acc['median_m'] * 100:.2f} cm, "
-              f"p90 {acc['p90_m'] * 100:.2f} cm, CPU {timing['process_cpu']:.2f} s", flush=True)
+              f"p90 {acc['p90_m'] * 100:.2f} cm (medians of {TUNE_RUNS} runs), CPU {rows[-1]['process_cpu']:.2f} s", flush=True)
     best = min(rows, key=lambda r: (round(r["median_m"], 3), r["p90_m"]))
     return dataclasses.replace(settings, min_std_xy=best["min_std_xy"], min_std_phi_deg=best["min_std_phi_deg"]), rows
 
