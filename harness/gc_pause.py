@@ -3,12 +3,12 @@
 A replay reads a bag into some 10^5 small long-lived objects (messages, deliveries,
 poses) that hold no reference cycles. While they are being made, every collection walks
 the ones made so far again: about a third of a replay's CPU time on a 1500-scan bag.
-`paused()` switches the collector off while they are made and, at its end, moves
-everything alive into the collector's permanent generation (gc.freeze) before switching it
-on again, so no collection walks them; `frozen()` keeps it so for the pump (the pump's own
-garbage is collected as usual) and moves it all back (gc.unfreeze) when the pump ends.
-Reference counting frees objects as before throughout; only cyclic garbage made while
-paused waits for the next collection after the unfreeze.
+`paused()` switches the collector off while they are made and, when the block ends
+normally, moves everything alive into the collector's permanent generation (gc.freeze)
+before switching it on again, so no later collection walks them (the pump's own garbage is
+collected as usual); `released()` around the whole replay moves it all back (gc.unfreeze)
+when the replay ends, however it ends. Reference counting frees objects as before
+throughout; only cyclic garbage that was alive at the freeze waits for the unfreeze.
 """
 
 from __future__ import annotations
@@ -23,15 +23,14 @@ def paused():
     gc.disable()
     try:
         yield
-    finally:
         gc.freeze()  # before enabling: a collection right after would walk every object made here
+    finally:
         if was:
             gc.enable()
 
 
 @contextlib.contextmanager
-def frozen():
-    gc.freeze()
+def released():
     try:
         yield
     finally:

@@ -219,6 +219,12 @@ def replay(trace: Path, grid: OccupancyGrid | None = None, method: str | None = 
     topic defaults to the recorded run's `stack.scan_topic`, the lidar it localized on, and the
     camera (`inputs.camera_topic`, a namespace) to its `stack.camera_topic`; a camera asked
     for in `inputs` that gives no image is a TraceError."""
+    with gc_pause.released():  # what the bag's reading froze (harness.gc_pause), unfrozen at the end
+        return _replay(trace, grid, method, params, seed, inputs, options)
+
+
+def _replay(trace: Path, grid: OccupancyGrid | None, method: str | None, params: dict | None, seed: int | None,
+            inputs: BagInputs | None, options: ReplayOptions) -> ReplayResult:
     meta = run_metadata(trace)
     inputs = inputs or BagInputs()
     taken = tuple(k for k, given in (("method", method), ("params", params), ("seed", seed),
@@ -255,9 +261,8 @@ def replay(trace: Path, grid: OccupancyGrid | None = None, method: str | None = 
                           scans_total=len(scan_times), grid=grid,
                           bag_seconds=scan_times[-1] - scan_times[0] if scan_times else 0.0)
     wall0 = wallclock.perf_counter()
-    with gc_pause.frozen():
-        result.interrupted = _pump_replay(deliveries, localizer, [scorer, estimates], options, result, meta,
-                                          params, scorer, any(d.topic == MAP for d in deliveries))
+    result.interrupted = _pump_replay(deliveries, localizer, [scorer, estimates], options, result, meta,
+                                      params, scorer, any(d.topic == MAP for d in deliveries))
     result.wall_seconds = wallclock.perf_counter() - wall0
     result.scans = estimates.scans
     result.estimates, result.record = estimates.rows, scorer.record

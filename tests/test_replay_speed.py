@@ -67,21 +67,32 @@ def test_prob_model_table_sum_equals_the_per_beam_path(subdivision):
 
 def test_gc_pause_restores_the_collector_and_unfreezes():
     assert gc.isenabled()
-    with gc_pause.paused():
-        assert not gc.isenabled()
-        made = [[i] for i in range(1000)]
-    assert gc.isenabled() and gc.get_freeze_count() >= len(made)
-    with gc_pause.frozen():
-        assert gc.get_freeze_count() > 0
+    with gc_pause.released():
+        with gc_pause.paused():
+            assert not gc.isenabled()
+            made = [[i] for i in range(1000)]
+        assert gc.isenabled() and gc.get_freeze_count() >= len(made)
     assert gc.get_freeze_count() == 0
+    with pytest.raises(ValueError), gc_pause.released():
+        with gc_pause.paused():
+            raise ValueError("a bag that cannot be read")
+    assert gc.isenabled() and gc.get_freeze_count() == 0
     gc.disable()
     try:
-        with gc_pause.paused():
+        with gc_pause.released(), gc_pause.paused():
             pass
         assert not gc.isenabled()  # a collector that was off stays off
     finally:
-        gc.unfreeze()
         gc.enable()
+
+
+def test_a_replay_leaves_nothing_frozen(tmp_path):
+    from harness.replay import replay
+    from tests import robot_bags as rb
+
+    bag = rb.write_bag(tmp_path / "bag", rb.drive(duration=4.0), rb.BagSpec())
+    result = replay(bag, method="dead_reckoning")
+    assert result.scans > 0 and gc.isenabled() and gc.get_freeze_count() == 0
 
 
 def _transform(q, t=(0.0, 0.0, 0.0)):
