@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness import gc_pause
 from harness.pump import pump
 from harness.signals import SIGNALS, StopOnSignal
 from harness.scenario.metrics import RunRecord, run_metrics
@@ -179,8 +180,6 @@ def with_start(deliveries: list[Delivery], start: str | None, trace: Path) -> tu
     scans dropped before it). A tracking start drops the sensor messages before the start
     pose, as nav2's AMCL ignores scans until it has an initial pose; `truth` starts from the
     first true pose with nav2's default initial covariance."""
-    from harness.live import initial_pose
-
     if start not in (None, *STARTS):
         raise StackConfigError(f"--start {start}: must be one of {', '.join(STARTS)}")
     has_initial = any(d.topic == INITIAL_POSE and d.msg is not None for d in deliveries)
@@ -202,6 +201,8 @@ def with_start(deliveries: list[Delivery], start: str | None, trace: Path) -> tu
     if first is None:
         raise StackConfigError(f"{trace}: --start truth: the trace has no /ground_truth to start from")
     truth = others[first]
+    from harness.live import initial_pose  # here: harness.live imports the scenario operator (0.1 s)
+
     pose = initial_pose(truth.msg.pose.xyyaw(), DEFAULT_INITIAL_STD)
     head = [d for d in others[:first] if d.topic not in SENSORS]
     skipped = sum(d.topic == SCAN for d in others[:first])
@@ -218,6 +219,12 @@ def replay(trace: Path, grid: OccupancyGrid | None = None, method: str | None = 
     topic defaults to the recorded run's `stack.scan_topic`, the lidar it localized on, and the
     camera (`inputs.camera_topic`, a namespace) to its `stack.camera_topic`; a camera asked
     for in `inputs` that gives no image is a TraceError."""
+    with gc_pause.released():  # what the bag's reading froze (harness.gc_pause), unfrozen at the end
+        return _replay(trace, grid, method, params, seed, inputs, options)
+
+
+def _replay(trace: Path, grid: OccupancyGrid | None, method: str | None, params: dict | None, seed: int | None,
+            inputs: BagInputs | None, options: ReplayOptions) -> ReplayResult:
     meta = run_metadata(trace)
     inputs = inputs or BagInputs()
     taken = tuple(k for k, given in (("method", method), ("params", params), ("seed", seed),
@@ -233,7 +240,8 @@ def replay(trace: Path, grid: OccupancyGrid | None = None, method: str | None = 
         if params is None:
             params = meta.get("params")
     seed = int(meta.get("seed", 0)) if seed is None else seed
-    source = TraceSource(trace, inputs)
+    with gc_pause.paused():  # the bag's objects hold no cycles (harness.gc_pause)
+        source = TraceSource(trace, inputs)
     if camera_asked is not None and not source.has(IMAGE):
         raise TraceError(f"{trace}: --camera-topic {camera_asked}: the bag has no images under it "
                          f"({camera_asked}{IMAGE_RAW}[/compressed] with {camera_asked}/camera_info). "
