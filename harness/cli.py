@@ -819,6 +819,10 @@ def _demo(args) -> int:
           f"(1 % wheel-radius calibration error)")
     print(f"simulation speed: {result.real_time_factor:.1f} x real time ({result.wall_time:.2f} s wall stepping, "
           f"{result.setup_time:.2f} s to build the world)")
+    speed = result.speed
+    if speed:
+        print(f"normalised: {speed['twin_real_time_factor_normalised']:.1f} x real time on the nominal machine "
+              f"(stepping {speed['twin_step_time_ratio']:.3g} reference works per simulated second; docs/timing.md)")
     print(f"wrote {result.image}")
     return EXIT_OK
 

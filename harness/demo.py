@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.timing import TwinStepTimer
 from twin.driver import WaypointFollower
 from twin.map_export import rasterise
 from twin.geometry import floor_geometry
@@ -40,10 +41,18 @@ class DemoResult:
     scans: int
     odometry_messages: int
     image: Path | None
+    speed: dict[str, float]  # harness.timing.twin_speed: raw and normalised real-time factors, step time ratio
 
     @property
     def real_time_factor(self) -> float:
+        """The raw figure: simulated time over the wall time of stepping (the machine's load in it)."""
         return self.sim_time / self.wall_time
+
+    @property
+    def normalised_real_time_factor(self) -> float:
+        """The real-time factor on the nominal machine, from the stepping timed against
+        interleaved reference work (docs/timing.md): what a competing load does not change."""
+        return self.speed["twin_real_time_factor_normalised"]
 
 
 def run_demo(out: Path | None = Path("demo.png"), *, seed: int = 0, speed: float = DEMO_SPEED,
@@ -60,11 +69,12 @@ def run_demo(out: Path | None = Path("demo.png"), *, seed: int = 0, speed: float
     setup0 = time.perf_counter()
     with Simulation(spec, profile, DEMO_START, seed=seed, calibration=calibration,
                     camera_rate_hz=profile.camera.rate_hz if camera else None) as sim:
+        timer = TwinStepTimer()
         wall0 = time.perf_counter()
         time_limit = 3.0 * (DEMO_GOAL_X - DEMO_START[0]) / speed  # a stuck robot must not hang the demo
         while not follower.done and sim.time < time_limit:
             pose = sim.true_pose()
-            out_msgs = sim.step(*follower.command(pose.x, pose.y, pose.yaw))
+            out_msgs = timer.timed(sim.step, *follower.command(pose.x, pose.y, pose.yaw))
             if out_msgs.odometry:
                 true_path.append((pose.x, pose.y, pose.yaw))
                 for o in out_msgs.odometry:
@@ -74,7 +84,7 @@ def run_demo(out: Path | None = Path("demo.png"), *, seed: int = 0, speed: float
                 last_scan = out_msgs.scans[-1]
                 last_scan_pose = sim.true_pose()
                 scans += len(out_msgs.scans)
-        wall = time.perf_counter() - wall0
+        wall = timer.wall_seconds  # the stepping alone (the reference work and the bookkeeping left out)
         sim_time = sim.time
         final = sim.true_pose()
     setup = wall0 - setup0
@@ -86,7 +96,7 @@ def run_demo(out: Path | None = Path("demo.png"), *, seed: int = 0, speed: float
     distance = float(np.sum(np.hypot(*np.diff(true_xy, axis=0).T)))
     if out is not None:
         _draw(out, spec, true_xy, odom_map, last_scan, last_scan_pose, profile)
-    return DemoResult(distance, sim_time, wall, setup, drift, drift_yaw, scans, odoms, out)
+    return DemoResult(distance, sim_time, wall, setup, drift, drift_yaw, scans, odoms, out, timer.speed(sim_time))
 
 
 def _odom_to_map(o: tuple[float, float, float]) -> tuple[float, float, float]:

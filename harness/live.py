@@ -19,6 +19,7 @@ import numpy as np
 
 from harness.scenario.operator import Operator, ScriptError
 from harness.scorer import PathLength
+from harness.timing import TwinStepTimer
 from harness.stream import (BEHAVIOUR, CONTACT, EVENT, GROUND_TRUTH, INITIAL_POSE, MAP, ODOM, TF_STATIC,
                             WORLD_CHANGE, Delivery, Event, SensorMount, TruePose, image_topic)
 from stack.msgs import CameraInfo, Image, Pose, PoseWithCovariance
@@ -95,6 +96,8 @@ class TwinSource:
         self._touching = False
         self.stalls: list[str] = []  # steps that stopped making progress
         self._progress = (-1, 0.0, 0.0)  # (step index, time, metres) of the last progress
+        self.timer = TwinStepTimer()  # the twin's steps and captures, against interleaved reference work
+        self.simulated = 0.0  # s of simulated time stepped
 
     def __iter__(self) -> Iterator[Delivery]:
         from twin.people import PeopleError
@@ -127,6 +130,10 @@ class TwinSource:
                 yield from self._step(sim, cmd)
             self.unfired = pending
 
+    def speed(self) -> dict[str, float]:
+        """The twin's speed metrics (harness.timing.twin_speed); empty before a step."""
+        return self.timer.speed(self.simulated)
+
     def failures(self, stopped: bool = False) -> list[str]:
         """Why this run cannot be judged as scripted: a script cut short, an event that never fired.
         `stopped`: the run was ended from outside (a signal), which says so itself: its script
@@ -150,8 +157,8 @@ class TwinSource:
         return out
 
     def _step(self, sim, cmd) -> Iterator[Delivery]:
-        out = sim.step(*cmd)
-        t = sim.time
+        out = self.timer.timed(sim.step, *cmd)
+        t = self.simulated = sim.time
         yield Delivery(t, GROUND_TRUTH, self._truth(sim))
         yield from self._contact(sim, t)
         yield from self._stall(t)
@@ -168,7 +175,7 @@ class TwinSource:
         self.operator.notes.clear()
         if self.operator.capture_requested:  # the behaviour stopped to read a doorplate
             self.operator.capture_requested = False
-            shot = sim.capture_image(self._stack_camera)
+            shot = self.timer.timed(sim.capture_image, self._stack_camera)
             if shot is not None:
                 self.captures.append((shot, sim.true_pose()))
                 yield Delivery(t, image_topic(self._stack_camera), shot)

@@ -15,6 +15,12 @@ preempted by a neighbour while the update is, and its ratio moved 35 % under a b
 process where this one moved under 10 %. A tick is skipped while the reference's total time
 is above REFERENCE_BUDGET of the updates' total (the first update always ticks), so timing
 costs the stack at most that fraction.
+
+The twin's speed is timed the same way (`TwinStepTimer`): each physics step and camera
+capture, divided by the same kind of reference work ticked after it, but cast on one fixed
+map (`twin_reference_grid`) so that a single nominal duration of the reference
+(NOMINAL_REFERENCE_SECONDS) turns the ratio into a real-time factor on the nominal machine
+(`twin_speed`; docs/timing.md).
 """
 
 from __future__ import annotations
@@ -25,11 +31,21 @@ import time as wallclock
 
 import numpy as np
 
-from stack.maps import OccupancyGrid, cast_rays
+from stack.maps import FREE, OCCUPIED, OccupancyGrid, cast_rays
 
 REFERENCE_POSES, REFERENCE_BEAMS, REFERENCE_RANGE = 10, 36, 8.0
 REFERENCE_WINDOW = 9  # reference timings an update is divided by the median of (its neighbours in time)
 REFERENCE_BUDGET = 0.25  # the reference's share of the updates' time, at most
+# The twin's steps: a smaller share than the updates' (a live run spends much of its time
+# stepping the twin): a 5 ms reference ticks about every 2.5 simulated s at 200 us a step
+TWIN_REFERENCE_BUDGET = 0.10
+# One run of ReferenceWork on twin_reference_grid() on the nominal machine, unloaded: the CI
+# kind, a 2-core AMD EPYC VM (this project's machine, 1 thread per numeric library). Measured
+# 2026-12-23 14:04 UTC at load average 2.6-3.3 with `python -m harness.timing`, twice: minimum
+# wall time over 400 runs 5.13 / 5.05 ms, median CPU time 5.22 / 5.16 ms (the medians of the
+# wall time, 13.2 / 9.3 ms, carry the load). Change it only with the reference work itself:
+# the normalised real-time factors before and after a change of it do not compare.
+NOMINAL_REFERENCE_SECONDS = 5.1e-3
 
 
 class ReferenceWork:
@@ -53,22 +69,96 @@ class ReferenceWork:
 
 class InterleavedReference:
     """The reference work, timed between updates: `tick(update_seconds)` after each update
-    (skipped while over REFERENCE_BUDGET), `seconds()` the median of the last
+    (skipped while over `budget`), `seconds()` the median of the last
     REFERENCE_WINDOW timings (nan before the first)."""
 
-    def __init__(self, grid: OccupancyGrid) -> None:
+    def __init__(self, grid: OccupancyGrid, budget: float = REFERENCE_BUDGET) -> None:
         self.work = ReferenceWork(grid)
+        self.budget = budget
         self.work.seconds()  # first call: caches warm, not timed
         self.recent: collections.deque[float] = collections.deque(maxlen=REFERENCE_WINDOW)
         self.reference_total = self.update_total = 0.0
+        self._median = float("nan")  # of `recent`, kept: the twin ticks every physics step
 
     def tick(self, update_seconds: float) -> float:
         self.update_total += update_seconds
-        if not self.recent or self.reference_total <= REFERENCE_BUDGET * self.update_total:
+        if not self.recent or self.reference_total <= self.budget * self.update_total:
             spent = self.work.seconds()
             self.reference_total += spent
             self.recent.append(spent)
-        return self.seconds()
+            self._median = float(np.median(self.recent))
+        return self._median
 
     def seconds(self) -> float:
-        return float(np.median(self.recent)) if self.recent else float("nan")
+        return self._median
+
+
+def twin_reference_grid() -> OccupancyGrid:
+    """The fixed map the twin's reference work casts on: a 12 x 6 m room at 0.05 m with a
+    1 x 1 m pillar off its centre (the same work in every run, whatever the scenario's map)."""
+    data = np.full((120, 240), FREE, dtype=np.int8)
+    data[[0, -1], :] = data[:, [0, -1]] = OCCUPIED
+    data[50:70, 150:170] = OCCUPIED
+    return OccupancyGrid(data, 0.05)
+
+
+def twin_speed(sim_seconds: float, wall_seconds: float, reference_units: float,
+               nominal_reference_seconds: float = NOMINAL_REFERENCE_SECONDS) -> dict[str, float]:
+    """The twin's speed over a run that simulated `sim_seconds` in `wall_seconds` of stepping,
+    which is `reference_units` reference works (each step's time over the reference timed
+    next to it, summed):
+
+    - twin_real_time_factor: sim / wall, the raw figure (the machine's load is in it);
+    - twin_step_time_ratio: reference_units / sim, the stepping per simulated second in
+      reference works (what a competing load does not change);
+    - twin_real_time_factor_normalised: sim / (reference_units x nominal), the real-time
+      factor on the nominal machine, where the reference lasts `nominal_reference_seconds`.
+
+    Empty when nothing was stepped (no simulated or no timed time)."""
+    if not (sim_seconds > 0 and wall_seconds > 0 and reference_units > 0):
+        return {}
+    return {"twin_real_time_factor": sim_seconds / wall_seconds,
+            "twin_step_time_ratio": reference_units / sim_seconds,
+            "twin_real_time_factor_normalised": sim_seconds / (reference_units * nominal_reference_seconds)}
+
+
+class TwinStepTimer:
+    """Times the twin's work (`timed(fn, *args)` around each step and capture) against the
+    reference work on twin_reference_grid(), ticked after each call within
+    TWIN_REFERENCE_BUDGET; `speed(sim_seconds)` is twin_speed of what it timed."""
+
+    def __init__(self) -> None:
+        self.reference = InterleavedReference(twin_reference_grid(), budget=TWIN_REFERENCE_BUDGET)
+        self.wall_seconds = self.reference_units = 0.0
+
+    def timed(self, fn, *args):
+        t0 = wallclock.perf_counter()
+        out = fn(*args)
+        spent = wallclock.perf_counter() - t0
+        self.wall_seconds += spent
+        self.reference_units += spent / self.reference.tick(spent)
+        return out
+
+    def speed(self, sim_seconds: float) -> dict[str, float]:
+        return twin_speed(sim_seconds, self.wall_seconds, self.reference_units)
+
+
+def measure_nominal(runs: int = 400) -> dict[str, float]:
+    """The reference work on twin_reference_grid(): the minimum wall time over `runs` runs
+    and the median CPU time, as NOMINAL_REFERENCE_SECONDS was measured."""
+    work = ReferenceWork(twin_reference_grid())
+    work.seconds()
+    walls, cpus = [], []
+    for _ in range(runs):
+        c0 = wallclock.process_time()
+        walls.append(work.seconds())
+        cpus.append(wallclock.process_time() - c0)
+    return {"min_wall_seconds": min(walls), "median_wall_seconds": float(np.median(walls)),
+            "median_cpu_seconds": float(np.median(cpus)), "runs": float(runs)}
+
+
+if __name__ == "__main__":
+    import os
+    from harness.threads import limit_threads
+    limit_threads()
+    print(measure_nominal(), "load average", os.getloadavg())

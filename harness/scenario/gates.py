@@ -42,7 +42,8 @@ CI_LEVEL = 0.95  # the Wilson intervals the table and the JSON show
 # rate -> the sweep metric that counts its trials (harness.scenario.metrics.sweep_metrics)
 RATES = {"success_rate": "runs", "recovery_rate": "runs", "wrong_jump_rate": "runs",
          "wrong_door_rate": "converged_runs"}
-TIMING = frozenset({"mean_update_time_ratio", "median_update_time_ratio", "p90_update_time_ratio"})
+TIMING = frozenset({"mean_update_time_ratio", "median_update_time_ratio", "p90_update_time_ratio",
+                    "twin_step_time_ratio", "twin_real_time_factor_normalised"})
 FLAGS = frozenset({"converged", "success", "wrong_door", "wrong_floor"})  # per-run 0/1: their rates are gated
 RANKED = frozenset(RUN_METRICS) - FLAGS - TIMING  # the per-run metrics the rank test compares
 _LOWER_OPS, _HIGHER_OPS = ("<=", "<"), (">=", ">")

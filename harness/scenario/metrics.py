@@ -135,7 +135,9 @@ def run_metrics(record: RunRecord, max_position: float, max_heading: float,
 
 
 TIMING_METRICS = frozenset({"mean_update_seconds", "mean_update_time_ratio", "median_update_time_ratio",
-                            "p90_update_time_ratio", "update_time_ratio"})  # wall-clock figures (run and sweep):
+                            "p90_update_time_ratio", "update_time_ratio", "twin_real_time_factor",
+                            "twin_step_time_ratio", "twin_real_time_factor_normalised"})
+# wall-clock figures (run and sweep; the twin's from harness.timing.twin_speed, live runs only):
 # the rest of a run's metrics are its seed's
 
 

@@ -105,6 +105,12 @@ RUN_METRICS: dict[str, Metric] = _metrics(
     Metric("median_update_time_ratio", "", "median over the updates of the same ratio"),
     Metric("p90_update_time_ratio", "", "90th percentile over the updates of the same ratio: the spread a timing "
                                         "gate allows for"),
+    Metric("twin_step_time_ratio", "", "wall time the twin spent stepping (physics, sensors, captures) per simulated "
+           "second, in reference work timed next to it (ray casting on a fixed map, at most a tenth of the "
+           "stepping's time; harness/timing.py); live runs only"),
+    Metric("twin_real_time_factor_normalised", "", "the twin's real-time factor on the nominal machine: "
+           "1 / (twin_step_time_ratio x 5.1 ms, the reference work's duration there unloaded; docs/timing.md); "
+           "live runs only"),
     Metric("distance_travelled", "m", "length of the true path driven (a kidnap's jump not counted)"),
     Metric("collisions", "", "times the robot came into contact with a wall or obstacle (its bumper; /events kind contact)"),
     Metric("iterations", "", "number of iterations (filter updates) in the run"),
@@ -135,14 +141,15 @@ SWEEP_METRICS: dict[str, Metric] = _metrics(
 # (distance_travelled, iterations, final_best_probability) and is not gated; an expectation
 # on a metric in the scenario states the direction with its operator, and that wins.
 BETTER: dict[str, Literal["lower", "higher"]] = {
-    **dict.fromkeys(("converged", "success", "success_rate", "recovery_rate"), "higher"),
+    **dict.fromkeys(("converged", "success", "success_rate", "recovery_rate", "twin_real_time_factor_normalised"),
+                    "higher"),
     **dict.fromkeys((
         "final_position_error", "final_heading_error", "convergence_distance", "convergence_iterations",
         "max_error_after_convergence", "mean_x_error_after_convergence", "mean_y_error_after_convergence",
         "mean_heading_error_after_convergence", "max_heading_error_after_convergence",
         "max_position_error_after_first_metre", "max_heading_error_after_first_metre", "wrong_door", "wrong_floor",
         "recovered_after_kidnap_distance", "wrong_jumps", "mean_update_time_ratio", "median_update_time_ratio",
-        "p90_update_time_ratio", "collisions",
+        "p90_update_time_ratio", "twin_step_time_ratio", "collisions",
         "mean_convergence_distance", "mean_iterations", "min_iterations", "max_iterations", "wrong_door_rate",
         "mean_recovery_distance", "wrong_jump_rate", "total_wrong_jumps", "crashed_runs", "update_time_ratio"),
         "lower"),

@@ -144,7 +144,7 @@ def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None,
     finally:
         if line:
             print(file=sys.stderr)
-    metrics = score(scorer.record, scenario.success, door_spacing(world))
+    metrics = score(scorer.record, scenario.success, door_spacing(world)) | source.speed()
     result = RunResult(scenario.name, seed, name, metrics, evaluate(scenario.expect.run, metrics),
                        scorer.record, grid, pose)
     result.captures = source.captures
