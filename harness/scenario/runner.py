@@ -83,6 +83,13 @@ def evaluate(expectations, metrics: dict[str, float]) -> list[Check]:
     return checks
 
 
+def unmeasured(checks: list[Check]) -> list[str]:
+    """Why a check failed when its metric was not measured at all (not a value that missed)."""
+    return [f"expect.run: {c.metric} was not measured in this run (a metric only some runs have: "
+            f"docs/scenarios.md, Metrics), so the expectation {c.op} {c.expected:g} cannot hold"
+            for c in checks if c.measured is None]
+
+
 def start_locations(scenario: Scenario, seed: int) -> list[tuple[str, tuple[float, float, float], int | None]]:
     """(name, (x, y, yaw), floor) of every start the scenario names; a random start is drawn
     from the seed, so each seed gets its own."""
@@ -149,7 +156,7 @@ def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None,
                        scorer.record, grid, pose)
     result.captures = source.captures
     result.label = scenario.label
-    result.failures = source.failures(stopped=bool(stop is not None and stop.signal))
+    result.failures = source.failures(stopped=bool(stop is not None and stop.signal)) + unmeasured(result.checks)
     if stop is not None and stop.signal:
         result.interrupted = SIGNALS[stop.signal]
         t = scorer.record.truth_path[-1][0] if scorer.record.truth_path else 0.0

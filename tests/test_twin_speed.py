@@ -1,0 +1,123 @@
+"""The twin's speed as a ratio against interleaved reference work (harness/timing.py,
+docs/timing.md): the formula on fixed numbers, the metrics of a short live run, none in a
+replay, and an expectation on a metric a run did not measure fails with the reason."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+
+from harness.replay import replay
+from harness.scenario import gates
+from harness.scenario.loader import load_scenario
+from harness.scenario.metrics import TIMING_METRICS
+from harness.scenario.model import BETTER, RUN_METRICS
+from harness.scenario.runner import evaluate, run_scenario, unmeasured
+from harness.timing import (NOMINAL_REFERENCE_SECONDS, TWIN_REFERENCE_BUDGET, TwinStepTimer, twin_reference_grid,
+                            twin_speed)
+
+TWIN = ("twin_real_time_factor", "twin_step_time_ratio", "twin_real_time_factor_normalised")
+
+SHORT = """
+name: twin_speed_short
+world: {preset: paper001_corridor, overrides: {floors: [5]}, floor: 5}
+robot: {name: kobuki, lidar: {range_max: 8.0}}
+stack: {method: dead_reckoning}
+start: {pose: {x: 1.0, y: 0.925, yaw_deg: 0}, initial_pose_known: true}
+script:
+  - drive: {distance: 1.5, speed: 0.5}
+expect:
+  run:
+    - {metric: twin_real_time_factor_normalised, ">=": 0.001, source: "test: measured at all"}
+"""
+
+
+def test_the_formula_on_fixed_numbers():
+    # 10 s simulated in 0.2 s of stepping, each step 40 reference works of 5 ms in all
+    m = twin_speed(10.0, 0.2, 40.0, nominal_reference_seconds=0.005)
+    assert m["twin_real_time_factor"] == pytest.approx(50.0)
+    assert m["twin_step_time_ratio"] == pytest.approx(4.0)  # reference works per simulated second
+    assert m["twin_real_time_factor_normalised"] == pytest.approx(50.0)  # 10 / (40 x 0.005)
+    # a load that doubles both sides: the raw figure halves, the ratio and the normalised do not
+    loaded = twin_speed(10.0, 0.4, 40.0, nominal_reference_seconds=0.005)
+    assert loaded["twin_real_time_factor"] == pytest.approx(25.0)
+    assert loaded["twin_step_time_ratio"] == m["twin_step_time_ratio"]
+    assert loaded["twin_real_time_factor_normalised"] == m["twin_real_time_factor_normalised"]
+    # the brief's form: sim / (wall x nominal / measured reference), reference constant at 8 ms
+    assert twin_speed(10.0, 0.2, 0.2 / 0.008, 0.005)["twin_real_time_factor_normalised"] == \
+        pytest.approx(10.0 / (0.2 * 0.005 / 0.008))
+    # a machine twice as fast as the nominal one: half the wall time, half the reference
+    assert twin_speed(10.0, 0.1, 0.1 / 0.0025)["twin_real_time_factor_normalised"] == \
+        pytest.approx(twin_speed(10.0, 0.2, 0.2 / 0.005)["twin_real_time_factor_normalised"])
+
+
+@pytest.mark.parametrize("args", [(0.0, 0.2, 40.0), (10.0, 0.0, 40.0), (10.0, 0.2, 0.0), (math.nan, 0.2, 40.0)])
+def test_nothing_stepped_is_no_figure(args):
+    assert twin_speed(*args) == {}
+
+
+def test_the_timer_divides_each_step_by_the_reference_next_to_it():
+    timer = TwinStepTimer()
+    assert timer.speed(1.0) == {}
+    for _ in range(200):
+        timer.timed(time.sleep, 0.0005)
+    ref = timer.reference
+    assert timer.wall_seconds >= 200 * 0.0005
+    assert ref.reference_total <= TWIN_REFERENCE_BUDGET * ref.update_total + max(ref.recent)
+    m = timer.speed(2.0)
+    assert m["twin_step_time_ratio"] == pytest.approx(timer.reference_units / 2.0)
+    assert math.isclose(m["twin_real_time_factor_normalised"],
+                        1.0 / (m["twin_step_time_ratio"] * NOMINAL_REFERENCE_SECONDS))
+
+
+def test_the_reference_map_is_fixed():
+    a, b = twin_reference_grid(), twin_reference_grid()
+    assert (a.data == b.data).all() and a.resolution == b.resolution == 0.05
+
+
+def test_the_metrics_are_declared_as_timing_and_gated_as_ratios():
+    assert set(TWIN) <= TIMING_METRICS  # left out where runs are compared for identity
+    assert "twin_real_time_factor" not in RUN_METRICS  # the raw figure is shown, never asserted
+    assert {"twin_step_time_ratio", "twin_real_time_factor_normalised"} <= set(RUN_METRICS)
+    assert BETTER["twin_step_time_ratio"] == "lower" and BETTER["twin_real_time_factor_normalised"] == "higher"
+    assert {"twin_step_time_ratio", "twin_real_time_factor_normalised"} <= gates.TIMING
+    assert not gates.TIMING & gates.RANKED  # the spread rule, not the rank test
+    assert f"{NOMINAL_REFERENCE_SECONDS * 1e3:g} ms" in RUN_METRICS["twin_real_time_factor_normalised"].meaning
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("twin_speed")
+    (out / "s.yaml").write_text(SHORT)
+    scenario = load_scenario(out / "s.yaml")
+    return scenario, run_scenario(scenario, seed=0, record=out / "run.mcap"), out / "run.mcap"
+
+
+def test_a_live_run_measures_the_twin(short_run):
+    _, result, _ = short_run
+    for name in TWIN:
+        assert math.isfinite(result.metrics[name]) and result.metrics[name] > 0, name
+    m = result.metrics
+    assert m["twin_real_time_factor_normalised"] == pytest.approx(
+        1.0 / (m["twin_step_time_ratio"] * NOMINAL_REFERENCE_SECONDS))
+    assert result.checks[0].ok and result.verdict
+
+
+def test_a_replay_has_no_twin_figures_and_an_expectation_on_them_fails(short_run):
+    scenario, _, trace = short_run
+    replayed = replay(trace)
+    assert not set(TWIN) & set(replayed.metrics)  # the replay stepped no twin: absent, not 0 or NaN
+    checks = evaluate(scenario.expect.run, replayed.metrics)
+    assert [c.ok for c in checks] == [False] and checks[0].measured is None
+
+
+def test_an_expectation_on_an_unmeasured_metric_fails_with_the_reason(short_run):
+    scenario, result, _ = short_run
+    metrics = {k: v for k, v in result.metrics.items() if k not in TWIN}  # as a run that stepped no twin
+    checks = evaluate(scenario.expect.run, metrics)
+    assert not checks[0].ok
+    (reason,) = unmeasured(checks)
+    assert "twin_real_time_factor_normalised was not measured in this run" in reason and ">= 0.001" in reason
+    assert unmeasured(result.checks) == []  # a measured value, passing or not, needs no such reason
