@@ -16,11 +16,11 @@ process where this one moved under 10 %. A tick is skipped while the reference's
 is above REFERENCE_BUDGET of the updates' total (the first update always ticks), so timing
 costs the stack at most that fraction.
 
-The twin's speed is timed the same way (`TwinStepTimer`): each physics step and camera
-capture, divided by the same kind of reference work ticked after it, but cast on one fixed
-map (`twin_reference_grid`) so that a single nominal duration of the reference
-(NOMINAL_REFERENCE_SECONDS) turns the ratio into a real-time factor on the nominal machine
-(`twin_speed`; docs/timing.md).
+The twin's speed is timed against the same kind of reference work (`TwinStepTimer`): each
+physics step and camera capture in CPU time, divided by the reference's CPU time measured
+between the steps, cast on one fixed map (`twin_reference_grid`) so that a single nominal
+duration of the reference (NOMINAL_REFERENCE_SECONDS) turns the ratio into a real-time
+factor on the nominal machine (`twin_speed`; docs/timing.md says why CPU time there).
 """
 
 from __future__ import annotations
@@ -37,15 +37,16 @@ REFERENCE_POSES, REFERENCE_BEAMS, REFERENCE_RANGE = 10, 36, 8.0
 REFERENCE_WINDOW = 9  # reference timings an update is divided by the median of (its neighbours in time)
 REFERENCE_BUDGET = 0.25  # the reference's share of the updates' time, at most
 # The twin's steps: a smaller share than the updates' (a live run spends much of its time
-# stepping the twin): a 5 ms reference ticks about every 2.5 simulated s at 200 us a step
+# stepping the twin): a 5 ms reference runs about every 2 simulated s at 27 ms a simulated s
 TWIN_REFERENCE_BUDGET = 0.10
-# One run of ReferenceWork on twin_reference_grid() on the nominal machine, unloaded: the CI
-# kind, a 2-core AMD EPYC VM (this project's machine, 1 thread per numeric library). Measured
-# 2026-12-23 14:04 UTC at load average 2.6-3.3 with `python -m harness.timing`, twice: minimum
-# wall time over 400 runs 5.13 / 5.05 ms, median CPU time 5.22 / 5.16 ms (the medians of the
-# wall time, 13.2 / 9.3 ms, carry the load). Change it only with the reference work itself:
-# the normalised real-time factors before and after a change of it do not compare.
-NOMINAL_REFERENCE_SECONDS = 5.1e-3
+# The CPU time of one run of ReferenceWork on twin_reference_grid() on the nominal machine:
+# the CI kind, a 2-core AMD EPYC VM (this project's machine), one thread per numeric
+# library. Measured 2026-12-23 14:04 UTC at load average 2.6-3.3 with `python -m
+# harness.timing`, three times: median CPU time 5.22 / 5.16 / 5.33 ms over 400 / 400 / 200
+# runs (the minimum wall times 5.13 / 5.05 / 5.10 ms agree: an unloaded run; the median wall
+# times, 9-13 ms, carry the load). Change it only with the reference work itself: normalised
+# figures before and after a change of the work do not compare.
+NOMINAL_REFERENCE_SECONDS = 5.2e-3
 
 
 class ReferenceWork:
@@ -69,20 +70,19 @@ class ReferenceWork:
 
 class InterleavedReference:
     """The reference work, timed between updates: `tick(update_seconds)` after each update
-    (skipped while over `budget`), `seconds()` the median of the last
+    (skipped while over REFERENCE_BUDGET), `seconds()` the median of the last
     REFERENCE_WINDOW timings (nan before the first)."""
 
-    def __init__(self, grid: OccupancyGrid, budget: float = REFERENCE_BUDGET) -> None:
+    def __init__(self, grid: OccupancyGrid) -> None:
         self.work = ReferenceWork(grid)
-        self.budget = budget
         self.work.seconds()  # first call: caches warm, not timed
         self.recent: collections.deque[float] = collections.deque(maxlen=REFERENCE_WINDOW)
         self.reference_total = self.update_total = 0.0
-        self._median = float("nan")  # of `recent`, kept: the twin ticks every physics step
+        self._median = float("nan")  # of `recent`, kept rather than recomputed at every tick
 
     def tick(self, update_seconds: float) -> float:
         self.update_total += update_seconds
-        if not self.recent or self.reference_total <= self.budget * self.update_total:
+        if not self.recent or self.reference_total <= REFERENCE_BUDGET * self.update_total:
             spent = self.work.seconds()
             self.reference_total += spent
             self.recent.append(spent)
@@ -105,8 +105,8 @@ def twin_reference_grid() -> OccupancyGrid:
 def twin_speed(sim_seconds: float, wall_seconds: float, reference_units: float,
                nominal_reference_seconds: float = NOMINAL_REFERENCE_SECONDS) -> dict[str, float]:
     """The twin's speed over a run that simulated `sim_seconds` in `wall_seconds` of stepping,
-    which is `reference_units` reference works (each step's time over the reference timed
-    next to it, summed):
+    which is `reference_units` reference works (each step's CPU time over the reference's
+    timed next to it, summed):
 
     - twin_real_time_factor: sim / wall, the raw figure (the machine's load is in it);
     - twin_step_time_ratio: reference_units / sim, the stepping per simulated second in
@@ -124,19 +124,42 @@ def twin_speed(sim_seconds: float, wall_seconds: float, reference_units: float,
 
 class TwinStepTimer:
     """Times the twin's work (`timed(fn, *args)` around each step and capture) against the
-    reference work on twin_reference_grid(), ticked after each call within
-    TWIN_REFERENCE_BUDGET; `speed(sim_seconds)` is twin_speed of what it timed."""
+    same kind of reference work, on twin_reference_grid(); `speed(sim_seconds)` is
+    twin_speed of what it timed.
+
+    Both sides are CPU time (process_time), not wall time, and each call is divided by the
+    mean CPU time of the last REFERENCE_WINDOW reference runs. The twin's figure is a sum
+    over every step and capture, and a competing load mostly preempts: a preemption lands
+    in the sum in full but in a few of ~50 reference runs or none, so wall-time ratios
+    swung from 36 to 76 with a neighbour burning a core (docs/timing.md, "Design"). CPU
+    time leaves preemption out of both sides; what a load still does to the CPU (shared
+    caches, a busy sibling core, the clock) the reference timed at the same moments shares.
+    The reference runs while its CPU time is within TWIN_REFERENCE_BUDGET of the twin's."""
 
     def __init__(self) -> None:
-        self.reference = InterleavedReference(twin_reference_grid(), budget=TWIN_REFERENCE_BUDGET)
-        self.wall_seconds = self.reference_units = 0.0
+        self.work = ReferenceWork(twin_reference_grid())
+        self.work.seconds()  # first call: caches warm, not timed
+        self.recent: collections.deque[float] = collections.deque(maxlen=REFERENCE_WINDOW)  # CPU s per run
+        self.wall_seconds = self.cpu_seconds = 0.0  # of the twin's calls
+        self.reference_cpu_seconds = 0.0  # of every reference run
+        self.reference_units = 0.0  # the twin's CPU time in reference runs
+        self._mean = float("nan")
 
     def timed(self, fn, *args):
-        t0 = wallclock.perf_counter()
+        c0, t0 = wallclock.process_time(), wallclock.perf_counter()
         out = fn(*args)
-        spent = wallclock.perf_counter() - t0
-        self.wall_seconds += spent
-        self.reference_units += spent / self.reference.tick(spent)
+        self.wall_seconds += wallclock.perf_counter() - t0
+        cpu = wallclock.process_time() - c0
+        self.cpu_seconds += cpu
+        if not self.recent or self.reference_cpu_seconds <= TWIN_REFERENCE_BUDGET * self.cpu_seconds:
+            c0 = wallclock.process_time()
+            self.work.seconds()
+            spent = wallclock.process_time() - c0
+            self.reference_cpu_seconds += spent
+            self.recent.append(spent)
+            self._mean = float(np.mean(self.recent))
+        if self._mean > 0:  # a reference run shorter than the CPU clock's tick (none measured) adds nothing
+            self.reference_units += cpu / self._mean
         return out
 
     def speed(self, sim_seconds: float) -> dict[str, float]:
@@ -144,8 +167,8 @@ class TwinStepTimer:
 
 
 def measure_nominal(runs: int = 400) -> dict[str, float]:
-    """The reference work on twin_reference_grid(): the minimum wall time over `runs` runs
-    and the median CPU time, as NOMINAL_REFERENCE_SECONDS was measured."""
+    """The reference work on twin_reference_grid(): the median CPU time over `runs` runs (what
+    NOMINAL_REFERENCE_SECONDS holds) and, to check it, the minimum and median wall times."""
     work = ReferenceWork(twin_reference_grid())
     work.seconds()
     walls, cpus = [], []

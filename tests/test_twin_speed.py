@@ -63,13 +63,25 @@ def test_the_timer_divides_each_step_by_the_reference_next_to_it():
     assert timer.speed(1.0) == {}
     for _ in range(200):
         timer.timed(time.sleep, 0.0005)
-    ref = timer.reference
     assert timer.wall_seconds >= 200 * 0.0005
-    assert ref.reference_total <= TWIN_REFERENCE_BUDGET * ref.update_total + max(ref.recent)
+    # sleeping costs next to no CPU time: the reference ran once or twice (the first call
+    # always does), and the twin's figure is its CPU time in reference runs
+    assert 1 <= len(timer.recent) <= 2
+    assert timer.cpu_seconds < 0.5 * timer.wall_seconds
+    assert timer.reference_units <= 1.01 * timer.cpu_seconds / min(timer.recent)
     m = timer.speed(2.0)
     assert m["twin_step_time_ratio"] == pytest.approx(timer.reference_units / 2.0)
     assert math.isclose(m["twin_real_time_factor_normalised"],
                         1.0 / (m["twin_step_time_ratio"] * NOMINAL_REFERENCE_SECONDS))
+
+
+def test_the_reference_costs_at_most_its_budget_of_the_twins_cpu_time():
+    timer = TwinStepTimer()
+    busy = lambda: sum(range(2000))  # noqa: E731  (CPU-bound, about 30 us)
+    for _ in range(3000):
+        timer.timed(busy)
+    assert len(timer.recent) > 1
+    assert timer.reference_cpu_seconds <= TWIN_REFERENCE_BUDGET * timer.cpu_seconds + 0.05
 
 
 def test_the_reference_map_is_fixed():

@@ -105,11 +105,11 @@ RUN_METRICS: dict[str, Metric] = _metrics(
     Metric("median_update_time_ratio", "", "median over the updates of the same ratio"),
     Metric("p90_update_time_ratio", "", "90th percentile over the updates of the same ratio: the spread a timing "
                                         "gate allows for"),
-    Metric("twin_step_time_ratio", "", "wall time the twin spent stepping (physics, sensors, captures) per simulated "
-           "second, in reference work timed next to it (ray casting on a fixed map, at most a tenth of the "
-           "stepping's time; harness/timing.py); live runs only"),
+    Metric("twin_step_time_ratio", "", "CPU time the twin spent stepping (physics, sensors, captures) per simulated "
+           "second, in reference work timed between its steps (ray casting on a fixed map, mean CPU time of the "
+           "last 9 runs, at most a tenth of the stepping's; harness/timing.py); live runs only"),
     Metric("twin_real_time_factor_normalised", "", "the twin's real-time factor on the nominal machine: "
-           "1 / (twin_step_time_ratio x 5.1 ms, the reference work's duration there unloaded; docs/timing.md); "
+           "1 / (twin_step_time_ratio x 5.2 ms, the reference work's CPU time there; docs/timing.md); "
            "live runs only"),
     Metric("distance_travelled", "m", "length of the true path driven (a kidnap's jump not counted)"),
     Metric("collisions", "", "times the robot came into contact with a wall or obstacle (its bumper; /events kind contact)"),
