@@ -134,3 +134,14 @@ def test_an_expectation_on_an_unmeasured_metric_fails_with_the_reason(short_run)
     (reason,) = unmeasured(checks)
     assert "twin_real_time_factor_normalised was not measured in this run" in reason and ">= 0.001" in reason
     assert unmeasured(result.checks) == []  # a measured value, passing or not, needs no such reason
+
+
+def test_the_flake_counts_are_counted_per_gate_and_load():
+    from benchmarks.timing_gate_flakes import summarise
+    records = [{"gate": "markov", "load": load, "passed": ok, "figure": fig, "extra": {}, "load_average": la}
+               for load, ok, fig, la in (("ambient", True, 0.03, 5.0), ("ambient", False, 0.06, 6.0),
+                                         ("burner", True, 0.02, 7.0))]
+    rows = {r["load"]: r for r in summarise(records)}
+    assert (rows["ambient"]["runs"], rows["ambient"]["failures"], rows["ambient"]["max"]) == (2, 1, 0.06)
+    assert rows["ambient"]["load_average"] == (5.0, 6.0)
+    assert (rows["burner"]["runs"], rows["burner"]["failures"]) == (1, 0)
