@@ -12,7 +12,8 @@ gates", gives the reasons):
   share where it is better) exceeds `margin`;
 - timing ratios (mean_update_time_ratio, a run's update time over reference work timed in
   the same run; the twin's step time ratio and normalised real-time factor): no test,
-  since the runs of one sweep share one machine's load and are not independent; a regression when the new median is worse than the old median by more than
+  since the runs of one sweep share one machine's load and are not independent; a
+  regression when the new median is worse than the old median by more than
   `timing_margin` (relative) AND lies beyond the old runs' spread (Q3 + IQR, about two
   standard deviations above the median for normal noise), and only in a scenario that
   asserts the ratio (an expectation on it): elsewhere the update may be too cheap for its
