@@ -11,8 +11,9 @@ gates", gives the reasons):
   Cliff's delta (the share of (new, old) run pairs where the new run is worse minus the
   share where it is better) exceeds `margin`;
 - timing ratios (mean_update_time_ratio, a run's update time over reference work timed in
-  the same run): no test, since the runs of one sweep share one machine's load and are not
-  independent; a regression when the new median is worse than the old median by more than
+  the same run; the twin's step time ratio and normalised real-time factor): no test,
+  since the runs of one sweep share one machine's load and are not independent; a
+  regression when the new median is worse than the old median by more than
   `timing_margin` (relative) AND lies beyond the old runs' spread (Q3 + IQR, about two
   standard deviations above the median for normal noise), and only in a scenario that
   asserts the ratio (an expectation on it): elsewhere the update may be too cheap for its
@@ -42,7 +43,8 @@ CI_LEVEL = 0.95  # the Wilson intervals the table and the JSON show
 # rate -> the sweep metric that counts its trials (harness.scenario.metrics.sweep_metrics)
 RATES = {"success_rate": "runs", "recovery_rate": "runs", "wrong_jump_rate": "runs",
          "wrong_door_rate": "converged_runs"}
-TIMING = frozenset({"mean_update_time_ratio", "median_update_time_ratio", "p90_update_time_ratio"})
+TIMING = frozenset({"mean_update_time_ratio", "median_update_time_ratio", "p90_update_time_ratio",
+                    "twin_step_time_ratio", "twin_real_time_factor_normalised"})
 FLAGS = frozenset({"converged", "success", "wrong_door", "wrong_floor"})  # per-run 0/1: their rates are gated
 RANKED = frozenset(RUN_METRICS) - FLAGS - TIMING  # the per-run metrics the rank test compares
 _LOWER_OPS, _HIGHER_OPS = ("<=", "<"), (">=", ">")
