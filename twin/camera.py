@@ -49,6 +49,7 @@ class SimulatedCamera:
         self.enabled = True
         self._rows = spec.rendered_rows
         self._projection = projection(spec, *self._rows)
+        self._noise: np.ndarray | None = None  # the whole frame's noise draws, reused capture to capture
 
     def capture(self, optical_pose, stamp: float) -> tuple[Image, CameraInfo] | None:
         """Render from the optical frame's (position, quaternion); None when the camera is off."""
@@ -65,9 +66,8 @@ class SimulatedCamera:
                                             renderer=p.ER_TINY_RENDERER, flags=p.ER_NO_SEGMENTATION_MASK,
                                             physicsClientId=self.client)
         band = np.asarray(rgba, dtype=np.uint8).reshape(end - first, s.width, 4)[:, :, :3]
-        if s.pixel_noise_sigma > 0:  # the whole frame's noise, so the band's is what a full render's would be
-            noise = self.rng.normal(0.0, s.pixel_noise_sigma, (s.height, s.width, 3))[first:end]
-            band = np.clip(np.rint(band.astype(np.float32) + noise.astype(np.float32)), 0, 255).astype(np.uint8)
+        if s.pixel_noise_sigma > 0:
+            band = self._add_noise(band, first, end)
         if (first, end) == (0, s.height):
             rgb = band
         else:
@@ -77,6 +77,23 @@ class SimulatedCamera:
         image = Image(header=header, height=s.height, width=s.width, encoding="rgb8", is_bigendian=0,
                       step=3 * s.width, data=np.ascontiguousarray(rgb))
         return image, camera_info(s, stamp)
+
+
+    def _add_noise(self, band: np.ndarray, first: int, end: int) -> np.ndarray:
+        """The band plus its rows of a whole frame's Gaussian noise (drawn for the whole frame,
+        so the band's is what a full render's would be). The values are rng.normal(0, sigma)'s
+        (loc + scale * a standard normal draw) drawn into a buffer kept between captures, and
+        only the band's rows are scaled and added."""
+        s = self.spec
+        if self._noise is None:
+            self._noise = np.empty((s.height, s.width, 3))
+        self.rng.standard_normal(out=self._noise)
+        rows = np.multiply(self._noise[first:end], s.pixel_noise_sigma, out=self._noise[first:end])
+        out = rows.astype(np.float32)
+        out += band
+        np.rint(out, out=out)
+        np.clip(out, 0, 255, out=out)
+        return out.astype(np.uint8)
 
 
 def projection(spec: CameraSpec, first: int, end: int) -> list[float]:

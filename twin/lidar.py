@@ -12,6 +12,8 @@ The pose between physics steps is interpolated linearly (position and yaw).
 
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 from twin.bullet import pybullet as p
 
@@ -19,17 +21,18 @@ from stack.msgs import Header, LaserScan, Time
 from twin.collision import RAY_MASK
 from twin.robots import LidarSpec
 
+_UID, _FRACTION = operator.itemgetter(0), operator.itemgetter(2)  # of a rayTestBatch result
 RAY_EXTRA = 0.05  # cast a little past range_max so noise can push a return past it
 
 
 def _rotation_matrices(q: np.ndarray) -> np.ndarray:
     """(N, 3, 3) rotation matrices from (N, 4) unit quaternions in PyBullet's (x, y, z, w) order."""
     x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], axis=1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], axis=1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], axis=1),
-    ], axis=1)
+    m = np.empty((len(q), 3, 3))
+    m[:, 0, 0], m[:, 0, 1], m[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    m[:, 1, 0], m[:, 1, 1], m[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    m[:, 2, 0], m[:, 2, 1], m[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    return m
 
 
 class SimulatedLidar:
@@ -112,9 +115,7 @@ class SimulatedLidar:
         length = self.spec.range_max + RAY_EXTRA
         hits = p.rayTestBatch(origins, origins + dirs * length, numThreads=1,
                               collisionFilterMask=RAY_MASK, physicsClientId=self.client)
-        hit = np.array([h[0] for h in hits]) >= 0
-        fraction = np.array([h[2] for h in hits])
-        return np.where(hit, fraction * length, np.inf)
+        return ranges_from_hits(hits, length)
 
     def _finish_scan(self, true: np.ndarray) -> LaserScan:
         s = self.spec
@@ -135,6 +136,13 @@ class SimulatedLidar:
             time_increment=f32(s.time_increment), scan_time=f32(s.scan_time),
             range_min=f32(s.range_min), range_max=f32(s.range_max),
             ranges=ranges.astype(np.float32), intensities=intensities)
+
+
+def ranges_from_hits(hits: list, length: float) -> np.ndarray:
+    """Ranges from rayTestBatch's results (a hit's fraction of the ray's length; inf for no hit)."""
+    n = len(hits)
+    hit = np.fromiter(map(_UID, hits), dtype=np.int64, count=n) >= 0
+    return np.where(hit, np.fromiter(map(_FRACTION, hits), dtype=np.float64, count=n) * length, np.inf)
 
 
 def _float32(value: float) -> float:

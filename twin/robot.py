@@ -50,6 +50,7 @@ class SimRobot:
                 raise RobotProfileError(f"{profile.urdf}: joint {needed!r} is missing")
         self.wheels = [self.joints["wheel_left_joint"], self.joints["wheel_right_joint"]]
         self.frames = {}  # mounted frame -> (translation, quaternion) from the root link
+        self._poses: dict = {}  # frame (None: the root link) -> world pose since the last moved()
         sensors = tuple(sensor.frame_id for sensor in profile.lidars + profile.cameras)
         for name in (profile.base_frame,) + sensors:
             offset = self.model.fixed_transform(name)
@@ -68,15 +69,25 @@ class SimRobot:
             p.setJointMotorControl2(self.body, w, p.VELOCITY_CONTROL, targetVelocity=0.0,
                                     force=profile.drive.wheel_max_torque, physicsClientId=client)
 
+    def moved(self) -> None:
+        """The body's pose may have changed (a physics step, a teleport): forget the poses read."""
+        self._poses.clear()
+
     def root_pose(self):
         """(position, quaternion) of the URDF's root link (not the merged base's COM)."""
-        pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
-        return p.multiplyTransforms(pos, orn, *self._inertial_inv)
+        pose = self._poses.get(None)
+        if pose is None:
+            pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+            pose = self._poses[None] = p.multiplyTransforms(pos, orn, *self._inertial_inv)
+        return pose
 
     def link_pose(self, name: str):
-        """(position, quaternion) of a rigidly mounted frame in the world."""
-        pos, orn = self.root_pose()
-        return p.multiplyTransforms(pos, orn, *self.frames[name])
+        """(position, quaternion) of a rigidly mounted frame in the world (read once per step:
+        the lidar, the ground truth and the operator all ask for the same poses)."""
+        pose = self._poses.get(name)
+        if pose is None:
+            pose = self._poses[name] = p.multiplyTransforms(*self.root_pose(), *self.frames[name])
+        return pose
 
     def set_wheel_speeds(self, left: float, right: float) -> None:
         p.setJointMotorControlArray(self.body, self.wheels, p.VELOCITY_CONTROL, targetVelocities=[left, right],
@@ -100,6 +111,7 @@ class SimRobot:
         com_pos, com_orn = p.multiplyTransforms((x, y, z_floor + SPAWN_LIFT), p.getQuaternionFromEuler((0, 0, yaw)),
                                                 *self._inertial)
         p.resetBasePositionAndOrientation(self.body, com_pos, com_orn, physicsClientId=self.client)
+        self.moved()
         p.resetBaseVelocity(self.body, (0, 0, 0), (0, 0, 0), physicsClientId=self.client)
 
 

@@ -154,6 +154,7 @@ class Simulation:
             self.doors.advance(self.dt)
         t0, poses0 = self.time, self._laser_poses
         p.stepSimulation(physicsClientId=self.client)
+        self.robot.moved()
         self.step_count += 1
         t1 = self.time
         out = StepOutput(stamp=t1)

@@ -82,11 +82,22 @@ class SweepResult:
         return not self.interrupted and not self.failures and all(c.ok for c in self.checks)
 
 
-def _one(path: str, label: str, start: str, seed: int, worlds=None) -> SweepRun:
-    """One run; `worlds` (twin.sim.WorldCache): the worker's built world, reused run to run."""
+def _load(path: str, loaded: dict | None):
+    """The scenario of `path`; `loaded`: the ones this sweep's worker parsed already (a worker
+    runs hundreds of runs of one file, and a Scenario is immutable)."""
     from harness.scenario.loader import load_scenario
+    if loaded is None:
+        return load_scenario(path)
+    if path not in loaded:
+        loaded[path] = load_scenario(path)
+    return loaded[path]
+
+
+def _one(path: str, label: str, start: str, seed: int, worlds=None, loaded: dict | None = None) -> SweepRun:
+    """One run; `worlds` (twin.sim.WorldCache): the worker's built world, reused run to run;
+    `loaded`: the worker's parsed scenario files (path -> Scenario), for this sweep."""
     try:
-        scenario = load_scenario(path)
+        scenario = _load(path, loaded)
         result = run_scenario(scenario.variant(label) if label else scenario, seed=seed, start=start, worlds=worlds)
         failed = [f"{c.metric} {'n/a' if c.measured is None else f'{c.measured:.4g}'} not {c.op} {c.expected:g}"
                   for c in result.checks if not c.ok]
@@ -189,8 +200,9 @@ class LocalPool:
         if self.in_process:
             from twin.sim import WorldCache
             with WorldCache() as worlds:
+                loaded: dict = {}
                 for label, start, seed in work:
-                    finished(label, _one(str(scenario.path), label, start, seed, worlds))
+                    finished(label, _one(str(scenario.path), label, start, seed, worlds, loaded))
         else:
             _run_in_workers(str(scenario.path), work, self.jobs, finished, stop)
 
@@ -315,13 +327,14 @@ def _worker(conn, parent_pid: int) -> None:
     die_with_parent(parent_pid)
     limit_threads()  # one worker per core, one thread each
     from twin.sim import WorldCache
+    loaded: dict = {}  # the scenario file is parsed once, not every run
     with WorldCache() as worlds:  # the world is built once, not every run
         while True:
             try:
                 job = conn.recv()
             except EOFError:
                 return
-            conn.send(_one(*job, worlds))
+            conn.send(_one(*job, worlds, loaded))
 
 
 @dataclass

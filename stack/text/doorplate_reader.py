@@ -165,6 +165,20 @@ class DoorplateReader:
         return text, float(np.mean(confs)) if confs else 0.0
 
 
+_SHARED: dict[ReaderParams, DoorplateReader] = {}
+
+
+def shared_reader(params: ReaderParams = ReaderParams()) -> DoorplateReader:
+    """This process's reader of `params`, started once: Tesseract's start-up (about 0.1 s) is paid
+    once per process, not once per run (a sweep worker runs hundreds). A reading depends on the
+    image alone (Tesseract's LSTM engine keeps nothing from one image to the next;
+    tests/test_table3_speed.py reads the same captures fresh and after others)."""
+    reader = _SHARED.get(params)
+    if reader is None:
+        reader = _SHARED[params] = DoorplateReader(params)
+    return reader
+
+
 def vote(readings: list[str | None]) -> str | None:
     """Best two of three (or more): the text most captures agree on, if at least two do and
     no other text is as frequent; otherwise no answer."""

@@ -30,7 +30,7 @@ from stack.core.update_policy import Nav2MotionGate
 from stack.localizer import LocalizerBase, PoseEstimate, StackConfigError
 from stack.maps import OccupancyGrid
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance
-from stack.text.doorplate_reader import DoorplateReader, OcrUnavailable, check_ocr, vote
+from stack.text.doorplate_reader import DoorplateReader, OcrUnavailable, check_ocr, shared_reader, vote
 from stack.text.landmark_map import LandmarkMapError, TextLandmarkMap, front_wall
 from stack.text.room_numbers import decode
 from stack.text.plate_confirmation import (CONFIRMATION_TOLERANCE, CONFIRMATIONS, CONTRADICTION_DISTANCE,
@@ -91,7 +91,7 @@ class TextMcl(LocalizerBase):
         self.gate = Nav2MotionGate(self.amcl.params.update_min_d, self.amcl.params.update_min_a)
         self.landmarks, self.seeding, self.rng = landmarks, seeding, rng
         self.visit_gap, self.captures_per_visit = visit_gap, captures_per_visit
-        self.reader: DoorplateReader | None = None  # created on the first image (Tesseract start-up)
+        self.reader: DoorplateReader | None = None  # taken on the first image (Tesseract start-up, once a process)
         self.localized = False
         self.floor: int | None = None
         self.visit: list[tuple[float, str | None]] = []
@@ -117,7 +117,7 @@ class TextMcl(LocalizerBase):
 
     def on_image(self, image, info) -> None:
         if self.reader is None:
-            self.reader = DoorplateReader()
+            self.reader = shared_reader()
         t = image.header.stamp.to_seconds()
         if self.visit and t - self.visit[-1][0] > self.visit_gap:
             self._close_visit()

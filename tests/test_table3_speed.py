@@ -1,0 +1,131 @@
+"""Table 3's speed-ups of the second round give the old path's numbers exactly: each change is
+checked here against the computation it replaced (kept in this file as the oracle)."""
+
+import math
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from harness.scenario.metrics import TIMING_METRICS
+from harness.scenario.loader import load_scenario
+from harness.scenario.sweep import _one, plan
+from stack.text.doorplate_reader import DoorplateReader, shared_reader
+from twin.camera import SimulatedCamera
+from twin.collision import RAY_MASK
+from twin.lidar import _rotation_matrices, ranges_from_hits
+from twin.presets import preset
+from twin.robots import robot_profile, with_camera_band
+from twin.sim import Simulation
+
+
+def _old_root_pose(robot):
+    pos, orn = p.getBasePositionAndOrientation(robot.body, physicsClientId=robot.client)
+    return p.multiplyTransforms(pos, orn, *robot._inertial_inv)
+
+
+def _old_link_pose(robot, name):
+    return p.multiplyTransforms(*_old_root_pose(robot), *robot.frames[name])
+
+
+def test_poses_read_once_a_step_are_the_poses_of_that_step():
+    profile = robot_profile("kobuki")
+    frames = [profile.base_frame] + [s.frame_id for s in profile.lidars + profile.cameras]
+    with Simulation(preset("paper001_corridor"), profile, (3.0, 0.925, 0.0), seed=1) as sim:
+        for i in range(120):
+            sim.step(0.4, 0.8 if i > 60 else 0.0)
+            if i == 80:
+                sim.kidnap(20.0, 0.925, 3.0)  # a teleport between steps is seen at once
+            assert sim.robot.root_pose() == _old_root_pose(sim.robot)
+            for name in frames:
+                assert sim.robot.link_pose(name) == _old_link_pose(sim.robot, name)
+        x, y, yaw, _ = sim.robot.planar_pose()
+        assert math.hypot(x - 20.0, y - 0.925) < 1.5  # the kidnap moved it
+
+
+def test_ranges_from_hits_are_the_old_comprehensions():
+    profile = robot_profile("kobuki")
+    with Simulation(preset("paper001_corridor"), profile, (12.0, 0.925, 0.3), seed=1) as sim:
+        lidar = sim.lidars[0]
+        origin = np.asarray(sim.robot.link_pose(lidar.spec.frame_id)[0])
+        a = lidar.angles
+        dirs = np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=1)
+        length = 8.05
+        origins = np.tile(origin, (len(a), 1))
+        hits = p.rayTestBatch(origins, origins + dirs * length, numThreads=1, collisionFilterMask=RAY_MASK,
+                              physicsClientId=sim.client)
+    old = np.where(np.array([h[0] for h in hits]) >= 0, np.array([h[2] for h in hits]) * length, np.inf)
+    got = ranges_from_hits(hits, length)
+    assert np.isfinite(old).sum() > 100 and np.isinf(old).sum() > 0  # hits and misses both
+    np.testing.assert_array_equal(got, old)
+
+
+def test_rotation_matrices_are_the_stacked_ones():
+    q = np.random.default_rng(2).normal(size=(50, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    x, y, z, w = q.T
+    old = np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], axis=1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], axis=1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], axis=1),
+    ], axis=1)
+    np.testing.assert_array_equal(_rotation_matrices(q), old)
+
+
+@pytest.mark.parametrize("band", [(0.0, 0.5), (0.25, 0.75), None])
+def test_camera_noise_is_rng_normal_of_the_whole_frame(band):
+    profile = robot_profile("kobuki")
+    if band is not None:
+        profile = with_camera_band(profile, *band)
+    spec = profile.camera
+    first, end = spec.rendered_rows
+    cam = SimulatedCamera(0, spec, np.random.default_rng(7))
+    oracle = np.random.default_rng(7)
+    rows = np.random.default_rng(1).integers(0, 256, (end - first, spec.width, 3), dtype=np.uint8)
+    rows[:4] = 255  # saturated and black pixels: the clip at both ends
+    rows[4:8] = 0
+    for _ in range(2):  # the stream advances by a whole frame a capture
+        noise = oracle.normal(0.0, spec.pixel_noise_sigma, (spec.height, spec.width, 3))[first:end]
+        old = np.clip(np.rint(rows.astype(np.float32) + noise.astype(np.float32)), 0, 255).astype(np.uint8)
+        np.testing.assert_array_equal(cam._add_noise(rows, first, end), old)
+    assert cam.rng.random() == oracle.random()
+
+
+def _plate_shots():
+    """Captures of two doors' plates (the reader's input in Table 3)."""
+    world = preset("paper001_corridor")
+    profile = with_camera_band(robot_profile("kobuki"), 0.0, 0.5)
+    shots = []
+    for door in world.corridor.doors[:2]:
+        with Simulation(world, profile, (door.position, 0.925, math.pi / 2), seed=3) as sim:
+            for _ in range(30):
+                sim.step(0.0, 0.0)
+            shots.append(sim.capture_image()[0])
+    return shots
+
+
+def test_a_shared_reader_reads_as_a_fresh_one():
+    shots = _plate_shots()
+    fresh = []
+    for shot in shots:
+        reader = DoorplateReader()
+        fresh.append(reader.read(shot))
+        reader.close()
+    assert [r.text for r in fresh] == ["501", "502"]  # (the world's first two rooms) something was read
+    shared = shared_reader()
+    assert shared_reader() is shared
+    for shot, expected in zip(shots[::-1] + shots, fresh[::-1] + fresh, strict=True):
+        assert shared.read(shot) == expected
+
+
+def test_a_worker_parses_its_scenario_once():
+    path = "scenarios/corridor_dead_reckoning.yaml"
+    (start, seed), = plan(load_scenario(path), 1)
+    loaded: dict = {}
+    runs = [_one(path, "", start, seed, loaded=loaded) for _ in range(2)]
+    assert list(loaded) == [path]
+    fresh = _one(path, "", start, seed)
+    for run in runs:
+        assert {k: v for k, v in run.metrics.items() if k not in TIMING_METRICS} == \
+               {k: v for k, v in fresh.metrics.items() if k not in TIMING_METRICS}
+        assert run.error is None
