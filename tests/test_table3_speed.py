@@ -7,9 +7,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from harness.scenario.metrics import TIMING_METRICS
-from harness.scenario.loader import load_scenario
-from harness.scenario.sweep import _one, plan
+from harness.scenario.sweep import _load, _one
 from stack.text.doorplate_reader import DoorplateReader, shared_reader
 from twin.camera import SimulatedCamera
 from twin.collision import RAY_MASK
@@ -118,14 +116,14 @@ def test_a_shared_reader_reads_as_a_fresh_one():
         assert shared.read(shot) == expected
 
 
-def test_a_worker_parses_its_scenario_once():
-    path = "scenarios/corridor_dead_reckoning.yaml"
-    (start, seed), = plan(load_scenario(path), 1)
+def test_a_worker_parses_its_scenario_once(monkeypatch):
+    import harness.scenario.loader as loader
+    path = "scenarios/paper001_table3_global_smoke.yaml"
+    calls = []
+    parse = loader.load_scenario
+    monkeypatch.setattr(loader, "load_scenario", lambda f: calls.append(f) or parse(f))
     loaded: dict = {}
-    runs = [_one(path, "", start, seed, loaded=loaded) for _ in range(2)]
-    assert list(loaded) == [path]
-    fresh = _one(path, "", start, seed)
-    for run in runs:
-        assert {k: v for k, v in run.metrics.items() if k not in TIMING_METRICS} == \
-               {k: v for k, v in fresh.metrics.items() if k not in TIMING_METRICS}
-        assert run.error is None
+    first = _one(path, "AMCL 500", "L01", 0, loaded=loaded)
+    assert first.error is None and calls == [path]
+    assert _load(path, loaded) is loaded[path] and calls == [path]
+    assert loaded[path] == parse(path)  # the run changed nothing in the Scenario it shares with the next
