@@ -127,3 +127,15 @@ def test_a_worker_parses_its_scenario_once(monkeypatch):
     assert first.error is None and calls == [path]
     assert _load(path, loaded) is loaded[path] and calls == [path]
     assert loaded[path] == parse(path)  # the run changed nothing in the Scenario it shares with the next
+
+
+def test_a_landmark_file_parsed_once_gives_each_caller_a_map_of_its_own(tmp_path):
+    from stack.text.landmark_map import TextLandmarkMap
+    path = "scenarios/maps/paper001_text_landmarks.yaml"
+    first, second = TextLandmarkMap.load(path), TextLandmarkMap.load(path)
+    assert first is not second and first.landmarks == second.landmarks and len(first) > 10
+    first.landmarks.clear()  # a mapping run adds to its own map only
+    assert TextLandmarkMap.load(path).landmarks == second.landmarks
+    copy = tmp_path / "landmarks.yaml"
+    copy.write_text(open(path).read().replace("501", "599", 1))  # a changed file is read again
+    assert "599" in TextLandmarkMap.load(copy).landmarks

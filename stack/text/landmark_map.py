@@ -30,6 +30,10 @@ WALL_FIT_BAND = 0.05  # m: beams this close to the front range lie on the leaf, 
 WALL_FIT_MIN_BEAMS = 8
 
 
+PARSED_KEPT = 8  # landmark files kept parsed in a process (TextLandmarkMap.load)
+_PARSED: dict[tuple[str, str], list[TextLandmark]] = {}
+
+
 class LandmarkMapError(ValueError):
     """A landmark file that cannot be used; the message names the file and field."""
 
@@ -87,13 +91,26 @@ class TextLandmarkMap:
 
     @staticmethod
     def load(path: Path) -> TextLandmarkMap:
+        """The map of a landmark file; a text read before in this process is not parsed again
+        (a sweep worker builds a Text-MCL every run), each call gets a map of its own."""
         path = Path(path)
         try:
-            doc = load_yaml(path.read_text())  # bounded: a landmark file is user input too
+            text = path.read_text()
         except OSError as err:
             raise LandmarkMapError(f"{path}: cannot read: {err.strerror}") from None
         except UnicodeDecodeError:
             raise LandmarkMapError(f"{path}: not a text (YAML) file") from None
+        key = (str(path), text)
+        if key not in _PARSED:
+            if len(_PARSED) >= PARSED_KEPT:
+                _PARSED.pop(next(iter(_PARSED)))
+            _PARSED[key] = TextLandmarkMap._parse(path, text)
+        return TextLandmarkMap(_PARSED[key])
+
+    @staticmethod
+    def _parse(path: Path, text: str) -> list[TextLandmark]:
+        try:
+            doc = load_yaml(text)  # bounded: a landmark file is user input too
         except YamlInputError as err:
             raise LandmarkMapError(f"{path}: not a usable YAML file: {err}") from None
         except yaml.YAMLError as err:
@@ -109,7 +126,7 @@ class TextLandmarkMap:
                                         float(pose["y"]), math.radians(float(pose["yaw_deg"]))))
             except (KeyError, TypeError, ValueError) as err:
                 raise LandmarkMapError(f"{where}': missing or malformed ({err})") from None
-        return TextLandmarkMap(out)
+        return out
 
 
 def front_range(scan: LaserScan) -> float | None:
