@@ -78,7 +78,6 @@ class SimulatedCamera:
                       step=3 * s.width, data=np.ascontiguousarray(rgb))
         return image, camera_info(s, stamp)
 
-
     def _add_noise(self, band: np.ndarray, first: int, end: int) -> np.ndarray:
         """The band plus its rows of a whole frame's Gaussian noise (drawn for the whole frame,
         so the band's is what a full render's would be). The values are rng.normal(0, sigma)'s
