@@ -192,12 +192,14 @@ class GridBelief:
         self.pending_var_theta = 0.0  # steps^2
         self._free = sg.free.astype(np.float64)
         self._valid = np.broadcast_to(self._free[None], self.p.shape)  # states the robot can be in
+        self._valid_same = True  # every heading slice has the same valid cells (no laser offset)
 
     # -------------------------------------------------------------- set-up
     def set_valid(self, valid: np.ndarray) -> None:
         """Restrict the belief to the states in `valid` (n_theta, ny, nx) bool, e.g. those
         whose laser is not inside an obstacle; applied now and after every prediction."""
         self._valid = np.asarray(valid, dtype=np.float64) * self._free[None]
+        self._valid_same = bool((self._valid == self._valid[:1]).all())
         self.p *= self._valid
         if not self.p.any():
             self.p[:] = self._valid
@@ -299,8 +301,21 @@ class GridBelief:
     # -------------------------------------------------------------- prediction
     def predict(self, dx: float, dy: float, dtheta: float, var_xy: float, var_theta: float) -> None:
         """Move the belief by the odometry increment (dx, dy [m] in the robot frame at the
-        start of the motion, dtheta [rad]) and add motion noise (variances [m^2], [rad^2])."""
+        start of the motion, dtheta [rad]) and add motion noise (variances [m^2], [rad^2]).
+
+        Cost: only what changed is touched. A whole-cell shift moves, masks and re-sums
+        just the slices that moved; a whole-step turn rolls the slices in place (their
+        masses and maxima go with them; the validity mask is applied only when it differs
+        between headings); the passes over the whole belief (blur, mask, renormalise)
+        happen only when a blur is due."""
         sg = self.sg
+        self.pending_var_xy += var_xy / sg.cell ** 2
+        self.pending_var_theta += var_theta / sg.step ** 2
+        blur_xy = self.pending_var_xy >= BLUR_MIN_VARIANCE
+        blur_theta = self.pending_var_theta >= BLUR_MIN_VARIANCE
+        # with a blur due, every slice is masked and renormalised after it (mass shifted onto
+        # a state the robot cannot be in is blurred before it is dropped, as it always was)
+        everything = blur_xy or blur_theta
         changed = False
         if dx != 0.0 or dy != 0.0:
             move = np.column_stack(rotate(sg.headings, dx, dy)) / sg.cell
@@ -309,38 +324,61 @@ class GridBelief:
             self.residual_xy = total - whole
             ks = np.flatnonzero(whole.any(axis=1))
             if ks.size:
-                self._shift_slices(ks, whole[ks])
+                self._shift_slices(ks, whole[ks], refresh=not everything)
                 changed = True
         self.residual_theta += dtheta / sg.step
         turns = int(np.rint(self.residual_theta))
         if turns:
             self.residual_theta -= turns
-            self.p = np.roll(self.p, turns, axis=0)
+            self._roll_slices(turns)
             self.log_scale = np.roll(self.log_scale, turns)
             self.mass = np.roll(self.mass, turns)
             self.top = np.roll(self.top, turns)
             self._top_exact = np.roll(self._top_exact, turns)
             self.residual_xy = np.roll(self.residual_xy, turns, axis=0)
-            changed = True  # the rolled states meet other headings' validity
-        self.pending_var_xy += var_xy / sg.cell ** 2
-        self.pending_var_theta += var_theta / sg.step ** 2
-        if self.pending_var_xy >= BLUR_MIN_VARIANCE:
+            everything |= not self._valid_same  # the rolled states meet other headings' validity
+            changed = True
+        if blur_xy:
             self.p = _blur_xy(self.p, _noise_kernel(self.pending_var_xy))
             self.pending_var_xy = 0.0
-            changed = True
-        if self.pending_var_theta >= BLUR_MIN_VARIANCE:
+        if blur_theta:
             self.materialise()
             self.p = _blur_heading(self.p, _noise_kernel(self.pending_var_theta))
             self.pending_var_theta = 0.0
-            changed = True
-        if changed:
+        if everything:
             self.p *= self._valid
             self._renormalise_slices(0, sg.n_theta)
+        if changed or everything:
             self.normalise()
 
-    def _shift_slices(self, ks: np.ndarray, shifts: np.ndarray) -> None:
+    def _roll_slices(self, turns: int) -> None:
+        """p[k] moves to p[(k + turns) mod n], in place (one slice of scratch, not a second
+        belief)."""
+        n = self.sg.n_theta
+        t = turns % n
+        if t == 0:
+            return
+        done = np.zeros(n, dtype=bool)
+        spare = np.empty_like(self.p[0])
+        for start in range(n):
+            if done[start]:
+                continue
+            np.copyto(spare, self.p[start])  # the slice whose place is taken first
+            k = start
+            while True:  # p[k] <- p[k - t]: walk backwards along the cycle
+                src = (k - t) % n
+                done[k] = True
+                if src == start:
+                    np.copyto(self.p[k], spare)
+                    break
+                np.copyto(self.p[k], self.p[src])
+                k = src
+
+    def _shift_slices(self, ks: np.ndarray, shifts: np.ndarray, refresh: bool = True) -> None:
         """p[k] moved by shifts (dx, dy) whole cells, zero where it comes from off the
-        grid; one block copy per distinct shift (a handful), all its slices at once."""
+        grid; one block copy per distinct shift (a handful), all its slices at once. With
+        `refresh`, the moved slices are masked to the valid states and their masses and
+        maxima refreshed (they lose what left the grid); the others are not touched."""
         sg = self.sg
         for sx, sy in np.unique(shifts, axis=0):
             group = ks[(shifts[:, 0] == sx) & (shifts[:, 1] == sy)]
@@ -348,7 +386,18 @@ class GridBelief:
             dst_x, src_x = slice(max(0, sx), sg.nx + min(0, sx)), slice(max(0, -sx), sg.nx - max(0, sx))
             dst_y, src_y = slice(max(0, sy), sg.ny + min(0, sy)), slice(max(0, -sy), sg.ny - max(0, sy))
             moved[:, dst_y, dst_x] = self.p[group][:, src_y, src_x]
+            if refresh:
+                moved *= self._valid[0] if self._valid_same else self._valid[group]
+                flat = moved.reshape(group.size, -1)
+                self.mass[group] = flat.sum(axis=1, dtype=np.float64)
+                self.top[group] = flat.max(axis=1)
+                self._top_exact[group] = True
             self.p[group] = moved
+        if not refresh:
+            return
+        low = ks[(self.mass[ks] < RESCALE_BELOW) | (self.top[ks] <= TINY)]
+        for k in low:  # rare: a slice that (nearly) left the grid
+            self._renormalise_slices(int(k), int(k) + 1)
 
     # -------------------------------------------------------------- summary
     def best(self) -> tuple[int, int, int, float]:
