@@ -251,9 +251,14 @@ def test_window_sums_and_minima_are_the_blocks_a_heading_sees():
         assert mins[k] == pytest.approx(blocks[idx].min(axis=0))
 
 
-def test_state_grid_needs_whole_map_pixels_per_cell(small_map):
-    with pytest.raises(StackConfigError, match="cell_size"):
-        create_localizer("sfml", small_map, {"cell_size": 0.12}, np.random.default_rng(0))
+def test_a_cell_size_that_is_no_whole_multiple_of_the_map_coarsens_the_map(small_map):
+    # 12 cm cells on a 5 cm map: the tables are built on the map coarsened to 6 cm
+    loc = create_localizer("sfml", small_map, {"cell_size": 0.12}, np.random.default_rng(0))
+    assert loc.grid.resolution == pytest.approx(0.06) and loc.sg.f == 2
+    with pytest.raises(StackConfigError, match="map_resolution: cell_size 0.12 m is not a whole multiple"):
+        create_localizer("sfml", small_map, {"cell_size": 0.12, "map_resolution": 0.07}, np.random.default_rng(0))
+    with pytest.raises(StackConfigError, match="map_resolution: 0.03 m is finer than the map"):
+        create_localizer("sfml", small_map, {"cell_size": 0.12, "map_resolution": 0.03}, np.random.default_rng(0))
 
 
 # ---------------------------------------------------------------------------- the belief

@@ -58,7 +58,10 @@ from stack.grid.histogram import (N_PARTS, Pieces, angle_histogram, box_sum, fol
                                   scan_pieces)
 from stack.grid.histogram_tables import BasicTable, SfmlTable, build_basic_table, build_sfml_table
 from stack.grid.lattice_fans import (ScanGeometry, StateGrid, TableConfigError, build_state_grid, check_state_count,
-                                     state_validity)
+                                     fan_layout, state_validity)
+from stack.grid.map_resolution import coarsen, method_resolution
+from stack.grid.memory import (DEFAULT_MAX_MEMORY_MB, MIB, MemoryEstimate, basic_estimate, exceeds, refusal,
+                               sfml_estimate)
 from stack.grid.table_cache import cached_table
 from stack.localizer import LocalizerBase, PoseEstimate
 from stack.maps import OccupancyGrid
@@ -110,6 +113,15 @@ COMMON: dict[str, Param] = {
                                   check=NON_NEGATIVE),
     "mode_max_extent": Param(0.6, unit="m", doc="a mode wider than this is an unresolved region (about 4.3 std)",
                              check=NON_NEGATIVE),
+    "map_resolution": Param(None, float, unit="m", doc="resolution the tables are built at: the map is coarsened "
+                            "to it on load, a cell occupied if any map cell in it is (stack.grid.map_resolution; "
+                            "default: the map's own when cell_size is a whole multiple of it, else the finest that "
+                            "divides cell_size)", check=POSITIVE),
+    "max_memory_mb": Param(DEFAULT_MAX_MEMORY_MB, unit="MiB", doc="refuse a lattice whose belief + reference "
+                           "tables (or their build) would need more, estimated before anything is allocated "
+                           "(stack.grid.memory)", check=POSITIVE),
+    "table_cache_dir": Param("", doc="folder caching the reference tables on disk ('': $LOC_TWIN_CACHE_DIR, else "
+                             "$XDG_CACHE_HOME/loc_twin or ~/.cache/loc_twin; 'off': memory only)"),
 }
 BASIC: dict[str, Param] = {
     "cell_size": Param(0.2, unit="m", doc="grid cell (paper 000 sec. 5.1: 20 cm)", check=POSITIVE),
@@ -152,14 +164,21 @@ class _HistogramGridLocalizer(LocalizerBase):
     features_per_state = 4
 
     def __init__(self, grid: OccupancyGrid, params: dict):
-        self.grid = grid
         self.params = params
         n_theta = int(round(360.0 / params["heading_step_deg"]))
         try:
-            check_state_count(grid, params["cell_size"], n_theta)
-            self.sg: StateGrid = build_state_grid(grid, params["cell_size"], n_theta)
+            resolution = method_resolution(grid, params["cell_size"], params["map_resolution"])
+        except ValueError as err:
+            raise param_error("map_resolution" if params["map_resolution"] is not None else "cell_size",
+                              str(err)) from None
+        self.grid = coarsen(grid, resolution)  # the map the tables are built from
+        try:
+            check_state_count(self.grid, params["cell_size"], n_theta)
+            self.sg: StateGrid = build_state_grid(self.grid, params["cell_size"], n_theta)
         except TableConfigError as err:
             raise param_error("cell_size", str(err)) from None
+        self._notes: list[tuple[float, str]] = []
+        self.memory = self._check_memory(None)  # the belief and tables, before the belief exists
         self.belief = GridBelief(self.sg)
         self.belief.set_uniform()
         self.mode_rule = ModeRule(params["mode_fraction"], params["mode_separation"],
@@ -211,9 +230,34 @@ class _HistogramGridLocalizer(LocalizerBase):
                            *self.laser.pose)
         if geo != self.geometry or self.table is None:
             self.geometry = geo
-            self.table = self._build_table(geo)
+            self.memory = self._check_memory(fan_layout(self.sg, geo).rays_per_block)
+            self.table, how = self._build_table(geo)
             self.alpha = float(getattr(self.table, "alpha", 0.0))
             self._table_ready()
+            self._notes.append((scan.header.stamp.to_seconds(),
+                                f"{self.name} tables for {self._shape()}: {how}; memory estimate "
+                                f"{self.memory.describe()}, held {self.table_bytes / MIB:.0f} MiB of tables"))
+
+    def take_notes(self) -> list[tuple[float, str]]:
+        notes, self._notes = self._notes, []
+        return notes
+
+    def _shape(self) -> str:
+        sg = self.sg
+        return (f"{sg.nx} x {sg.ny} cells of {sg.cell:g} m x {sg.n_theta} headings (map at "
+                f"{self.grid.resolution:g} m)")
+
+    def _estimate(self, rays_per_block: int | None) -> MemoryEstimate:
+        raise NotImplementedError
+
+    def _check_memory(self, rays_per_block: int | None) -> MemoryEstimate:
+        """The estimate of what this lattice holds (and, with the scan's rays per heading
+        step, what building its table takes); a StackConfigError naming max_memory_mb when
+        it is above the bound."""
+        est = self._estimate(rays_per_block)
+        if exceeds(est, self.params["max_memory_mb"]):
+            raise param_error("max_memory_mb", refusal(self.name, est, self.params["max_memory_mb"], self._shape()))
+        return est
 
     def on_scan(self, msg: LaserScan) -> PoseEstimate | None:
         msg = msg.counter_clockwise()  # the fan layout and histograms index beams counter-clockwise
@@ -309,13 +353,17 @@ class AngleHistogramLocalizer(_HistogramGridLocalizer):
         self.features_per_state = params["peaks"]
         self._halfwidth = int(round(params["peak_halfwidth_deg"] / params["heading_step_deg"]))
 
-    def _build_table(self, geo: ScanGeometry) -> BasicTable:
+    def _build_table(self, geo: ScanGeometry) -> tuple[BasicTable, str]:
         p = self.params
         return cached_table("basic", self.grid, self.sg, geo,
                             (p["jump_distance"], self._halfwidth, p["peaks"], p["lowpass_half_window"]),
                             lambda: build_basic_table(self.grid, self.sg, geo, jump_distance=p["jump_distance"],
                                                       halfwidth=self._halfwidth, peaks=p["peaks"],
-                                                      lowpass=p["lowpass_half_window"]))
+                                                      lowpass=p["lowpass_half_window"]),
+                            p["table_cache_dir"])
+
+    def _estimate(self, rays_per_block: int | None) -> MemoryEstimate:
+        return basic_estimate(self.sg.n_theta, self.sg.nx * self.sg.ny, self.params["peaks"], rays_per_block)
 
     def observed_histogram(self, pieces: Pieces) -> np.ndarray:
         """Base-frame histogram (bins of one heading step), box-summed like the references."""
@@ -375,11 +423,17 @@ class SfmlLocalizer(_HistogramGridLocalizer):
         self._inv_var = (1.0 / sig ** 2).astype(np.float32)
         self._quad = None
 
-    def _build_table(self, geo: ScanGeometry) -> SfmlTable:
+    def _build_table(self, geo: ScanGeometry) -> tuple[SfmlTable, str]:
         p = self.params
         return cached_table("sfml", self.grid, self.sg, geo, (p["jump_distance"], self._part_halfwidth),
                             lambda: build_sfml_table(self.grid, self.sg, geo, jump_distance=p["jump_distance"],
-                                                     part_halfwidth=self._part_halfwidth))
+                                                     part_halfwidth=self._part_halfwidth),
+                            p["table_cache_dir"])
+
+    def _estimate(self, rays_per_block: int | None) -> MemoryEstimate:
+        half = int(math.floor(self.params["heading_window_deg"] / self.params["heading_step_deg"] + 1e-9))
+        compared = min(self.sg.n_theta, N_PARTS * (2 * half + 1))
+        return sfml_estimate(self.sg.n_theta, self.sg.nx * self.sg.ny, compared, rays_per_block)
 
     def _table_ready(self) -> None:
         super()._table_ready()

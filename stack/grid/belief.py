@@ -190,15 +190,17 @@ class GridBelief:
         self.residual_theta = 0.0  # in heading steps
         self.pending_var_xy = 0.0  # cells^2
         self.pending_var_theta = 0.0  # steps^2
-        self._free = sg.free.astype(np.float64)
-        self._valid = np.broadcast_to(self._free[None], self.p.shape)  # states the robot can be in
+        self._free = sg.free
+        # states the robot can be in: bool (multiplying by it is multiplying by 1.0 / 0.0, at
+        # an eighth of a float64 copy's memory)
+        self._valid = np.broadcast_to(self._free[None], self.p.shape)
         self._valid_same = True  # every heading slice has the same valid cells (no laser offset)
 
     # -------------------------------------------------------------- set-up
     def set_valid(self, valid: np.ndarray) -> None:
         """Restrict the belief to the states in `valid` (n_theta, ny, nx) bool, e.g. those
         whose laser is not inside an obstacle; applied now and after every prediction."""
-        self._valid = np.asarray(valid, dtype=np.float64) * self._free[None]
+        self._valid = np.asarray(valid, dtype=bool) & self._free[None]
         self._valid_same = bool((self._valid == self._valid[:1]).all())
         self.p *= self._valid
         if not self.p.any():

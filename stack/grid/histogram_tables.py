@@ -87,29 +87,35 @@ def build_sfml_laser_features(ranges: np.ndarray, sg: StateGrid, layout: FanLayo
 
 def to_base_states_bilinear(laser_feat: np.ndarray, sg: StateGrid, geo: ScanGeometry) -> np.ndarray:
     """(n_theta, F, ny, nx) per laser position -> (n_theta, ny * nx, F) per base state,
-    bilinear in the laser's position over the lattice fans whose centre is free."""
+    bilinear in the laser's position over the lattice fans whose centre is free. One
+    heading slice at a time (the laser's shift is the slice's), so the temporaries are a
+    slice's, not the table's."""
     shift = laser_shift(sg, geo)
     n, nf = laser_feat.shape[:2]
     jj, ii = np.meshgrid(np.arange(sg.ny), np.arange(sg.nx), indexing="ij")
-    fx = ii[None] + shift[:, 0, None, None]
-    fy = jj[None] + shift[:, 1, None, None]
-    x0, y0 = np.floor(fx), np.floor(fy)
-    tx, ty = (fx - x0).astype(np.float32), (fy - y0).astype(np.float32)
-    x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
-    kk = np.arange(n)[:, None, None]
-    acc = np.zeros((n, nf, sg.ny, sg.nx), np.float32)
-    wsum = np.zeros((n, sg.ny, sg.nx), np.float32)
-    for ox, oy, wgt in ((0, 0, (1 - tx) * (1 - ty)), (1, 0, tx * (1 - ty)), (0, 1, (1 - tx) * ty), (1, 1, tx * ty)):
-        xi = np.clip(x0 + ox, 0, sg.nx - 1)
-        yi = np.clip(y0 + oy, 0, sg.ny - 1)
-        wgt = wgt * sg.laser_ok[yi, xi]
-        acc += wgt[:, None] * laser_feat[kk, :, yi, xi].transpose(0, 3, 1, 2)
-        wsum += wgt
-    nearest = laser_feat[kk, :, np.clip(np.rint(fy).astype(np.int64), 0, sg.ny - 1),
-                         np.clip(np.rint(fx).astype(np.int64), 0, sg.nx - 1)].transpose(0, 3, 1, 2)
-    good = wsum > 1e-6
-    feat = np.where(good[:, None], acc / np.where(good, wsum, 1)[:, None], nearest)
-    return np.ascontiguousarray(feat.reshape(n, nf, -1).transpose(0, 2, 1))
+    out = np.empty((n, sg.ny * sg.nx, nf), np.float32)
+    for k in range(n):
+        fx = ii + shift[k, 0]
+        fy = jj + shift[k, 1]
+        x0, y0 = np.floor(fx), np.floor(fy)
+        tx, ty = (fx - x0).astype(np.float32), (fy - y0).astype(np.float32)
+        x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
+        lf = laser_feat[k]  # (F, ny, nx)
+        acc = np.zeros((nf, sg.ny, sg.nx), np.float32)
+        wsum = np.zeros((sg.ny, sg.nx), np.float32)
+        for ox, oy, wgt in ((0, 0, (1 - tx) * (1 - ty)), (1, 0, tx * (1 - ty)), (0, 1, (1 - tx) * ty),
+                            (1, 1, tx * ty)):
+            xi = np.clip(x0 + ox, 0, sg.nx - 1)
+            yi = np.clip(y0 + oy, 0, sg.ny - 1)
+            wgt = wgt * sg.laser_ok[yi, xi]
+            acc += wgt[None] * lf[:, yi, xi]
+            wsum += wgt
+        nearest = lf[:, np.clip(np.rint(fy).astype(np.int64), 0, sg.ny - 1),
+                     np.clip(np.rint(fx).astype(np.int64), 0, sg.nx - 1)]
+        good = wsum > 1e-6
+        feat = np.where(good[None], acc / np.where(good, wsum, 1)[None], nearest)
+        out[k] = feat.reshape(nf, -1).T
+    return out
 
 
 def build_sfml_table(grid: OccupancyGrid, sg: StateGrid, geo: ScanGeometry, *, jump_distance: float,
@@ -121,6 +127,7 @@ def build_sfml_table(grid: OccupancyGrid, sg: StateGrid, geo: ScanGeometry, *, j
         fans = cast_lattice_fans(grid, sg, fan_angles(sg, layout), geo.range_max)
     alpha = _fans_direction(fans, sg, layout, jump_distance)
     laser = build_sfml_laser_features(fans, sg, layout, geo, jump_distance, part_halfwidth, alpha)
+    del fans  # the largest array of the build: gone before the per-state table is made
     return SfmlTable(to_base_states_bilinear(laser, sg, geo), alpha, time.perf_counter() - t0)
 
 

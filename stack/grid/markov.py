@@ -71,6 +71,7 @@ without a pose). So the uniform start reports 0 and a belief collapsed onto one 
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -82,8 +83,11 @@ from stack.core.se2 import compose, inverse, rotate, wrap_angle_mod
 from stack.core.update_policy import TravelGate
 from stack.grid.beam_model import UsableBeams, beam_log_table, usable_beams
 from stack.grid.lattice_fans import check_state_count
+from stack.grid.map_resolution import coarsen
+from stack.grid.memory import DEFAULT_MAX_MEMORY_MB, MemoryEstimate, exceeds, markov_estimate, refusal
 from stack.localizer import LocalizerBase, PoseEstimate
 from stack.maps import OccupancyGrid
+from stack.maps.disk_cache import cache_dir
 from stack.maps.expected_ranges import (ExpectedRangeTable, beam_direction_offsets, direction_subdivision,
                                         expected_range_table, state_lattice)
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance, Time
@@ -120,7 +124,14 @@ PARAMS: dict[str, Param] = {
     "table_range_resolution": Param(0.01, unit="m", doc="per code of the expected-range table", check=POSITIVE),
     "beam_angle_tolerance_deg": Param(0.25, unit="deg", doc="largest rounding of a beam direction onto the table",
                                       check=POSITIVE),
-    "table_cache_dir": Param("", doc="folder caching the expected-range tables ('': in memory only)"),
+    "table_cache_dir": Param("", doc="folder caching the expected-range tables on disk ('': $LOC_TWIN_CACHE_DIR, "
+                             "else $XDG_CACHE_HOME/loc_twin or ~/.cache/loc_twin; 'off': memory only)"),
+    "map_resolution": Param(None, float, unit="m", doc="coarsen the map to this resolution on load, a cell occupied "
+                            "if any map cell in it is (stack.grid.map_resolution; default: the map as it is; the "
+                            "cell size then gives the fast stencil build)", check=POSITIVE),
+    "max_memory_mb": Param(DEFAULT_MAX_MEMORY_MB, unit="MiB", doc="refuse a lattice whose belief + expected-range "
+                           "table would need more, estimated before anything is allocated (stack.grid.memory)",
+                           check=POSITIVE),
     "estimate_window": Param(1, doc="cells / heading steps around the argmax averaged into the estimate",
                              check=at_least(0, "an integer >= 0")),
     "mode_threshold": Param(0.01, doc="states >= this x the best state's probability form modes",
@@ -157,6 +168,11 @@ class GridMarkov(LocalizerBase):
     def __init__(self, grid: OccupancyGrid, params: dict, mount_given: bool = True):
         """`params`: every entry of PARAMS, resolved and checked (the factory does it)."""
         self.params = p = params
+        if p["map_resolution"] is not None:
+            try:
+                grid = coarsen(grid, p["map_resolution"])
+            except ValueError as e:
+                raise param_error("map_resolution", str(e)) from None
         self.grid = grid
         z = ("beam_z_hit", "beam_z_short", "beam_z_max", "beam_z_rand")
         if sum(p[k] for k in z) <= 0:
@@ -170,6 +186,8 @@ class GridMarkov(LocalizerBase):
         if self.lattice.n_cells == 0:
             raise param_error("cell_size", "the map has no free cell at this cell size")
         self.n_headings = int(round(n_headings))
+        self._notes: list[tuple[float, str]] = []
+        self.memory = self._check_memory(None)
         self.heading_step = 2.0 * math.pi / self.n_headings
         self.headings = np.arange(self.n_headings) * self.heading_step
         self.laser = SensorMount((p["laser_x"], p["laser_y"], math.radians(p["laser_yaw_deg"])), given=mount_given)
@@ -239,6 +257,20 @@ class GridMarkov(LocalizerBase):
 
     def on_image(self, image, info) -> None:
         pass  # a laser-only method
+
+    def take_notes(self) -> list[tuple[float, str]]:
+        notes, self._notes = self._notes, []
+        return notes
+
+    def _check_memory(self, n_directions: int | None) -> MemoryEstimate:
+        """The estimate for this lattice (and table); a StackConfigError naming
+        max_memory_mb when it is above the bound."""
+        lat = self.lattice
+        est = markov_estimate(self.n_headings, lat.n_cells, lat.nx * lat.ny, n_directions)
+        if exceeds(est, self.params["max_memory_mb"]):
+            shape = f"{lat.nx} x {lat.ny} cells of {lat.cell_size:g} m x {self.n_headings} headings"
+            raise param_error("max_memory_mb", refusal("markov", est, self.params["max_memory_mb"], shape))
+        return est
 
     # ------------------------------------------------------------------ prediction
     def predict(self, delta: tuple[float, float, float]) -> None:
@@ -330,9 +362,17 @@ class GridMarkov(LocalizerBase):
                                   f"headings x {k} directions each x {self.lattice.n_cells} cells = {entries / 1e6:.0f} M "
                                   f"entries; at most {MAX_TABLE_ENTRIES / 1e6:g} M (MAX_TABLE_ENTRIES): use a larger "
                                   "tolerance, heading step or cell size")
+            self.memory = self._check_memory(self.n_headings * k)
+            folder = cache_dir(self.params["table_cache_dir"])
+            t0 = time.perf_counter()
             self.table = expected_range_table(self.grid, self.lattice.cell_size, self.n_headings * k,
-                                              scan.range_max, self.params["table_range_resolution"],
-                                              self.params["table_cache_dir"] or None)
+                                              scan.range_max, self.params["table_range_resolution"], folder)
+            lat = self.lattice
+            self._notes.append((scan.header.stamp.to_seconds(),
+                                f"markov expected-range table for {lat.n_cells} cells of {lat.cell_size:g} m x "
+                                f"{self.n_headings * k} directions (map at {self.grid.resolution:g} m): ready in "
+                                f"{time.perf_counter() - t0:.1f} s ({'memory only' if folder is None else folder}); "
+                                f"memory estimate {self.memory.describe()}"))
             self._table_k = k
         return self.table
 

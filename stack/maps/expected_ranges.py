@@ -24,9 +24,10 @@ n_directions x cells instead of headings x beams x cells (for KARA's SICK, 0.5 d
 beams and 4 degree headings: 720 directions against 90 x 361 = 32,490 heading-beam pairs).
 :func:`direction_subdivision` picks k from a scan's beam angles.
 
-Tables are cached in memory (the last few, keyed by a hash of the map's content and the
-parameters) and, when a ``cache_dir`` is given, on disk as ``.npz`` files under the same
-key. :meth:`ExpectedRangeTable.memory_bytes` reports a table's size;
+Tables are cached in memory (the last few, keyed by a hash of the map's content, the
+parameters and the builder's code) and, when a ``cache_dir`` is given, on disk as ``.npz``
+files under the same key, written atomically; an unreadable file is rebuilt and an
+unwritable folder keeps the table in memory, each with a warning (`stack.maps.disk_cache`). :meth:`ExpectedRangeTable.memory_bytes` reports a table's size;
 :func:`table_bytes_estimate` gives it before anything is built, and ``max_bytes``
 makes :func:`expected_range_table` refuse (:class:`TableTooLarge`) a table above a bound
 before casting a ray.
@@ -34,6 +35,7 @@ before casting a ray.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 from collections import OrderedDict
@@ -43,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .disk_cache import code_version, discard, load_arrays, save_arrays
 from .occupancy_grid import OCCUPIED, OccupancyGrid
 from .raycast import cast_rays
 
@@ -203,11 +206,18 @@ def table_key(grid: OccupancyGrid, cell_size: float, n_directions: int, range_ma
               range_resolution: float) -> str:
     """Hash of the map's content (cells, resolution, origin) and the table's parameters."""
     h = hashlib.sha256()
-    h.update(f"expected_ranges/{TABLE_FORMAT}/{grid.data.shape}/{grid.resolution!r}/{grid.origin!r}/"
+    h.update(f"expected_ranges/{TABLE_FORMAT}/{_builder_version()}/{grid.data.shape}/{grid.resolution!r}/{grid.origin!r}/"
              f"{float(cell_size)!r}/{int(n_directions)}/{float(range_max)!r}/{float(range_resolution)!r}"
              .encode())
     h.update(np.ascontiguousarray(grid.data).tobytes())
     return h.hexdigest()[:32]
+
+
+@functools.lru_cache(maxsize=1)
+def _builder_version() -> str:
+    """Digest of the code that builds the tables (this module and the ray caster)."""
+    from . import raycast
+    return code_version(__file__, raycast.__file__)
 
 
 _MEMORY: OrderedDict[str, ExpectedRangeTable] = OrderedDict()
@@ -248,19 +258,19 @@ def expected_range_table(grid: OccupancyGrid, cell_size: float, n_directions: in
                                 f"{max_bytes / 2**20:.1f} MiB")
     table = None
     path = Path(cache_dir) / f"expected_ranges_{key}.npz" if cache_dir else None
-    if path is not None and path.exists():
-        with np.load(path) as f:
-            codes = f["codes"]
-        if codes.shape == (n_directions, lattice.n_cells) and codes.dtype == np.uint16:
-            table = ExpectedRangeTable(lattice, n_directions, range_max, range_resolution, codes, key)
+    if path is not None:
+        arrays = load_arrays(path, ("codes",))
+        if arrays is not None:
+            codes = arrays["codes"]
+            if codes.shape == (n_directions, lattice.n_cells) and codes.dtype == np.uint16:
+                table = ExpectedRangeTable(lattice, n_directions, range_max, range_resolution, codes, key)
+            else:
+                discard(path, f"a {codes.dtype} {codes.shape} table, not uint16 ({n_directions}, {lattice.n_cells})")
     if table is None:
         codes = _build_codes(grid, lattice, n_directions, range_max, range_resolution)
         table = ExpectedRangeTable(lattice, n_directions, range_max, range_resolution, codes, key)
         if path is not None:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(".tmp.npz")
-            np.savez(tmp, codes=codes)
-            tmp.replace(path)
+            save_arrays(path, {"codes": codes})
     _MEMORY[key] = table
     while len(_MEMORY) > MEMORY_CACHE_SIZE:
         _MEMORY.popitem(last=False)
