@@ -280,8 +280,9 @@ def test_blurs_equal_a_plain_convolution():
             out += k[r + t] * shifted
         return out
 
-    assert np.allclose(_blur_xy(p, k), conv(conv(p, 2, False), 1, False))
-    assert np.allclose(_blur_heading(p, k), conv(p, 0, True))
+    # the blurs work in place (no copy of the belief): given copies here
+    assert np.allclose(_blur_xy(p.copy(), k), conv(conv(p, 2, False), 1, False))
+    assert np.allclose(_blur_heading(p.copy(), k), conv(p, 0, True))
 
 
 def test_prediction_shifts_each_heading_slice_along_its_heading(small_map):

@@ -1,8 +1,10 @@
 """The grid belief's prediction touches only what changed (stack/grid/belief.py
 `GridBelief.predict`: shifted slices re-summed alone, headings rolled in place, the whole
-belief renormalised only when a blur is due) and gives the posterior of the version that
-masked and renormalised every slice after any change (kept here as the oracle, verbatim),
-to float64 rounding, with and without heading-dependent validity (a laser mount offset)."""
+belief renormalised only when a blur is due, the blurs in place a slice at a time) and
+gives the posterior of the version that masked and renormalised every slice after any
+change and blurred through copies of the whole belief (both kept here as the oracle,
+verbatim), to float64 rounding, with and without heading-dependent validity (a laser
+mount offset)."""
 
 from __future__ import annotations
 
@@ -10,10 +12,32 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stack.grid.belief import BLUR_MIN_VARIANCE, GridBelief, _blur_heading, _blur_xy, _noise_kernel
+import cv2
+
+from stack.grid.belief import BLUR_MIN_VARIANCE, GridBelief, _blur_heading, _blur_xy, _gaussian_kernel, _noise_kernel
 from stack.grid.lattice_fans import build_state_grid
 from stack.core.se2 import rotate
 from stack.maps import OccupancyGrid
+
+
+def old_blur_xy(p: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+    n, ny, nx = p.shape
+    r = len(kernel) // 2
+    stacked = np.zeros((n, ny + 2 * r, nx), np.float64)
+    stacked[:, r:r + ny] = p
+    image = stacked.reshape(n * (ny + 2 * r), nx)
+    k = kernel.astype(np.float64)
+    out = cv2.sepFilter2D(image, cv2.CV_64F, k, k, borderType=cv2.BORDER_CONSTANT)
+    return np.ascontiguousarray(out.reshape(n, ny + 2 * r, nx)[:, r:r + ny])
+
+
+def old_blur_heading(p: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+    n = p.shape[0]
+    r = len(kernel) // 2
+    image = p.reshape(n, -1)
+    wrapped = cv2.copyMakeBorder(image, r, r, 0, 0, cv2.BORDER_WRAP) if r < n else np.concatenate([image] * 3)[n - r:2 * n + r]
+    out = cv2.sepFilter2D(wrapped, cv2.CV_64F, np.ones(1), kernel.astype(np.float64), borderType=cv2.BORDER_CONSTANT)
+    return np.ascontiguousarray(out[r:r + n]).reshape(p.shape)
 
 
 class OracleBelief(GridBelief):
@@ -45,12 +69,12 @@ class OracleBelief(GridBelief):
         self.pending_var_xy += var_xy / sg.cell ** 2
         self.pending_var_theta += var_theta / sg.step ** 2
         if self.pending_var_xy >= BLUR_MIN_VARIANCE:
-            self.p = _blur_xy(self.p, _noise_kernel(self.pending_var_xy))
+            self.p = old_blur_xy(self.p, _noise_kernel(self.pending_var_xy))
             self.pending_var_xy = 0.0
             changed = True
         if self.pending_var_theta >= BLUR_MIN_VARIANCE:
             self.materialise()
-            self.p = _blur_heading(self.p, _noise_kernel(self.pending_var_theta))
+            self.p = old_blur_heading(self.p, _noise_kernel(self.pending_var_theta))
             self.pending_var_theta = 0.0
             changed = True
         if changed:
@@ -116,3 +140,11 @@ def test_rolling_in_place_equals_numpy_roll():
         want = np.roll(b.p, turns, axis=0)
         b._roll_slices(turns)
         assert np.array_equal(b.p, want), turns
+
+
+@pytest.mark.parametrize("n", [5, 12, 90])
+@pytest.mark.parametrize("kernel", [_noise_kernel(0.3), _gaussian_kernel(0.8), _gaussian_kernel(1.6)])
+def test_the_in_place_blurs_give_the_old_blurs(n, kernel):
+    p = np.random.default_rng(n).random((n, 23, 31))
+    assert np.array_equal(_blur_xy(p.copy(), kernel), old_blur_xy(p, kernel))
+    assert np.abs(_blur_heading(p.copy(), kernel) - old_blur_heading(p, kernel)).max() <= 4 * np.finfo(float).eps

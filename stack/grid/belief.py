@@ -88,27 +88,43 @@ def _gaussian_kernel(std: float) -> np.ndarray:
 
 
 def _blur_xy(p: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-    """Separable blur of every heading slice of p (n, ny, nx), zero outside the grid: the
-    slices are stacked into one image (with kernel-radius zero rows between them, so they
-    do not bleed into each other) and filtered once by OpenCV."""
-    n, ny, nx = p.shape
-    r = len(kernel) // 2
-    stacked = np.zeros((n, ny + 2 * r, nx), np.float64)
-    stacked[:, r:r + ny] = p
-    image = stacked.reshape(n * (ny + 2 * r), nx)
+    """Separable blur of every heading slice of p (n, ny, nx), zero outside the grid, in
+    place, one slice at a time through one slice of scratch (OpenCV's sepFilter2D with a
+    constant zero border): no copy of the whole belief. Returns p."""
     k = kernel.astype(np.float64)
-    out = cv2.sepFilter2D(image, cv2.CV_64F, k, k, borderType=cv2.BORDER_CONSTANT)
-    return np.ascontiguousarray(out.reshape(n, ny + 2 * r, nx)[:, r:r + ny])
+    scratch = np.empty(p.shape[1:], np.float64)
+    for s in range(p.shape[0]):
+        cv2.sepFilter2D(p[s], cv2.CV_64F, k, k, dst=scratch, borderType=cv2.BORDER_CONSTANT)
+        np.copyto(p[s], scratch)
+    return p
 
 
 def _blur_heading(p: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-    """Circular blur along the heading axis (axis 0) of p (n, ny, nx)."""
+    """Circular blur along the heading axis (axis 0) of p (n, ny, nx), in place, slice by
+    slice: out[k] = sum_t kernel[t] p[k + t - r] (indices mod n), with the r + r original
+    slices a slice's result still needs kept aside (2 r + 1 slices of scratch, not a
+    second belief). Returns p."""
     n = p.shape[0]
     r = len(kernel) // 2
-    image = p.reshape(n, -1)
-    wrapped = cv2.copyMakeBorder(image, r, r, 0, 0, cv2.BORDER_WRAP) if r < n else np.concatenate([image] * 3)[n - r:2 * n + r]
-    out = cv2.sepFilter2D(wrapped, cv2.CV_64F, np.ones(1), kernel.astype(np.float64), borderType=cv2.BORDER_CONSTANT)
-    return np.ascontiguousarray(out[r:r + n]).reshape(p.shape)
+    if 2 * r + 1 > n:  # a kernel wider than the circle: the plain (copying) way
+        wrapped = p.reshape(n, -1)[np.arange(-r, n + r) % n]
+        out = cv2.sepFilter2D(wrapped, cv2.CV_64F, np.ones(1), kernel.astype(np.float64),
+                              borderType=cv2.BORDER_CONSTANT)
+        p[:] = out[r:r + n].reshape(p.shape)
+        return p
+    head = p[:r].copy()  # originals of slices 0..r-1, overwritten before the last slices need them
+    window = [p[(k - r) % n].copy() for k in range(2 * r + 1)]  # originals of k - r .. k + r, for k = 0
+    acc = np.empty(p.shape[1:], np.float64)
+    for k in range(n):
+        np.multiply(window[0], kernel[0], out=acc)
+        for t in range(1, 2 * r + 1):
+            acc += kernel[t] * window[t]
+        np.copyto(p[k], acc)
+        nxt = k + r + 1  # the original slice entering the window next
+        window.pop(0)
+        if k + 1 < n:
+            window.append(head[nxt - n].copy() if nxt >= n else p[nxt].copy())
+    return p
 
 
 def _peak_offset(values: np.ndarray, centre: int) -> float:
