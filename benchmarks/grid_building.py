@@ -131,7 +131,7 @@ def run(method: str, cell: float, step: float, scans: int | None, extra: dict | 
         "table_seconds": round(table_s, 2), "notes": notes,
         "estimate_mib": None if memory is None else {
             "belief": round(memory.belief / 2**20), "tables": round(memory.table / 2**20),
-            "build": round(memory.build / 2**20), "peak": round(memory.peak / 2**20)},
+            "build": None if memory.build is None else round(memory.build / 2**20), "peak": round(memory.peak / 2**20)},
         "peak_rss_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024),
         "cycle_ms": _spread(wall_ms), "cpu_ms": _spread(cpu_ms),
         "cycle_over_reference": _spread(np.array(ratio)),

@@ -139,7 +139,7 @@ def test_the_estimate_is_the_tables_and_belief_actually_held():
 def test_a_lattice_above_the_memory_bound_is_refused_before_anything_is_allocated(monkeypatch):
     grid = room()
     monkeypatch.setattr(angle_histogram, "GridBelief", lambda sg: pytest.fail("the belief was allocated"))
-    with pytest.raises(StackConfigError, match=r"max_memory_mb: sfml on 60 x 40 cells of 0.1 m x 90 headings "
+    with pytest.raises(StackConfigError, match=r"max_memory_mb: sfml on \d+ x \d+ cells of 0.1 m x 90 headings "
                                                r"\(map at 0.05 m\) would need \d+ MiB \(belief"):
         create_localizer("sfml", grid, {"max_memory_mb": 1.0}, np.random.default_rng(0))
     import stack.grid.markov as markov
@@ -150,9 +150,10 @@ def test_a_lattice_above_the_memory_bound_is_refused_before_anything_is_allocate
 
 def test_a_table_whose_build_is_above_the_bound_is_refused_before_it_is_built(monkeypatch):
     grid = room()
-    loc = create_localizer("sfml", grid, {"table_cache_dir": "off"}, np.random.default_rng(0))
-    # a bound between what the belief and tables need and what building them needs
-    between = (loc.memory.peak + 1 * MIB) / MIB
+    # a bound between what the belief and tables need (over the map's 66 x 46 cells of 10 cm:
+    # the check before the lattice exists) and what building the tables needs
+    between = (sfml_estimate(90, 66 * 46, 4 * 5, None).peak + 1 * MIB) / MIB
+    assert sfml_estimate(90, 66 * 46, 4 * 5, 8).peak > between * MIB
     monkeypatch.setattr(angle_histogram, "build_sfml_table", lambda *a, **k: pytest.fail("the table was built"))
     loc = create_localizer("sfml", grid, {"table_cache_dir": "off", "max_memory_mb": between},
                            np.random.default_rng(0))

@@ -172,12 +172,17 @@ class _HistogramGridLocalizer(LocalizerBase):
             raise param_error("map_resolution" if params["map_resolution"] is not None else "cell_size",
                               str(err)) from None
         self.grid = coarsen(grid, resolution)  # the map the tables are built from
+        self._notes: list[tuple[float, str]] = []
+        self.n_theta = n_theta
+        # the memory bound first, on the lattice over the map's whole extent (at least the one built)
+        extent = (math.floor(self.grid.width * resolution / params["cell_size"] + 1e-9),
+                  math.floor(self.grid.height * resolution / params["cell_size"] + 1e-9))
+        self._check_memory(None, extent)
         try:
             check_state_count(self.grid, params["cell_size"], n_theta)
             self.sg: StateGrid = build_state_grid(self.grid, params["cell_size"], n_theta)
         except TableConfigError as err:
             raise param_error("cell_size", str(err)) from None
-        self._notes: list[tuple[float, str]] = []
         self.memory = self._check_memory(None)  # the belief and tables, before the belief exists
         self.belief = GridBelief(self.sg)
         self.belief.set_uniform()
@@ -236,27 +241,30 @@ class _HistogramGridLocalizer(LocalizerBase):
             self._table_ready()
             self._notes.append((scan.header.stamp.to_seconds(),
                                 f"{self.name} tables for {self._shape()}: {how}; memory estimate "
-                                f"{self.memory.describe()}, held {self.table_bytes / MIB:.0f} MiB of tables"))
+                                f"{self.memory.describe()}; holds {(self.table_bytes + self.table.nbytes) / MIB:.0f} MiB "
+                                "of tables"))
 
     def take_notes(self) -> list[tuple[float, str]]:
         notes, self._notes = self._notes, []
         return notes
 
-    def _shape(self) -> str:
-        sg = self.sg
-        return (f"{sg.nx} x {sg.ny} cells of {sg.cell:g} m x {sg.n_theta} headings (map at "
+    def _shape(self, cells: tuple[int, int] | None = None) -> str:
+        nx, ny = cells or (self.sg.nx, self.sg.ny)
+        return (f"{nx} x {ny} cells of {self.params['cell_size']:g} m x {self.n_theta} headings (map at "
                 f"{self.grid.resolution:g} m)")
 
-    def _estimate(self, rays_per_block: int | None) -> MemoryEstimate:
+    def _estimate(self, rays_per_block: int | None, cells: int) -> MemoryEstimate:
         raise NotImplementedError
 
-    def _check_memory(self, rays_per_block: int | None) -> MemoryEstimate:
-        """The estimate of what this lattice holds (and, with the scan's rays per heading
-        step, what building its table takes); a StackConfigError naming max_memory_mb when
-        it is above the bound."""
-        est = self._estimate(rays_per_block)
+    def _check_memory(self, rays_per_block: int | None, cells: tuple[int, int] | None = None) -> MemoryEstimate:
+        """The estimate of what the lattice (the built one, or `cells` = (nx, ny)) holds
+        and, with the scan's rays per heading step, what building its table takes; a
+        StackConfigError naming max_memory_mb when it is above the bound."""
+        nx, ny = cells or (self.sg.nx, self.sg.ny)
+        est = self._estimate(rays_per_block, nx * ny)
         if exceeds(est, self.params["max_memory_mb"]):
-            raise param_error("max_memory_mb", refusal(self.name, est, self.params["max_memory_mb"], self._shape()))
+            raise param_error("max_memory_mb", refusal(self.name, est, self.params["max_memory_mb"],
+                                                       self._shape(cells)))
         return est
 
     def on_scan(self, msg: LaserScan) -> PoseEstimate | None:
@@ -362,8 +370,8 @@ class AngleHistogramLocalizer(_HistogramGridLocalizer):
                                                       lowpass=p["lowpass_half_window"]),
                             p["table_cache_dir"])
 
-    def _estimate(self, rays_per_block: int | None) -> MemoryEstimate:
-        return basic_estimate(self.sg.n_theta, self.sg.nx * self.sg.ny, self.params["peaks"], rays_per_block)
+    def _estimate(self, rays_per_block: int | None, cells: int) -> MemoryEstimate:
+        return basic_estimate(self.n_theta, cells, self.params["peaks"], rays_per_block)
 
     def observed_histogram(self, pieces: Pieces) -> np.ndarray:
         """Base-frame histogram (bins of one heading step), box-summed like the references."""
@@ -430,10 +438,10 @@ class SfmlLocalizer(_HistogramGridLocalizer):
                                                      part_halfwidth=self._part_halfwidth),
                             p["table_cache_dir"])
 
-    def _estimate(self, rays_per_block: int | None) -> MemoryEstimate:
+    def _estimate(self, rays_per_block: int | None, cells: int) -> MemoryEstimate:
         half = int(math.floor(self.params["heading_window_deg"] / self.params["heading_step_deg"] + 1e-9))
-        compared = min(self.sg.n_theta, N_PARTS * (2 * half + 1))
-        return sfml_estimate(self.sg.n_theta, self.sg.nx * self.sg.ny, compared, rays_per_block)
+        compared = min(self.n_theta, N_PARTS * (2 * half + 1))
+        return sfml_estimate(self.n_theta, cells, compared, rays_per_block)
 
     def _table_ready(self) -> None:
         super()._table_ready()

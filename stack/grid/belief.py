@@ -394,26 +394,26 @@ class GridBelief:
 
     def _shift_slices(self, ks: np.ndarray, shifts: np.ndarray, refresh: bool = True) -> None:
         """p[k] moved by shifts (dx, dy) whole cells, zero where it comes from off the
-        grid; one block copy per distinct shift (a handful), all its slices at once. With
-        `refresh`, the moved slices are masked to the valid states and their masses and
-        maxima refreshed (they lose what left the grid); the others are not touched."""
+        grid, slice by slice in place through one slice of scratch. With `refresh`, the
+        moved slices are masked to the valid states and their masses refreshed (they lose
+        what left the grid or landed where the robot cannot be; their stored maxima stay
+        upper bounds); the others are not touched."""
         sg = self.sg
-        for sx, sy in np.unique(shifts, axis=0):
-            group = ks[(shifts[:, 0] == sx) & (shifts[:, 1] == sy)]
-            moved = np.zeros((group.size, sg.ny, sg.nx))
+        scratch = np.empty((sg.ny, sg.nx))
+        for k, (sx, sy) in zip(ks.tolist(), shifts.tolist(), strict=True):
             dst_x, src_x = slice(max(0, sx), sg.nx + min(0, sx)), slice(max(0, -sx), sg.nx - max(0, sx))
             dst_y, src_y = slice(max(0, sy), sg.ny + min(0, sy)), slice(max(0, -sy), sg.ny - max(0, sy))
-            moved[:, dst_y, dst_x] = self.p[group][:, src_y, src_x]
+            scratch.fill(0.0)
+            scratch[dst_y, dst_x] = self.p[k, src_y, src_x]
             if refresh:
-                moved *= self._valid[0] if self._valid_same else self._valid[group]
-                flat = moved.reshape(group.size, -1)
-                self.mass[group] = flat.sum(axis=1, dtype=np.float64)
-                self.top[group] = flat.max(axis=1)
-                self._top_exact[group] = True
-            self.p[group] = moved
+                np.multiply(scratch, self._valid[0] if self._valid_same else self._valid[k], out=self.p[k])
+                self.mass[k] = self.p[k].sum(dtype=np.float64)
+                self._top_exact[k] = False  # a shift and a mask never raise the maximum: still a bound
+            else:
+                np.copyto(self.p[k], scratch)
         if not refresh:
             return
-        low = ks[(self.mass[ks] < RESCALE_BELOW) | (self.top[ks] <= TINY)]
+        low = ks[self.mass[ks] < RESCALE_BELOW]
         for k in low:  # rare: a slice that (nearly) left the grid
             self._renormalise_slices(int(k), int(k) + 1)
 

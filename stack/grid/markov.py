@@ -178,6 +178,12 @@ class GridMarkov(LocalizerBase):
         if sum(p[k] for k in z) <= 0:
             raise param_error("beam_z_hit", f"{' + '.join(z)} must be > 0")
         n_headings = 360.0 / p["heading_step_deg"]
+        self.n_headings = int(round(n_headings))
+        self._notes: list[tuple[float, str]] = []
+        # the memory bound first, on every cell of the map's extent (at least the free ones)
+        extent = (math.floor(grid.width * grid.resolution / p["cell_size"] + 1e-9),
+                  math.floor(grid.height * grid.resolution / p["cell_size"] + 1e-9))
+        self._check_memory(None, extent)
         try:
             check_state_count(grid, p["cell_size"], int(round(n_headings)))
             self.lattice = state_lattice(grid, p["cell_size"])
@@ -185,8 +191,6 @@ class GridMarkov(LocalizerBase):
             raise param_error("cell_size", str(e)) from e
         if self.lattice.n_cells == 0:
             raise param_error("cell_size", "the map has no free cell at this cell size")
-        self.n_headings = int(round(n_headings))
-        self._notes: list[tuple[float, str]] = []
         self.memory = self._check_memory(None)
         self.heading_step = 2.0 * math.pi / self.n_headings
         self.headings = np.arange(self.n_headings) * self.heading_step
@@ -262,13 +266,19 @@ class GridMarkov(LocalizerBase):
         notes, self._notes = self._notes, []
         return notes
 
-    def _check_memory(self, n_directions: int | None) -> MemoryEstimate:
-        """The estimate for this lattice (and table); a StackConfigError naming
-        max_memory_mb when it is above the bound."""
-        lat = self.lattice
-        est = markov_estimate(self.n_headings, lat.n_cells, lat.nx * lat.ny, n_directions)
+    def _check_memory(self, n_directions: int | None, extent: tuple[int, int] | None = None) -> MemoryEstimate:
+        """The estimate for this lattice (or, before it exists, for every cell of
+        `extent` = (nx, ny)) and table; a StackConfigError naming max_memory_mb when it is
+        above the bound."""
+        if extent is None:
+            lat = self.lattice
+            nx, ny, cells = lat.nx, lat.ny, lat.n_cells
+        else:
+            nx, ny = extent
+            cells = nx * ny
+        est = markov_estimate(self.n_headings, cells, nx * ny, n_directions)
         if exceeds(est, self.params["max_memory_mb"]):
-            shape = f"{lat.nx} x {lat.ny} cells of {lat.cell_size:g} m x {self.n_headings} headings"
+            shape = f"{nx} x {ny} cells of {self.params['cell_size']:g} m x {self.n_headings} headings"
             raise param_error("max_memory_mb", refusal("markov", est, self.params["max_memory_mb"], shape))
         return est
 

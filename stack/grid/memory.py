@@ -23,15 +23,16 @@ DEFAULT_MAX_MEMORY_MB = 2048.0  # the methods' default bound (issue 14 part 10: 
 class MemoryEstimate:
     belief: int  # bytes: the belief and the update's work arrays
     table: int  # the reference table as the update holds it
-    build: int  # the peak while building the table (0: nothing to build, e.g. the geometry is not known yet)
+    build: int | None  # the peak while building the table (None: not known before the scan's beams are)
 
     @property
     def peak(self) -> int:
-        return self.belief + max(self.table, self.build)
+        return self.belief + max(self.table, self.build or 0)
 
     def describe(self) -> str:
+        build = "not known before the first scan" if self.build is None else f"{self.build / MIB:.0f} MiB"
         return (f"{self.peak / MIB:.0f} MiB (belief {self.belief / MIB:.0f} MiB, tables {self.table / MIB:.0f} MiB, "
-                f"building them {self.build / MIB:.0f} MiB)")
+                f"building them {build})")
 
 
 def sfml_estimate(n_theta: int, cells: int, compared: int, rays_per_block: int | None) -> MemoryEstimate:
@@ -42,7 +43,7 @@ def sfml_estimate(n_theta: int, cells: int, compared: int, rays_per_block: int |
     states = n_theta * cells
     belief = 8 * states + 2 * states + 4 * compared * cells
     table = (5 + 6) * 4 * states
-    build = 0
+    build = None
     if rays_per_block is not None:
         fans = 4 * n_theta * rays_per_block * cells
         build = max(fans + 20 * states, 40 * states, table) + BUILD_CHUNKS
@@ -57,7 +58,7 @@ def basic_estimate(n_theta: int, cells: int, peaks: int, rays_per_block: int | N
     states = n_theta * cells
     belief = 8 * states + 2 * states + 8 * states
     table = (2 + 4 + 8 + 4) * peaks * states
-    build = 0
+    build = None
     if rays_per_block is not None:
         fans = 4 * n_theta * rays_per_block * cells
         build = max(fans + 6 * peaks * states, 12 * peaks * states, table) + BUILD_CHUNKS
@@ -70,7 +71,7 @@ def markov_estimate(n_headings: int, cells: int, lattice_cells: int, n_direction
     and table direction (n_directions = headings x the beams' subdivision)."""
     belief = 4 * n_headings * lattice_cells + 3 * 4 * n_headings * cells
     table = 0 if n_directions is None else 2 * n_directions * cells
-    return MemoryEstimate(belief, table, table)
+    return MemoryEstimate(belief, table, None if n_directions is None else table)
 
 
 def exceeds(estimate: MemoryEstimate, max_memory_mb: float) -> bool:
