@@ -17,8 +17,9 @@ Asserted, for SFML at 20 cm x 4 degrees (paper 000 runs its grids at 10-20 cm ce
 * the filter works: the estimate stays within 0.3 m of the truth over the second half of
   the drive.
 SFML at 10 cm, the basic angle histogram at 20 cm x 4 degrees and full Markov at 20 cm x 4
-degrees (a few scans: an update takes seconds) are measured and printed, their memory
-asserted under 2 GiB; their cycle is reported against the period, not asserted.
+degrees on the map coarsened to 20 cm (its table then builds by stencil in a second; 12
+scans: an update takes seconds) are measured and printed, their memory asserted under 2
+GiB; their cycle is reported against the period, not asserted.
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ def test_sfml_at_20_cm_runs_in_real_time_under_2_gib_and_caches_its_table(tmp_pa
 @pytest.mark.parametrize("method, args, scans", [
     ("sfml", ("--cell", "0.1", "--step", "4"), None),
     ("angle_histogram", ("--cell", "0.2", "--step", "4"), None),
-    ("markov", ("--cell", "0.2", "--step", "4"), 5),
+    ("markov", ("--cell", "0.2", "--step", "4", "--param", "map_resolution=0.2"), 12),
 ])
 def test_the_other_grids_on_the_building_stay_under_2_gib(tmp_path, method, args, scans):
     r = measure(tmp_path, method, *args, *(("--scans", str(scans)) if scans else ()))

@@ -9,6 +9,8 @@ regular lattice over the map.
 | `histogram` | the angle-histogram maths of one observed scan |
 | `histogram_tables` | the per-state reference tables of the angle-histogram localizers (basic, SFML) |
 | `lattice_fans` | the state lattice and the ray fans from its cell centres the tables are read from |
-| `table_cache` | the tables' memory and disk cache |
+| `table_cache` | the angle-histogram tables' memory and disk cache (`stack.maps.disk_cache`) |
+| `map_resolution` | a method's own map resolution: the map coarsened on load |
+| `memory` | what a lattice will hold, estimated before anything is built (`max_memory_mb`) |
 | `belief` | the angle-histogram localizers' belief (per-slice scales, prediction, summary) |
 """
