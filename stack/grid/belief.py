@@ -403,14 +403,20 @@ class GridBelief:
         for k, (sx, sy) in zip(ks.tolist(), shifts.tolist(), strict=True):
             dst_x, src_x = slice(max(0, sx), sg.nx + min(0, sx)), slice(max(0, -sx), sg.nx - max(0, sx))
             dst_y, src_y = slice(max(0, sy), sg.ny + min(0, sy)), slice(max(0, -sy), sg.ny - max(0, sy))
-            scratch.fill(0.0)
             scratch[dst_y, dst_x] = self.p[k, src_y, src_x]
+            out = self.p[k]
             if refresh:
-                np.multiply(scratch, self._valid[0] if self._valid_same else self._valid[k], out=self.p[k])
-                self.mass[k] = self.p[k].sum(dtype=np.float64)
-                self._top_exact[k] = False  # a shift and a mask never raise the maximum: still a bound
+                valid = self._valid[0] if self._valid_same else self._valid[k]
+                np.multiply(scratch[dst_y, dst_x], valid[dst_y, dst_x], out=out[dst_y, dst_x])
             else:
-                np.copyto(self.p[k], scratch)
+                np.copyto(out[dst_y, dst_x], scratch[dst_y, dst_x])
+            out[:dst_y.start] = 0.0  # what came from off the grid
+            out[dst_y.stop:] = 0.0
+            out[:, :dst_x.start] = 0.0
+            out[:, dst_x.stop:] = 0.0
+            if refresh:
+                self.mass[k] = out.sum(dtype=np.float64)
+                self._top_exact[k] = False  # a shift and a mask never raise the maximum: still a bound
         if not refresh:
             return
         low = ks[self.mass[ks] < RESCALE_BELOW]
@@ -443,11 +449,12 @@ class GridBelief:
             log_thr = math.log(rule.fraction * p_best) if p_best > 0 else -np.inf
         slices = np.flatnonzero(self.slice_log_max() >= log_thr)
         rel = np.exp(log_thr - self.log_scale[slices])
-        sub = self.p[slices]
-        mask = sub >= rel[:, None, None]
-        ks, js, is_ = np.nonzero(mask)
-        weights = sub[ks, js, is_].astype(np.float64) * np.exp(self.log_scale[slices][ks])
-        ks = slices[ks]
+        # slice by slice (no copy of the qualifying slices), in the order np.nonzero gives
+        found = [np.nonzero(self.p[k] >= r) for k, r in zip(slices.tolist(), rel.tolist(), strict=True)]
+        ks = np.repeat(slices, [len(f[0]) for f in found]).astype(np.intp)
+        js = np.concatenate([f[0] for f in found]) if found else np.zeros(0, np.intp)
+        is_ = np.concatenate([f[1] for f in found]) if found else np.zeros(0, np.intp)
+        weights = self.p[ks, js, is_].astype(np.float64) * np.exp(self.log_scale[ks])
         xs, ys, ths = sg.xs[is_], sg.ys[js], sg.headings[ks]
         hypotheses = count_separated_modes(ks, js, is_, weights, rule, self.p.shape, sg.cell, sg.step)
         # position: probability-weighted mean of the best state's 3 x 3 cells over its heading +-1
