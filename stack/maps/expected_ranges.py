@@ -27,7 +27,8 @@ beams and 4 degree headings: 720 directions against 90 x 361 = 32,490 heading-be
 Tables are cached in memory (the last few, keyed by a hash of the map's content, the
 parameters and the builder's code) and, when a ``cache_dir`` is given, on disk as ``.npz``
 files under the same key, written atomically; an unreadable file is rebuilt and an
-unwritable folder keeps the table in memory, each with a warning (`stack.maps.disk_cache`). :meth:`ExpectedRangeTable.memory_bytes` reports a table's size;
+unwritable folder keeps the table in memory, each with a warning (`stack.maps.disk_cache`).
+:meth:`ExpectedRangeTable.memory_bytes` reports a table's size;
 :func:`table_bytes_estimate` gives it before anything is built, and ``max_bytes``
 makes :func:`expected_range_table` refuse (:class:`TableTooLarge`) a table above a bound
 before casting a ray.
