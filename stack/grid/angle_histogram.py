@@ -38,6 +38,12 @@ The laser's mounting in the base frame comes from the robot's static transforms
 deliver /tf_static), or from ``laser_x``, ``laser_y``, ``laser_yaw_deg`` when given (they
 win). Parameters are checked when the method is created; see COMMON, BASIC and SFML below
 for names, units, meanings, defaults and checks (`stack.core.params`).
+
+On large maps (docs/grid_methods.md): the tables are built on the map at the method's own
+resolution (``map_resolution``, `stack.grid.map_resolution`: coarsened on load), a lattice
+whose estimated memory is above ``max_memory_mb`` is refused before anything is allocated
+(`stack.grid.memory`), and the tables are cached on disk (``table_cache_dir``,
+`stack.grid.table_cache`); the estimate and the table's source are the method's notes.
 """
 
 from __future__ import annotations

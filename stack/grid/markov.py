@@ -66,6 +66,12 @@ position spread (sqrt of the summed x and y variances) exceeds ``mode_max_std`` 
 circular heading std exceeds ``mode_max_heading_std_deg`` is not a pose hypothesis but an
 unresolved region; while there is one, ``hypotheses`` is 0 (as dead reckoning reports
 without a pose). So the uniform start reports 0 and a belief collapsed onto one pose 1.
+
+On large maps (docs/grid_methods.md): ``map_resolution`` coarsens the map on load
+(`stack.grid.map_resolution`; equal to ``cell_size`` the table builds by stencil), a
+lattice whose estimated memory is above ``max_memory_mb`` is refused before anything is
+allocated (`stack.grid.memory`), and the table is cached on disk (``table_cache_dir``,
+`stack.maps.disk_cache`); the estimate and the table's source are the method's notes.
 """
 
 from __future__ import annotations
