@@ -88,27 +88,43 @@ def _gaussian_kernel(std: float) -> np.ndarray:
 
 
 def _blur_xy(p: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-    """Separable blur of every heading slice of p (n, ny, nx), zero outside the grid: the
-    slices are stacked into one image (with kernel-radius zero rows between them, so they
-    do not bleed into each other) and filtered once by OpenCV."""
-    n, ny, nx = p.shape
-    r = len(kernel) // 2
-    stacked = np.zeros((n, ny + 2 * r, nx), np.float64)
-    stacked[:, r:r + ny] = p
-    image = stacked.reshape(n * (ny + 2 * r), nx)
+    """Separable blur of every heading slice of p (n, ny, nx), zero outside the grid, in
+    place, one slice at a time through one slice of scratch (OpenCV's sepFilter2D with a
+    constant zero border): no copy of the whole belief. Returns p."""
     k = kernel.astype(np.float64)
-    out = cv2.sepFilter2D(image, cv2.CV_64F, k, k, borderType=cv2.BORDER_CONSTANT)
-    return np.ascontiguousarray(out.reshape(n, ny + 2 * r, nx)[:, r:r + ny])
+    scratch = np.empty(p.shape[1:], np.float64)
+    for s in range(p.shape[0]):
+        cv2.sepFilter2D(p[s], cv2.CV_64F, k, k, dst=scratch, borderType=cv2.BORDER_CONSTANT)
+        np.copyto(p[s], scratch)
+    return p
 
 
 def _blur_heading(p: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-    """Circular blur along the heading axis (axis 0) of p (n, ny, nx)."""
+    """Circular blur along the heading axis (axis 0) of p (n, ny, nx), in place, slice by
+    slice: out[k] = sum_t kernel[t] p[k + t - r] (indices mod n), with the r + r original
+    slices a slice's result still needs kept aside (2 r + 1 slices of scratch, not a
+    second belief). Returns p."""
     n = p.shape[0]
     r = len(kernel) // 2
-    image = p.reshape(n, -1)
-    wrapped = cv2.copyMakeBorder(image, r, r, 0, 0, cv2.BORDER_WRAP) if r < n else np.concatenate([image] * 3)[n - r:2 * n + r]
-    out = cv2.sepFilter2D(wrapped, cv2.CV_64F, np.ones(1), kernel.astype(np.float64), borderType=cv2.BORDER_CONSTANT)
-    return np.ascontiguousarray(out[r:r + n]).reshape(p.shape)
+    if 2 * r + 1 > n:  # a kernel wider than the circle: the plain (copying) way
+        wrapped = p.reshape(n, -1)[np.arange(-r, n + r) % n]
+        out = cv2.sepFilter2D(wrapped, cv2.CV_64F, np.ones(1), kernel.astype(np.float64),
+                              borderType=cv2.BORDER_CONSTANT)
+        p[:] = out[r:r + n].reshape(p.shape)
+        return p
+    head = p[:r].copy()  # originals of slices 0..r-1, overwritten before the last slices need them
+    window = [p[(k - r) % n].copy() for k in range(2 * r + 1)]  # originals of k - r .. k + r, for k = 0
+    acc = np.empty(p.shape[1:], np.float64)
+    for k in range(n):
+        np.multiply(window[0], kernel[0], out=acc)
+        for t in range(1, 2 * r + 1):
+            acc += kernel[t] * window[t]
+        np.copyto(p[k], acc)
+        nxt = k + r + 1  # the original slice entering the window next
+        window.pop(0)
+        if k + 1 < n:
+            window.append(head[nxt - n].copy() if nxt >= n else p[nxt].copy())
+    return p
 
 
 def _peak_offset(values: np.ndarray, centre: int) -> float:
@@ -190,14 +206,18 @@ class GridBelief:
         self.residual_theta = 0.0  # in heading steps
         self.pending_var_xy = 0.0  # cells^2
         self.pending_var_theta = 0.0  # steps^2
-        self._free = sg.free.astype(np.float64)
-        self._valid = np.broadcast_to(self._free[None], self.p.shape)  # states the robot can be in
+        self._free = sg.free
+        # states the robot can be in: bool (multiplying by it is multiplying by 1.0 / 0.0, at
+        # an eighth of a float64 copy's memory)
+        self._valid = np.broadcast_to(self._free[None], self.p.shape)
+        self._valid_same = True  # every heading slice has the same valid cells (no laser offset)
 
     # -------------------------------------------------------------- set-up
     def set_valid(self, valid: np.ndarray) -> None:
         """Restrict the belief to the states in `valid` (n_theta, ny, nx) bool, e.g. those
         whose laser is not inside an obstacle; applied now and after every prediction."""
-        self._valid = np.asarray(valid, dtype=np.float64) * self._free[None]
+        self._valid = np.asarray(valid, dtype=bool) & self._free[None]
+        self._valid_same = bool((self._valid == self._valid[:1]).all())
         self.p *= self._valid
         if not self.p.any():
             self.p[:] = self._valid
@@ -299,8 +319,21 @@ class GridBelief:
     # -------------------------------------------------------------- prediction
     def predict(self, dx: float, dy: float, dtheta: float, var_xy: float, var_theta: float) -> None:
         """Move the belief by the odometry increment (dx, dy [m] in the robot frame at the
-        start of the motion, dtheta [rad]) and add motion noise (variances [m^2], [rad^2])."""
+        start of the motion, dtheta [rad]) and add motion noise (variances [m^2], [rad^2]).
+
+        Cost: only what changed is touched. A whole-cell shift moves, masks and re-sums
+        just the slices that moved; a whole-step turn rolls the slices in place (their
+        masses and maxima go with them; the validity mask is applied only when it differs
+        between headings); the passes over the whole belief (blur, mask, renormalise)
+        happen only when a blur is due."""
         sg = self.sg
+        self.pending_var_xy += var_xy / sg.cell ** 2
+        self.pending_var_theta += var_theta / sg.step ** 2
+        blur_xy = self.pending_var_xy >= BLUR_MIN_VARIANCE
+        blur_theta = self.pending_var_theta >= BLUR_MIN_VARIANCE
+        # with a blur due, every slice is masked and renormalised after it (mass shifted onto
+        # a state the robot cannot be in is blurred before it is dropped, as it always was)
+        everything = blur_xy or blur_theta
         changed = False
         if dx != 0.0 or dy != 0.0:
             move = np.column_stack(rotate(sg.headings, dx, dy)) / sg.cell
@@ -309,46 +342,86 @@ class GridBelief:
             self.residual_xy = total - whole
             ks = np.flatnonzero(whole.any(axis=1))
             if ks.size:
-                self._shift_slices(ks, whole[ks])
+                self._shift_slices(ks, whole[ks], refresh=not everything)
                 changed = True
         self.residual_theta += dtheta / sg.step
         turns = int(np.rint(self.residual_theta))
         if turns:
             self.residual_theta -= turns
-            self.p = np.roll(self.p, turns, axis=0)
+            self._roll_slices(turns)
             self.log_scale = np.roll(self.log_scale, turns)
             self.mass = np.roll(self.mass, turns)
             self.top = np.roll(self.top, turns)
             self._top_exact = np.roll(self._top_exact, turns)
             self.residual_xy = np.roll(self.residual_xy, turns, axis=0)
-            changed = True  # the rolled states meet other headings' validity
-        self.pending_var_xy += var_xy / sg.cell ** 2
-        self.pending_var_theta += var_theta / sg.step ** 2
-        if self.pending_var_xy >= BLUR_MIN_VARIANCE:
+            everything |= not self._valid_same  # the rolled states meet other headings' validity
+            changed = True
+        if blur_xy:
             self.p = _blur_xy(self.p, _noise_kernel(self.pending_var_xy))
             self.pending_var_xy = 0.0
-            changed = True
-        if self.pending_var_theta >= BLUR_MIN_VARIANCE:
+        if blur_theta:
             self.materialise()
             self.p = _blur_heading(self.p, _noise_kernel(self.pending_var_theta))
             self.pending_var_theta = 0.0
-            changed = True
-        if changed:
+        if everything:
             self.p *= self._valid
             self._renormalise_slices(0, sg.n_theta)
+        if changed or everything:
             self.normalise()
 
-    def _shift_slices(self, ks: np.ndarray, shifts: np.ndarray) -> None:
+    def _roll_slices(self, turns: int) -> None:
+        """p[k] moves to p[(k + turns) mod n], in place (one slice of scratch, not a second
+        belief)."""
+        n = self.sg.n_theta
+        t = turns % n
+        if t == 0:
+            return
+        done = np.zeros(n, dtype=bool)
+        spare = np.empty_like(self.p[0])
+        for start in range(n):
+            if done[start]:
+                continue
+            np.copyto(spare, self.p[start])  # the slice whose place is taken first
+            k = start
+            while True:  # p[k] <- p[k - t]: walk backwards along the cycle
+                src = (k - t) % n
+                done[k] = True
+                if src == start:
+                    np.copyto(self.p[k], spare)
+                    break
+                np.copyto(self.p[k], self.p[src])
+                k = src
+
+    def _shift_slices(self, ks: np.ndarray, shifts: np.ndarray, refresh: bool = True) -> None:
         """p[k] moved by shifts (dx, dy) whole cells, zero where it comes from off the
-        grid; one block copy per distinct shift (a handful), all its slices at once."""
+        grid, slice by slice in place through one slice of scratch. With `refresh`, the
+        moved slices are masked to the valid states and their masses refreshed (they lose
+        what left the grid or landed where the robot cannot be; their stored maxima stay
+        upper bounds); the others are not touched."""
         sg = self.sg
-        for sx, sy in np.unique(shifts, axis=0):
-            group = ks[(shifts[:, 0] == sx) & (shifts[:, 1] == sy)]
-            moved = np.zeros((group.size, sg.ny, sg.nx))
+        scratch = np.empty((sg.ny, sg.nx))
+        for k, (sx, sy) in zip(ks.tolist(), shifts.tolist(), strict=True):
             dst_x, src_x = slice(max(0, sx), sg.nx + min(0, sx)), slice(max(0, -sx), sg.nx - max(0, sx))
             dst_y, src_y = slice(max(0, sy), sg.ny + min(0, sy)), slice(max(0, -sy), sg.ny - max(0, sy))
-            moved[:, dst_y, dst_x] = self.p[group][:, src_y, src_x]
-            self.p[group] = moved
+            scratch[dst_y, dst_x] = self.p[k, src_y, src_x]
+            out = self.p[k]
+            if refresh:
+                valid = self._valid[0] if self._valid_same else self._valid[k]
+                np.multiply(scratch[dst_y, dst_x], valid[dst_y, dst_x], out=out[dst_y, dst_x])
+            else:
+                np.copyto(out[dst_y, dst_x], scratch[dst_y, dst_x])
+            out[:dst_y.start] = 0.0  # what came from off the grid
+            out[dst_y.stop:] = 0.0
+            out[:, :dst_x.start] = 0.0
+            out[:, dst_x.stop:] = 0.0
+            if refresh:
+                self.mass[k] = out.sum(dtype=np.float64)
+                self._top_exact[k] = False  # a shift and a mask never raise the maximum: still a bound
+        if not refresh:
+            return
+        low = ks[self.mass[ks] < RESCALE_BELOW]
+        for k in low:  # rare: a slice that (nearly) left the grid
+            self._renormalise_slices(int(k), int(k) + 1)
 
     # -------------------------------------------------------------- summary
     def best(self) -> tuple[int, int, int, float]:
@@ -376,11 +449,12 @@ class GridBelief:
             log_thr = math.log(rule.fraction * p_best) if p_best > 0 else -np.inf
         slices = np.flatnonzero(self.slice_log_max() >= log_thr)
         rel = np.exp(log_thr - self.log_scale[slices])
-        sub = self.p[slices]
-        mask = sub >= rel[:, None, None]
-        ks, js, is_ = np.nonzero(mask)
-        weights = sub[ks, js, is_].astype(np.float64) * np.exp(self.log_scale[slices][ks])
-        ks = slices[ks]
+        # slice by slice (no copy of the qualifying slices), in the order np.nonzero gives
+        found = [np.nonzero(self.p[k] >= r) for k, r in zip(slices.tolist(), rel.tolist(), strict=True)]
+        ks = np.repeat(slices, [len(f[0]) for f in found]).astype(np.intp)
+        js = np.concatenate([f[0] for f in found]) if found else np.zeros(0, np.intp)
+        is_ = np.concatenate([f[1] for f in found]) if found else np.zeros(0, np.intp)
+        weights = self.p[ks, js, is_].astype(np.float64) * np.exp(self.log_scale[ks])
         xs, ys, ths = sg.xs[is_], sg.ys[js], sg.headings[ks]
         hypotheses = count_separated_modes(ks, js, is_, weights, rule, self.p.shape, sg.cell, sg.step)
         # position: probability-weighted mean of the best state's 3 x 3 cells over its heading +-1
