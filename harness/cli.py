@@ -1,6 +1,6 @@
 """The `twin` command line.
 
-    twin run SCENARIO|--example NAME [--seed N] [--start NAME] [--record DIR|FILE.mcap] [--report FILE.png] [--json]
+    twin run SCENARIO|--example NAME [--seed N] [--start NAME] [--record DIR|FILE.mcap] [--report FILE.png] [--no-timing] [--json]
     twin sweep SCENARIO|--example NAME [--seeds N] [--jobs J] [--engine local|ray [--address ADDR]] [--json]
                         [--baseline OLD.json [--alpha A] [--margin M] [--timing-margin T]]
                         [--progress auto|bar|log|none] [--progress-every S]
@@ -8,7 +8,7 @@
     twin layout foxglove [PATH|-]   (the Foxglove layout for traces, docs/traces.md "Foxglove")
     twin replay BAG [--map map.yaml] [--method M] [--params JSON|nav2.yaml] [--start initialpose|truth|global]
                 [--scan-topic T --odom-topic T --truth-topic T --truth-tf PARENT:CHILD --base-frame F ...]
-                [--rate R] [--progress] [--record DIR|OUT.mcap] [--report FILE.png] [--tum DIR]
+                [--rate R] [--progress] [--no-timing] [--record DIR|OUT.mcap] [--report FILE.png] [--tum DIR]
                 [--max-time-diff S] [--align] [--rpe-delta M] [--rpe-delta-tol F] [--bounds M,DEG] [--json]
     twin map-text PRESET|--spec FILE|--map FILE [--floors 4,5] [--floor N] [--start X,Y,YAW_DEG] --out DIR|FILE.yaml
     twin map-text --merge A.yaml B.yaml ... --out FILE.yaml
@@ -56,6 +56,9 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 class BadInput(Exception):
     """Input that the user can fix; printed without a traceback, exit code 2."""
 
+
+NO_TIMING_HELP = ("do not time the reference work beside the updates (harness/timing.py): faster, but the update "
+                  "time ratios are not measured and an expectation on one fails saying so")
 
 def _floors(text: str) -> list[int]:
     try:
@@ -157,6 +160,7 @@ def _add_scenario_commands(sub) -> None:
                      "(docs/traces.md)")
     run.add_argument("--report", type=Path, metavar="FILE.png", help="write the report picture")
     run.add_argument("--variant", metavar="LABEL", help="in a scenario that compares stacks: run only this one")
+    run.add_argument("--no-timing", action="store_true", help=NO_TIMING_HELP)
     run.add_argument("--json", action="store_true", help="print one JSON object (schema loc_twin.run/1, "
                      "docs/json.md) and nothing else on stdout")
 
@@ -245,6 +249,7 @@ def _add_replay_options(rep) -> None:
     rep.add_argument("--progress", action="store_true",
                      help="a progress line on stderr (scans done / total, scans per second); on by default when "
                           "stderr is a terminal")
+    rep.add_argument("--no-timing", action="store_true", help=NO_TIMING_HELP)
     rep.add_argument("--record", type=Path, metavar="DIR|OUT.mcap", help="write a trace of the replay (a bag "
                      "directory, or one .mcap file): the messages replayed plus the estimates")
     rep.add_argument("--report", type=Path, metavar="FILE.png",
@@ -455,7 +460,7 @@ def _run(args) -> int:
                 break  # cut short: the rows not run are not run
             try:
                 results.append(run_scenario(row, seed=args.seed, start=args.start, record=record,
-                                            progress=not args.json, stop_on_signal=True))
+                                            progress=not args.json, stop_on_signal=True, timing=not args.no_timing))
             except ValueError as err:  # e.g. an unknown --start name
                 raise BadInput(str(err)) from None
             except OutputError as err:
@@ -673,7 +678,7 @@ def _replay_options(args):
                                    max_position=positive("--bounds (metres)", bound_m),
                                    max_heading_deg=positive("--bounds (degrees)", bound_deg))
     return ReplayOptions(start=args.start, rate=args.rate, record=args.record, trajectory=trajectory,
-                         progress=args.progress or (sys.stderr.isatty() and not args.json))
+                         progress=args.progress or (sys.stderr.isatty() and not args.json), timing=not args.no_timing)
 
 
 def _replay_outputs(args) -> list[tuple[str, Path]]:

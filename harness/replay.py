@@ -67,13 +67,16 @@ class ReplayOptions:
     """How to replay (docs/replay.md, "Replay options"). `start`: None takes the bag's
     /initialpose when it has one, else a global start. `rate`: None replays as fast as
     possible, else sleeps to the bag's clock at that real-time factor. `record`: a trace
-    of the replay (the stream's messages plus the estimates)."""
+    of the replay (the stream's messages plus the estimates). `timing`: False times no
+    reference work beside the updates (its cost, up to a quarter of the updates' time, is
+    saved), so the update time ratios are not measured."""
 
     start: str | None = None
     rate: float | None = None
     progress: bool = False
     record: Path | None = None
     trajectory: TrajectoryOptions = TrajectoryOptions()
+    timing: bool = True  # False: no reference work timed, no update time ratios (harness/timing.py)
 
 
 @dataclass
@@ -310,7 +313,8 @@ def _pump_replay(deliveries, localizer, subscribers, options: ReplayOptions, res
                     subscribers.append(recorder)
                     if not has_map:  # the map given with --map: the trace carries it like a run's
                         recorder.on_message(Delivery(deliveries[0].time if deliveries else 0.0, MAP, result.grid))
-                pump(stop.stream(stream_in), localizer, subscribers, InterleavedReference(result.grid))
+                pump(stop.stream(stream_in), localizer, subscribers,
+                     InterleavedReference(result.grid) if options.timing else None)
         finally:
             if line:
                 line.close()

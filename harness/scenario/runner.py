@@ -23,7 +23,7 @@ from harness.live import TwinSource, initial_pose
 from harness.pump import pump
 from harness.signals import SIGNALS, StopOnSignal
 from harness.scenario.changes import apply_changes
-from harness.scenario.metrics import RunRecord, run_metrics
+from harness.scenario.metrics import TIMING_METRICS, RunRecord, run_metrics
 from harness.scenario.stack_map import stack_grid
 from harness.scenario.model import Scenario
 from harness.scorer import Scorer
@@ -96,12 +96,14 @@ def start_locations(scenario: Scenario, seed: int) -> list[tuple[str, tuple[floa
 
 
 def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None, record: Path | None = None,
-                 progress: bool = False, stop_on_signal: bool = False, worlds=None) -> RunResult:
+                 progress: bool = False, stop_on_signal: bool = False, worlds=None, timing: bool = True) -> RunResult:
     """One run of a scenario (one of `scenario.expand()` when it compares stacks).
     `worlds`: a twin.sim.WorldCache to take the built world from and leave it in (a sweep
     worker's, so its runs of one scenario build it once); None: the run builds its own.
     `stop_on_signal`: SIGINT / SIGTERM end the run after the message in hand and the result
-    is of the run so far (`interrupted` names the signal; a failure says it was cut short)."""
+    is of the run so far (`interrupted` names the signal; a failure says it was cut short).
+    `timing`: False times no reference work beside the updates (harness/timing.py), so the
+    update time ratios are not measured; an expectation on one fails, saying why."""
     if scenario.variants:
         raise ValueError(f"{scenario.path}: compares {len(scenario.variants)} stacks "
                          f"({', '.join(v.label for v in scenario.variants)}); run each of scenario.expand()")
@@ -124,7 +126,7 @@ def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None,
                         initial, stream(seed, "strategy"), worlds)
     scorer = Scorer(map_floor=floor)
     images = image_topic(scenario.stack.camera_topic)  # the camera the stack reads; the others' go to the trace
-    reference = InterleavedReference(grid)
+    reference = InterleavedReference(grid) if timing else None
     line = ProgressLine(scenario.name, scorer) if progress and sys.stderr.isatty() else None
     subscribers = [scorer] + ([line] if line else [])
     from harness.trace import TraceWriter, install_signal_handlers
@@ -150,6 +152,10 @@ def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None,
     result.captures = source.captures
     result.label = scenario.label
     result.failures = source.failures(stopped=bool(stop is not None and stop.signal))
+    if not timing:
+        result.failures += [f"expect: {e.metric} (line {e.line}) is not measured: timing is off (--no-timing), no "
+                            "reference work was timed beside the updates" for e in scenario.expect.run
+                            if e.metric in TIMING_METRICS and e.metric not in metrics]
     if stop is not None and stop.signal:
         result.interrupted = SIGNALS[stop.signal]
         t = scorer.record.truth_path[-1][0] if scorer.record.truth_path else 0.0
