@@ -86,8 +86,9 @@ def bin_components(keys: np.ndarray) -> np.ndarray:
         if np.array_equal(grand, parent):
             break
         parent = grand
-    _, labels = np.unique(parent, return_inverse=True)
-    return labels
+    root = np.zeros(m, dtype=bool)  # np.unique(parent, return_inverse=True)[1], the roots ranked in id order
+    root[parent] = True
+    return (np.cumsum(root) - 1)[parent]
 
 
 def cluster(particles: np.ndarray, weights: np.ndarray, bins: Bins | None = None) -> Clusters:

@@ -13,6 +13,7 @@ cloud that fits in one bin keeps drawing until it straddles a second bin or hits
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -52,8 +53,22 @@ class Bins:
 
 def binned(particles: np.ndarray) -> Bins:
     keys = bin_keys(particles)
-    _, first, inverse = np.unique(encode(keys), return_index=True, return_inverse=True)
-    return Bins(keys[first], inverse.ravel())
+    first, inverse = first_and_inverse(encode(keys))
+    return Bins(keys[first], inverse)
+
+
+def first_and_inverse(ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """np.unique(ids, return_index=True, return_inverse=True)[1:] for a 1-D array, the same
+    steps without np.unique's per-call overhead (it runs on every filter update): the first
+    index of each distinct id in ascending order of the ids, and each element's rank among them."""
+    perm = ids.argsort(kind="mergesort")
+    aux = ids[perm]
+    new = np.empty(len(ids), dtype=bool)
+    new[:1] = True
+    np.not_equal(aux[1:], aux[:-1], out=new[1:])
+    inverse = np.empty(len(ids), dtype=np.intp)
+    inverse[perm] = np.cumsum(new) - 1
+    return perm[new], inverse
 
 
 def kld_limit(k, min_particles: int, max_particles: int, pf_err: float, pf_z: float) -> np.ndarray:
@@ -93,9 +108,17 @@ def stop_count_labels(labels: np.ndarray, n_bins: int, min_particles: int, max_p
     new_bin = np.zeros(m + 1, dtype=np.int64)
     new_bin[first] = 1
     k = np.cumsum(new_bin[:m])
-    limits = kld_limit(np.arange(int(k[-1]) + 1 if m else 1), min_particles, max_particles, pf_err, pf_z)
+    limits = _limits_up_to(int(k[-1]) if m else 0, min_particles, max_particles, pf_err, pf_z)
     over = np.flatnonzero(np.arange(1, m + 1) > limits[k])
     return int(over[0] + 1) if len(over) else m
+
+
+@functools.lru_cache(maxsize=256)
+def _limits_up_to(k_max: int, min_particles: int, max_particles: int, pf_err: float, pf_z: float) -> np.ndarray:
+    """kld_limit for k = 0 .. k_max (read-only), computed once per k_max: every resample asks."""
+    limits = kld_limit(np.arange(k_max + 1), min_particles, max_particles, pf_err, pf_z)
+    limits.setflags(write=False)
+    return limits
 
 
 def particles_needed(particles: np.ndarray, rng: np.random.Generator, min_particles: int = 500,

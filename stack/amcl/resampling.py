@@ -21,9 +21,12 @@ from stack.amcl import kld
 from stack.amcl.recovery import AugmentedMcl, FreeSpaceSampler
 
 
-def low_variance_indices(weights: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
-    """(n,) indices into `weights` (any non-negative, not all zero), drawn low-variance."""
-    cumulative = np.cumsum(weights, dtype=np.float64)
+def low_variance_indices(weights: np.ndarray, n: int, rng: np.random.Generator,
+                         cumulative: np.ndarray | None = None) -> np.ndarray:
+    """(n,) indices into `weights` (any non-negative, not all zero), drawn low-variance.
+    `cumulative`: np.cumsum(weights, dtype=np.float64) when already at hand."""
+    if cumulative is None:
+        cumulative = np.cumsum(weights, dtype=np.float64)
     total = cumulative[-1]
     pointers = (rng.random() + np.arange(n)) * (total / n)
     idx = np.searchsorted(cumulative, pointers, side="right")
@@ -51,7 +54,8 @@ class AdaptiveResampler:
         bins = kld.binned(particles)
         # nav2's loop, all at once: each draw is a random pose with probability w_diff, else a
         # copy of a weighted particle; it stops when the count passes KLD's bound for the bins so far
-        copies = rng.permutation(low_variance_indices(weights, m, rng))
+        cumulative = np.cumsum(weights, dtype=np.float64)
+        copies = rng.permutation(low_variance_indices(weights, m, rng, cumulative))
         labels = bins.label[copies]
         n_bins = len(bins.keys)
         randoms = np.zeros((0, 3))
@@ -64,7 +68,7 @@ class AdaptiveResampler:
             n_bins += len(extra.keys)                 # counted twice, a slight overcount of k)
         n = kld.stop_count_labels(labels, n_bins, self.min_particles, self.max_particles, self.pf_err, self.pf_z)
         n_random = int(is_random[:n].sum()) if is_random is not None else 0
-        index = low_variance_indices(weights, n - n_random, rng)
+        index = low_variance_indices(weights, n - n_random, rng, cumulative)
         self.last_random = n_random
         if w_diff > 0:
             self.recovery.reset()  # nav2: "to avoid spiraling off into complete randomness"
