@@ -131,7 +131,7 @@ class LikelihoodField:
             values = cv2.remap(table, uv.reshape(hi - lo, b, 2), None, cv2.INTER_NEAREST, dst=val_buf[:hi - lo],
                                borderMode=cv2.BORDER_CONSTANT, borderValue=outside)
             if row_sums:
-                out[lo:hi] = values.sum(axis=1)  # float32 sums of <= a few hundred terms in [0, 1]
+                np.add.reduce(values, axis=1, out=out[lo:hi])  # values.sum(axis=1), without the wrapper
             else:
                 out[lo:hi] = values
         return out

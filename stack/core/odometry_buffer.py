@@ -57,6 +57,19 @@ class OdometryAt:
     held: bool = False  # the stamp asked for was outside what the rule answers exactly
 
 
+def _unwrap(a: np.ndarray) -> np.ndarray:
+    """np.unwrap(a) of a 1-D float64 array (period 2 pi), its steps without its generic
+    overhead (AMCL's deskew asks once per scan)."""
+    dd = a[1:] - a[:-1]
+    ddmod = np.mod(dd + math.pi, 2.0 * math.pi) - math.pi
+    np.copyto(ddmod, math.pi, where=(ddmod == -math.pi) & (dd > 0))
+    correct = ddmod - dd
+    np.copyto(correct, 0.0, where=np.abs(dd) < math.pi)
+    up = a.copy()
+    up[1:] = a[1:] + correct.cumsum()
+    return up
+
+
 class OdometryBuffer:
     def __init__(self, keep_seconds: float = KEEP_SECONDS, max_extrapolation: float = MAX_EXTRAPOLATION):
         self.keep = keep_seconds
@@ -105,13 +118,15 @@ class OdometryBuffer:
         """(len(times), 3) poses at `times`, vectorised: linear in x, y and the unwrapped
         heading, held at the first / last pose outside the buffer (AMCL's scan deskew)."""
         if self._arrays is None:
-            p = np.asarray(self.poses)
-            p[:, 2] = np.unwrap(p[:, 2])
-            self._arrays = (np.asarray(self.t), p)
+            p = np.array(self.poses, dtype=np.float64).T.copy()  # rows x, y, yaw
+            p[2] = _unwrap(p[2])
+            self._arrays = (np.array(self.t, dtype=np.float64), p)
         t, p = self._arrays
         times = np.atleast_1d(np.asarray(times, dtype=np.float64))
-        return np.column_stack([np.interp(times, t, p[:, 0]), np.interp(times, t, p[:, 1]),
-                                np.interp(times, t, p[:, 2])])
+        out = np.empty((len(times), 3))
+        for k in range(3):
+            out[:, k] = np.interp(times, t, p[k])
+        return out
 
     def _interpolated(self, t: float, hold: bool) -> OdometryAt | None:
         ts = self.t
