@@ -18,6 +18,9 @@ all of one before the other), each in its own process:
 * AMCL, every scan: the same with update_min_d = update_min_a = 0 (not nav2's gate of
   0.25 m / 0.2 rad): every scan updates the filter, as pf-localization steps its filter on
   every scan (and as on the issue's sparse real logs, where every scan passes the gate).
+* AMCL, every scan, `--no-timing`: the same as `twin replay --no-timing` runs it, without
+  the reference work the harness times beside each update for the update-time ratios
+  (harness/timing.py), as a team replaying for accuracy or throughput would.
 * MRPT: `pf-localization pf.ini` (reading the rawlog, the filter, its per-step log lines).
 
 One untimed round of each comes first (Python's bytecode cache filled, as an installed
@@ -95,19 +98,20 @@ def mrpt_estimates(text: str) -> np.ndarray:
     return np.array([[float(a), float(b)] for a, b, _ in _ESTIMATE.findall(text)])
 
 
-def worker(bag: Path, out: Path, every_scan: bool = False) -> None:
+def worker(bag: Path, out: Path, every_scan: bool = False, timing: bool = True) -> None:
     """One AMCL replay of `bag` in this process: the replay() call's wall and CPU seconds and
     its estimates, to `out` (JSON). `every_scan`: the recorded run's parameters with
     update_min_d = update_min_a = 0, so every scan updates the filter (as pf-localization
-    runs its filter on every scan)."""
-    from harness.replay import replay
+    runs its filter on every scan). `timing` False: `twin replay --no-timing` (no reference
+    work timed beside the updates, harness/timing.py)."""
+    from harness.replay import ReplayOptions, replay
     from harness.trace.source import run_metadata
 
     params = None
     if every_scan:
         params = dict(run_metadata(bag)["params"], update_min_d=0.0, update_min_a=0.0)
     t0, c0 = time.perf_counter(), time.process_time()
-    result = replay(bag, method="amcl" if every_scan else None, params=params)
+    result = replay(bag, method="amcl" if every_scan else None, params=params, options=ReplayOptions(timing=timing))
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     out.write_text(json.dumps({
         "wall": wall, "cpu": cpu, "scans": result.scans, "updates": len(result.estimates),
@@ -123,9 +127,10 @@ def amcl_env(pycache: Path) -> dict:
     return env
 
 
-def run_amcl(bag: Path, out_json: Path, env: dict, every_scan: bool = False) -> dict:
+def run_amcl(bag: Path, out_json: Path, env: dict, every_scan: bool = False, timing: bool = True) -> dict:
     wall, cpu, _ = run_timed([sys.executable, "-m", "benchmarks.mrpt_side_by_side", "--worker", str(bag),
-                              str(out_json)] + (["--every-scan"] if every_scan else []), env=env)
+                              str(out_json)] + (["--every-scan"] if every_scan else [])
+                             + ([] if timing else ["--no-timing"]), env=env)
     doc = json.loads(out_json.read_text())
     return {"process_wall": wall, "process_cpu": cpu, "work_wall": doc["wall"], "work_cpu": doc["cpu"], "doc": doc}
 
@@ -191,14 +196,16 @@ def side_by_side(bag: Path | None, reps: int, out: Path, do_tune: bool, settings
     for i in range(reps):
         a = run_amcl(bag, out / f"amcl_{i}.json", env)
         e = run_amcl(bag, out / f"amcl_every_{i}.json", env, every_scan=True) if every_scan else None
+        u = run_amcl(bag, out / f"amcl_every_untimed_{i}.json", env, every_scan=True, timing=False) if every_scan else None
         b, est = run_mrpt(ini)
-        rounds.append((a, e, b, est))
-        dense = f", every scan {e['process_cpu']:.2f} s (replay {e['work_cpu']:.2f} s)" if e else ""
+        rounds.append((a, e, b, est, u))
+        dense = (f", every scan {e['process_cpu']:.2f} s (replay {e['work_cpu']:.2f} s), every scan --no-timing "
+                 f"{u['process_cpu']:.2f} s (replay {u['work_cpu']:.2f} s)" if e else "")
         print(f"  round {i + 1}/{reps}: AMCL CPU {a['process_cpu']:.2f} s (replay {a['work_cpu']:.2f} s){dense}, "
               f"MRPT CPU {b['process_cpu']:.2f} s (its loop {b['work_wall']:.2f} s wall); "
               f"load {os.getloadavg()[0]:.1f}", flush=True)
     load_after = os.getloadavg()
-    arms = {"amcl": 0, "amcl_every_scan": 1} if every_scan else {"amcl": 0}
+    arms = {"amcl": 0, "amcl_every_scan": 1, "amcl_every_scan_no_timing": 4} if every_scan else {"amcl": 0}
     doc = {"bag": str(bag), "scans": rounds[0][0]["doc"]["scans"], "reps": reps, "load_before": load_before,
            "load_after": load_after, "mrpt_settings": dataclasses.asdict(settings), "tuning": tuned, "arms": {},
            "mrpt": {"accuracy": [accuracy(errors(exp.scan_times, r[3], exp.truth)) for r in rounds],
@@ -212,6 +219,9 @@ def side_by_side(bag: Path | None, reps: int, out: Path, do_tune: bool, settings
             arm[f"{key}_over_mrpt"] = spread([r[k][key] / r[2][key] for r in rounds])
         arm["work_cpu_over_mrpt_process_cpu"] = spread([r[k]["work_cpu"] / r[2]["process_cpu"] for r in rounds])
         doc["arms"][name] = arm
+    if every_scan:  # timing off changes no estimate (harness/timing.py only times work beside the updates)
+        doc["arms"]["amcl_every_scan_no_timing"]["same_estimates_as_timed"] = all(
+            r[4]["doc"]["times"] == r[1]["doc"]["times"] and r[4]["doc"]["xy"] == r[1]["doc"]["xy"] for r in rounds)
     return doc
 
 
@@ -247,9 +257,10 @@ def main(argv=None) -> int:
     ap.add_argument("--tune", action="store_true", help="pick MRPT's odometry noise floors on the bag first")
     ap.add_argument("--worker", nargs=2, metavar=("BAG", "OUT_JSON"), help=argparse.SUPPRESS)
     ap.add_argument("--every-scan", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--no-timing", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
-        worker(Path(args.worker[0]), Path(args.worker[1]), args.every_scan)
+        worker(Path(args.worker[0]), Path(args.worker[1]), args.every_scan, timing=not args.no_timing)
         return 0
     if args.reps < 1:
         ap.error("--reps must be at least 1")
