@@ -105,5 +105,10 @@ def _split(p):
 
 def _join(x, y, yaw, *inputs):
     if any(isinstance(p, np.ndarray) and p.ndim == 2 for p in inputs):
+        if isinstance(x, np.ndarray) and isinstance(y, np.ndarray) and isinstance(yaw, np.ndarray) \
+                and x.shape == y.shape == yaw.shape:
+            out = np.empty((len(x), 3), dtype=np.result_type(x, y, yaw))  # the column stack, without broadcasting (AMCL's deskew, every scan)
+            out[:, 0], out[:, 1], out[:, 2] = x, y, yaw
+            return out
         return np.column_stack(np.broadcast_arrays(x, y, yaw))
     return x, y, yaw
