@@ -96,14 +96,17 @@ def cluster(particles: np.ndarray, weights: np.ndarray, bins: Bins | None = None
     histogram bins when already known (bins that no particle occupies are ignored)."""
     if bins is None:
         bins = binned(particles)
-        occupied = None
+    if len(bins.keys) and (np.ptp(bins.keys, axis=0) <= 1).all():
+        # every bin within one 2 x 2 x 2 box, all neighbours of each other: one cluster (a
+        # tracking cloud, most updates), the components not searched for
+        label = np.zeros(len(bins.label), dtype=np.int64)
     else:
         occupied = np.bincount(bins.label, minlength=len(bins.keys)) > 0
-    if occupied is None or occupied.all():
-        label = bin_components(bins.keys)[bins.label]
-    else:  # components over the occupied bins only
-        compact = np.cumsum(occupied) - 1
-        label = bin_components(bins.keys[occupied])[compact[bins.label]]
+        if occupied.all():
+            label = bin_components(bins.keys)[bins.label]
+        else:  # components over the occupied bins only
+            compact = np.cumsum(occupied) - 1
+            label = bin_components(bins.keys[occupied])[compact[bins.label]]
     c = int(label.max()) + 1 if len(label) else 0
     if c == 1:  # the common case when tracking: plain weighted moments
         label = np.zeros(len(label), dtype=np.int64)
@@ -136,7 +139,7 @@ def _moments(particles: np.ndarray, weights: np.ndarray, label: np.ndarray, c: i
     ms = np.bincount(label, w * np.sin(yaw), c) / safe
     cov = np.zeros((c, 3, 3))
     # centred sums (nav2 uses E[xx] - E[x]^2; the same value without the cancellation)
-    dx, dy = x - mx[label], y - my[label]
+    dx, dy = (x - mx[0], y - my[0]) if c == 1 else (x - mx[label], y - my[label])
     wdx = w * dx
     cov[:, 0, 0] = np.bincount(label, wdx * dx, c) / safe
     cov[:, 1, 1] = np.bincount(label, w * dy * dy, c) / safe

@@ -107,7 +107,7 @@ def _join(x, y, yaw, *inputs):
     if any(isinstance(p, np.ndarray) and p.ndim == 2 for p in inputs):
         if isinstance(x, np.ndarray) and isinstance(y, np.ndarray) and isinstance(yaw, np.ndarray) \
                 and x.shape == y.shape == yaw.shape:
-            out = np.empty((len(x), 3), dtype=np.result_type(x, y, yaw))  # the column stack, without broadcasting (AMCL's deskew, every scan)
+            out = np.empty((len(x), 3), dtype=np.result_type(x, y, yaw))  # column_stack without broadcasting
             out[:, 0], out[:, 1], out[:, 2] = x, y, yaw
             return out
         return np.column_stack(np.broadcast_arrays(x, y, yaw))
