@@ -12,8 +12,9 @@ error over each tool's estimates) and faster, the median over the rounds of the 
 ratio AMCL / MRPT below 1, for the whole process (imports included) and for the work
 inside it (the replay() call against MRPT's whole process). Both are ratios measured
 round by round in the same run, never absolute times. The every-scan arm (AMCL updating
-on every scan, as pf-localization does) is reported, not asserted (docs/amcl_speed.md: it
-is not faster than pf-localization).
+on every scan, as pf-localization does, timed and with `--no-timing`) is reported, not
+asserted (docs/amcl_speed.md: its whole process is not faster than pf-localization); that
+`--no-timing` changes no estimate is asserted.
 """
 
 from __future__ import annotations
@@ -39,3 +40,4 @@ def test_amcl_replay_is_faster_than_pf_localization_at_equal_accuracy(tmp_path):
     assert acc_a <= acc_m, f"AMCL median error {acc_a:.4f} m vs MRPT {acc_m:.4f} m"
     assert amcl["process_cpu_over_mrpt"]["median"] < 1.0
     assert amcl["work_cpu_over_mrpt_process_cpu"]["median"] < 1.0
+    assert doc["arms"]["amcl_every_scan_no_timing"]["same_estimates_as_timed"]  # --no-timing changes no estimate
