@@ -72,8 +72,9 @@ class TwinSource:
     asked for, with the true pose they were taken at."""
 
     def __init__(self, scenario, seed: int, pose, floor: int, world, profile, calibration, grid,
-                 mounts: list[SensorMount], initial: PoseWithCovariance | None, rng_strategy, worlds=None) -> None:
-        """`worlds`: a twin.sim.WorldCache whose built world the run may reuse (None: its own)."""
+                 mounts: list[SensorMount], initial: PoseWithCovariance | None, rng_strategy, worlds=None, timing: bool = True) -> None:
+        """`worlds`: a twin.sim.WorldCache whose built world the run may reuse (None: its own).
+        `timing`: False times no reference work beside the steps (--no-timing): no twin_* metrics."""
         self.worlds = worlds
         self.scenario, self.seed, self.pose, self.floor = scenario, seed, pose, floor
         self.world, self.profile, self.calibration, self.grid = world, profile, calibration, grid
@@ -96,7 +97,8 @@ class TwinSource:
         self._touching = False
         self.stalls: list[str] = []  # steps that stopped making progress
         self._progress = (-1, 0.0, 0.0)  # (step index, time, metres) of the last progress
-        self.timer = TwinStepTimer()  # the twin's steps and captures, against interleaved reference work
+        # the twin's steps and captures, against interleaved reference work (None: not timed)
+        self.timer = TwinStepTimer() if timing else None
         self.simulated = 0.0  # s of simulated time stepped
 
     def __iter__(self) -> Iterator[Delivery]:
@@ -132,7 +134,7 @@ class TwinSource:
 
     def speed(self) -> dict[str, float]:
         """The twin's speed metrics (harness.timing.twin_speed); empty before a step."""
-        return self.timer.speed(self.simulated)
+        return self.timer.speed(self.simulated) if self.timer else {}
 
     def failures(self, stopped: bool = False) -> list[str]:
         """Why this run cannot be judged as scripted: a script cut short, an event that never fired.
@@ -157,7 +159,7 @@ class TwinSource:
         return out
 
     def _step(self, sim, cmd) -> Iterator[Delivery]:
-        out = self.timer.timed(sim.step, *cmd)
+        out = self.timer.timed(sim.step, *cmd) if self.timer else sim.step(*cmd)
         t = self.simulated = sim.time
         yield Delivery(t, GROUND_TRUTH, self._truth(sim))
         yield from self._contact(sim, t)
@@ -175,7 +177,8 @@ class TwinSource:
         self.operator.notes.clear()
         if self.operator.capture_requested:  # the behaviour stopped to read a doorplate
             self.operator.capture_requested = False
-            shot = self.timer.timed(sim.capture_image, self._stack_camera)
+            shot = (self.timer.timed(sim.capture_image, self._stack_camera) if self.timer
+                    else sim.capture_image(self._stack_camera))
             if shot is not None:
                 self.captures.append((shot, sim.true_pose()))
                 yield Delivery(t, image_topic(self._stack_camera), shot)

@@ -23,7 +23,7 @@ from harness.live import TwinSource, initial_pose
 from harness.pump import pump
 from harness.signals import SIGNALS, StopOnSignal
 from harness.scenario.changes import apply_changes
-from harness.scenario.metrics import RunRecord, run_metrics
+from harness.scenario.metrics import TIMING_METRICS, RunRecord, run_metrics
 from harness.scenario.stack_map import stack_grid
 from harness.scenario.model import Scenario
 from harness.scorer import Scorer
@@ -83,11 +83,14 @@ def evaluate(expectations, metrics: dict[str, float]) -> list[Check]:
     return checks
 
 
-def unmeasured(checks: list[Check]) -> list[str]:
+def unmeasured(checks: list[Check], timing_off: bool = False) -> list[str]:
     """Why a check failed when its metric was not measured at all (not a value that missed)."""
-    return [f"expect.run: {c.metric} was not measured in this run (a metric only some runs have: "
-            f"docs/scenarios.md, Metrics), so the expectation {c.op} {c.expected:g} cannot hold"
-            for c in checks if c.measured is None]
+    def why(metric: str) -> str:
+        if timing_off and metric in TIMING_METRICS:
+            return "timing is off (--no-timing): no reference work was timed beside the updates"
+        return "a metric only some runs have: docs/scenarios.md, Metrics"
+    return [f"expect.run: {c.metric} was not measured in this run ({why(c.metric)}), so the expectation "
+            f"{c.op} {c.expected:g} cannot hold" for c in checks if c.measured is None]
 
 
 def start_locations(scenario: Scenario, seed: int) -> list[tuple[str, tuple[float, float, float], int | None]]:
@@ -103,12 +106,14 @@ def start_locations(scenario: Scenario, seed: int) -> list[tuple[str, tuple[floa
 
 
 def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None, record: Path | None = None,
-                 progress: bool = False, stop_on_signal: bool = False, worlds=None) -> RunResult:
+                 progress: bool = False, stop_on_signal: bool = False, worlds=None, timing: bool = True) -> RunResult:
     """One run of a scenario (one of `scenario.expand()` when it compares stacks).
     `worlds`: a twin.sim.WorldCache to take the built world from and leave it in (a sweep
     worker's, so its runs of one scenario build it once); None: the run builds its own.
     `stop_on_signal`: SIGINT / SIGTERM end the run after the message in hand and the result
-    is of the run so far (`interrupted` names the signal; a failure says it was cut short)."""
+    is of the run so far (`interrupted` names the signal; a failure says it was cut short).
+    `timing`: False times no reference work beside the updates (harness/timing.py), so the
+    update time ratios are not measured; an expectation on one fails, saying why."""
     if scenario.variants:
         raise ValueError(f"{scenario.path}: compares {len(scenario.variants)} stacks "
                          f"({', '.join(v.label for v in scenario.variants)}); run each of scenario.expand()")
@@ -128,10 +133,10 @@ def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None,
     initial = initial_pose(pose, scenario.start.initial_covariance) if scenario.start.initial_pose_known else None
     simulated = apply_changes(world, scenario.changes)  # the twin runs the world as it is now
     source = TwinSource(scenario, seed, pose, floor, simulated, profile, calibration, grid, sensor_mounts(profile),
-                        initial, stream(seed, "strategy"), worlds)
+                        initial, stream(seed, "strategy"), worlds, timing)
     scorer = Scorer(map_floor=floor)
     images = image_topic(scenario.stack.camera_topic)  # the camera the stack reads; the others' go to the trace
-    reference = InterleavedReference(grid)
+    reference = InterleavedReference(grid) if timing else None
     line = ProgressLine(scenario.name, scorer) if progress and sys.stderr.isatty() else None
     subscribers = [scorer] + ([line] if line else [])
     from harness.trace import TraceWriter, install_signal_handlers
@@ -156,7 +161,8 @@ def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None,
                        scorer.record, grid, pose)
     result.captures = source.captures
     result.label = scenario.label
-    result.failures = source.failures(stopped=bool(stop is not None and stop.signal)) + unmeasured(result.checks)
+    result.failures = (source.failures(stopped=bool(stop is not None and stop.signal))
+                       + unmeasured(result.checks, timing_off=not timing))
     if stop is not None and stop.signal:
         result.interrupted = SIGNALS[stop.signal]
         t = scorer.record.truth_path[-1][0] if scorer.record.truth_path else 0.0
