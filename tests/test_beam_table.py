@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from test_amcl import make_scan, room, run_tracking
 
+from harness.cli import main
 from stack.amcl.beam_model import TABLE_DIRECTIONS, TABLE_RANGE_RESOLUTION, BeamModel
 from stack.amcl.scan import scan_beams
 from stack.maps import OccupancyGrid, cast_rays
@@ -20,6 +21,7 @@ from stack.maps import expected_ranges
 from stack.maps.expected_ranges import TableTooLarge, expected_range_table, table_bytes_estimate
 from stack.maps import range_lookup
 from stack.maps.range_lookup import RangeLookup
+from stack.registry import create_localizer
 
 RANGE_MAX = 6.0
 NAV2 = dict(z_hit=0.5, z_short=0.05, z_max=0.05, z_rand=0.5, sigma_hit=0.2, lambda_short=0.1)
@@ -152,13 +154,12 @@ def test_beam_model_with_the_table_is_nav2s_sum_over_looked_up_ranges(grid, tabl
     assert np.corrcoef(np.log(got), np.log(cast))[0, 1] > 0.99
 
 
-def test_amcl_tracks_with_the_table_as_with_casting(grid, monkeypatch):
+def test_amcl_tracks_with_the_table_as_with_casting(grid):
     params = {"laser_model_type": "beam", "update_min_d": 0.1, "update_min_a": 0.1, "min_particles": 200,
               "max_particles": 1000, "sigma_hit": 0.1, "alpha1": 0.05, "alpha2": 0.05, "alpha3": 0.05, "alpha4": 0.05}
     table_errors, amcl = run_tracking(grid, params)
     assert amcl.sensor.lookup(RANGE_MAX) is not None  # the run read the table
-    monkeypatch.setitem(BeamModel.__init__.__kwdefaults__, "range_table", False)
-    cast_errors, cast_amcl = run_tracking(grid, params)
+    cast_errors, cast_amcl = run_tracking(grid, {**params, "beam_range_table": False})
     assert cast_amcl.sensor.lookup(RANGE_MAX) is None
     assert len(table_errors) == len(cast_errors) >= 15
     for errors in (table_errors, cast_errors):  # test_amcl's bounds for the tracking run
@@ -193,3 +194,77 @@ def test_the_table_is_cached_on_disk(grid, tmp_path, monkeypatch):
     monkeypatch.setattr(expected_ranges, "_build_codes", lambda *a: pytest.fail("rebuilt, not loaded"))
     again = BeamModel(grid, **NAV2, cache_dir=tmp_path).lookup(5.0).table
     assert again is not first and np.array_equal(again.codes, first.codes)
+
+
+def beam_amcl(grid, **params):
+    return create_localizer("amcl", grid, {"laser_model_type": "beam", "max_beams": 60, **params},
+                            np.random.default_rng(0))
+
+
+def test_the_amcl_parameter_switches_table_and_exact_casting_with_the_same_likelihoods(grid):
+    """`beam_range_table: false` casts every ray (nav2's sum over cast ranges, exactly);
+    the default reads the table. Their likelihoods differ only by what the table's ranges
+    differ by: per particle at most the sum over its beams of 3 pz_max^2 (z_hit |dr| /
+    (sigma sqrt(e)) + z_short lambda_short) -- the slope of the hit term's cube, and the
+    short term switching on where a range moved -- and the ranges differ as
+    docs/amcl_beam_table.md measures (median under a centimetre)."""
+    exact, tabled = beam_amcl(grid, beam_range_table=False), beam_amcl(grid)
+    assert exact.sensor.lookup(RANGE_MAX) is None and tabled.sensor.lookup(RANGE_MAX) is not None
+    scan = make_scan(grid, (3.0, 2.0, 1.0), 0.0, beams=180, range_max=RANGE_MAX)
+    rng = np.random.default_rng(4)
+    particles = np.column_stack([rng.normal(3.0, 0.3, 400), rng.normal(2.0, 0.3, 400), rng.normal(1.0, 0.3, 400)])
+    got_exact, got_table = exact.scan_likelihoods(particles, scan), tabled.scan_likelihoods(particles, scan)
+    beams = exact._beams(scan, None, 0.0)
+    observed = beams.ranges[None, :]
+    c, s = np.cos(particles[:, 2:3]), np.sin(particles[:, 2:3])
+    ox, oy = beams.origins[:, 0], beams.origins[:, 1]
+    x, y = particles[:, 0:1] + c * ox - s * oy, particles[:, 1:2] + s * ox + c * oy
+    cast = np.stack([cast_rays(grid, np.column_stack([x[:, b], y[:, b], particles[:, 2]]), beams.directions[b:b + 1],
+                               RANGE_MAX)[:, 0] for b in range(len(beams.directions))], axis=1)
+    cast = np.where(np.isfinite(cast), cast, RANGE_MAX)
+    assert got_exact == pytest.approx(nav2_beam_factor(observed, cast, RANGE_MAX), rel=1e-12)
+    looked_up = tabled.sensor.lookup(RANGE_MAX)
+    table_ranges = np.minimum(looked_up.codes(x, y, particles[:, 2:3], beams.directions)
+                              * looked_up.table.range_resolution, RANGE_MAX)
+    dr = np.abs(table_ranges - cast)
+    assert np.median(dr) <= 0.01 and np.percentile(dr, 99) <= 0.25  # the documented 0.7-0.8 cm / 19-21 cm
+    p = NAV2
+    pz_max = p["z_hit"] + p["z_short"] * p["lambda_short"] + p["z_max"] + p["z_rand"] / RANGE_MAX
+    per_beam = 3 * pz_max ** 2 * (p["z_hit"] * dr / (p["sigma_hit"] * math.sqrt(math.e))
+                                  + p["z_short"] * p["lambda_short"] * (dr > 0))
+    assert np.all(np.abs(got_table - got_exact) <= per_beam.sum(axis=1) + 1e-6 * got_exact)  # float32 pz^3
+    assert np.median(np.abs(got_table / got_exact - 1)) < 0.05
+    assert np.argmax(got_table) == np.argmax(got_exact)
+
+
+BEAM_SCENARIO = """\
+name: beam_switch
+world: {preset: paper001_corridor}
+robot: {name: kobuki}
+stack:
+  method: amcl
+  params:
+    laser_model_type: beam
+    VALUE
+start: {pose: {x: 2.0, y: 0.925, yaw_deg: 0}, initial_pose_known: true}
+script:
+  - drive: {distance: 0.5, speed: 0.5}
+expect:
+  run:
+    - {metric: final_position_error, "<=": 0.1, unit: m, source: "goal"}
+"""
+
+
+@pytest.mark.parametrize("value, field, problem", [
+    ("beam_range_table: 'false'", "beam_range_table", "must be true or false, got 'false'"),
+    ("beam_range_table: 0", "beam_range_table", "must be true or false, got 0"),
+    ("beam_table_cache_dir: [tables]", "beam_table_cache_dir", "must be a file path, got ['tables']"),
+    ("beam_range_tabel: false", "beam_range_tabel", "unknown parameter for method 'amcl' (did you mean "
+                                                    "'beam_range_table'?)"),
+])
+def test_a_bad_beam_table_value_is_refused_naming_the_file_and_field(tmp_path, capsys, value, field, problem):
+    path = tmp_path / "beam.yaml"
+    path.write_text(BEAM_SCENARIO.replace("VALUE", value))
+    assert main(["run", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and f"{path}:8: field 'stack.params.{field}': {problem}" in err, err

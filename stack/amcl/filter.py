@@ -21,7 +21,8 @@ weight. Differences from nav2, all small: an estimate is returned on every filte
 uniform particles are spread inside their free cell, not put at its centre; headings are
 wrapped (nav2 lets them grow) and clusters join across +-pi. Off by default and not nav2
 (`params.HARNESS_PARAMETERS`): `base_to_laser` (nav2 reads it from TF), `scan_deskew`,
-`likelihood_field_subdivision`.
+`likelihood_field_subdivision`; the beam model's `beam_range_table` (on by default: expected
+ranges from a table, docs/amcl_beam_table.md) and `beam_table_cache_dir`.
 """
 
 from __future__ import annotations
@@ -72,7 +73,8 @@ class Amcl(LocalizerBase):
         self.grid, self.rng = grid, rng
         self.motion = DifferentialMotionModel(p.alpha1, p.alpha2, p.alpha3, p.alpha4)
         if p.laser_model_type == "beam":
-            self.sensor = BeamModel(grid, p.z_hit, p.z_short, p.z_max, p.z_rand, p.sigma_hit, p.lambda_short)
+            self.sensor = BeamModel(grid, p.z_hit, p.z_short, p.z_max, p.z_rand, p.sigma_hit, p.lambda_short,
+                                    range_table=p.beam_range_table, cache_dir=p.beam_table_cache_dir)
         else:
             # the map's distance transform, once
             sub_cells = grid.width * grid.height * p.likelihood_field_subdivision ** 2

@@ -44,7 +44,7 @@ NO_EFFECT = ("base_frame_id", "global_frame_id", "odom_frame_id", "save_pose_rat
 # Not nav2 parameters: what the harness needs where nav2 has ROS machinery or leaves a
 # judgement to the person at rviz (their declarations below say why).
 HARNESS_NAMES = ("base_to_laser", "hypothesis_min_weight", "scan_deskew", "likelihood_field_subdivision",
-                 "params_file", "params_namespace")
+                 "beam_range_table", "beam_table_cache_dir", "params_file", "params_namespace")
 INTROSPECTION_MODES = ("disabled", "metadata", "contents")
 
 
@@ -168,6 +168,11 @@ class AmclParams:
         doc="k > 1: the likelihood field is the distance to the occupied cells' edges on a k-times finer grid "
             "(nav2 measures between cell centres, taking an occupied cell to contain the surface as in a SLAM "
             "map; the twin's exact maps have surfaces on cell edges)")
+    beam_range_table: bool = param(
+        True, doc="beam model: read the expected ranges from a range table built once per map "
+                  "(docs/amcl_beam_table.md); false: cast every ray exactly, nav2's way")
+    beam_table_cache_dir: str | None = param(None, PATH, doc="beam model: a folder keeping the range tables on "
+                                                             "disk across runs (default: in memory only)")
     params_file: str | None = param(None, PATH, doc="a nav2 YAML (module docstring)")
     params_namespace: str | None = param(None, str, doc="the namespace whose amcl section params_file holds "
                                                         "(needed when the file has several)")
