@@ -19,19 +19,6 @@ from harness.scenario.runner import Check, RunResult
 
 ROOT = Path(__file__).resolve().parents[1]
 
-SCENARIO = """
-name: team_short_drive
-world: {preset: paper001_corridor}
-robot: {name: kobuki}
-stack: {method: dead_reckoning}
-start: {pose: {x: 2.0, y: 0.925, yaw_deg: 0}, initial_pose_known: true}
-script:
-  - drive: {distance: 0.5, speed: 0.5}
-expect:
-  run:
-    - {metric: final_position_error, "<=": 0.05, unit: m, source: "goal: exact odometry over 0.5 m"}
-"""
-
 OWN_TEST = """
 def test_the_team_drives(run_scenario, loc_twin_simulation):
     result = run_scenario("scenarios/drive.yaml", seed=3)
@@ -64,11 +51,13 @@ def _pytest(project: Path, site: Path, *args) -> subprocess.CompletedProcess:
                            *args], capture_output=True, text=True, timeout=600, cwd=project, env=env)
 
 
-def test_a_project_of_its_own_gets_its_scenarios_collected_and_the_fixtures(tmp_path):
+def test_a_project_of_its_own_gets_its_scenarios_collected_and_the_fixtures(tmp_path, drive_scenario):
+    scenario = drive_scenario("team_short_drive", distance=0.5, wheel_radius_error=0, tolerance=0.05,
+                              source="goal: exact odometry over 0.5 m")
     site = _entry_points_site(tmp_path)
     project = tmp_path / "team"
     (project / "scenarios" / "params").mkdir(parents=True)
-    (project / "scenarios" / "drive.yaml").write_text(SCENARIO)
+    (project / "scenarios" / "drive.yaml").write_text(scenario)
     (project / "scenarios" / "params" / "not_a_scenario.yaml").write_text("amcl: {}\n")  # subfolders: not collected
     (project / "test_own.py").write_text(OWN_TEST)
     listed = _pytest(project, site, "--collect-only", "-q")
@@ -78,7 +67,7 @@ def test_a_project_of_its_own_gets_its_scenarios_collected_and_the_fixtures(tmp_
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "scenarios/drive.yaml::team_short_drive PASSED" in proc.stdout, proc.stdout
     assert "test_own.py::test_the_team_drives PASSED" in proc.stdout and "2 passed" in proc.stdout, proc.stdout
-    (project / "scenarios" / "broken.yaml").write_text(SCENARIO.replace("dead_reckoning", "no_such_method"))
+    (project / "scenarios" / "broken.yaml").write_text(scenario.replace("dead_reckoning", "no_such_method"))
     broken = _pytest(project, site, "--loc-twin-scenarios=scenarios", "scenarios/broken.yaml", "-q")
     assert broken.returncode == 1 and "invalid scenario file" in broken.stdout and "no_such_method" in broken.stdout, \
         broken.stdout

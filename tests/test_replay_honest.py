@@ -11,60 +11,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
-from mcap.writer import Writer
+from trace_copies import copy_trace
 
 from harness.cli import main
 from harness.replay import OFF_MAP_LIMIT, off_map_fraction, replay
-from harness.scenario.loader import load_scenario
-from harness.scenario.runner import run_scenario
 from harness.trace import TraceError, TraceWriter
 from harness.trace.source import TraceSource
 from stack.maps import OccupancyGrid
 
 BAD_INPUT = 2
 
-SHORT = """
-name: short_drive
-world: {preset: paper001_corridor}
-robot: {name: kobuki, calibration: {wheel_radius_error: 0.01}}
-stack: {method: dead_reckoning}
-start: {pose: {x: 2.0, y: 0.925, yaw_deg: 0}, initial_pose_known: true}
-script:
-  - drive: {distance: 2.0, speed: 0.5}
-expect:
-  run:
-    - {metric: final_position_error, "<=": 0.1, unit: m, source: "goal"}
-"""
 
-
-@pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
-    out = tmp_path_factory.mktemp("honest")
-    (out / "s.yaml").write_text(SHORT)
-    result = run_scenario(load_scenario(out / "s.yaml"), seed=0, record=out / "run.mcap")
-    assert result.metrics["success"] == 1.0
-    return out, result
-
-
-def copy_trace(src: Path, dst: Path, drop=(), rename=None) -> Path:
-    """The trace at `src` without the topics in `drop`, with topics renamed by `rename`."""
-    rename = rename or {}
-    with open(src, "rb") as f, open(dst, "wb") as out:
-        reader, writer = make_reader(f), Writer(out)
-        writer.start(profile="ros2", library="test")
-        summary = reader.get_summary()
-        schemas = {sid: writer.register_schema(s.name, s.encoding, s.data) for sid, s in summary.schemas.items()}
-        channels = {cid: writer.register_channel(rename.get(c.topic, c.topic), c.message_encoding,
-                                                 schemas[c.schema_id], c.metadata)
-                    for cid, c in summary.channels.items() if c.topic not in drop}
-        for record in reader.iter_metadata():
-            writer.add_metadata(record.name, record.metadata)
-        for _, channel, m in reader.iter_messages(log_time_order=False):
-            if channel.id in channels:
-                writer.add_message(channels[channel.id], m.log_time, m.data, m.publish_time, m.sequence)
-        writer.finish()
-    return dst
+@pytest.fixture
+def recorded(recorded_drive):
+    """(folder, RunResult) of the shared recorded drive (tests/conftest.py): run.mcap in the
+    folder, where these tests write their copies."""
+    return recorded_drive.trace.parent, recorded_drive.result
 
 
 def error_of(capsys) -> str:
@@ -159,23 +121,8 @@ def test_topics_are_found_by_type_and_a_wrong_name_is_exit_2_listing_the_topics(
 
 def test_two_scan_topics_and_no_default_name_is_exit_2_naming_both(recorded, capsys):
     out, _ = recorded
-    path = out / "two_scans.mcap"
-    copy_trace(out / "run.mcap", path, rename={"/scan": "/front/scan"})
-    two = out / "two.mcap"
-    with open(path, "rb") as f, open(two, "wb") as dst:  # a second LaserScan topic, same messages
-        reader, writer = make_reader(f), Writer(dst)
-        writer.start(profile="ros2", library="test")
-        summary = reader.get_summary()
-        schemas = {sid: writer.register_schema(sc.name, sc.encoding, sc.data) for sid, sc in summary.schemas.items()}
-        channels = {cid: writer.register_channel(c.topic, c.message_encoding, schemas[c.schema_id], c.metadata)
-                    for cid, c in summary.channels.items()}
-        rear = writer.register_channel("/rear/scan", "cdr", schemas[next(c.schema_id for c in summary.channels.values()
-                                                                            if c.topic == "/front/scan")])
-        for _, channel, m in reader.iter_messages(log_time_order=False):
-            writer.add_message(channels[channel.id], m.log_time, m.data, m.publish_time, m.sequence)
-            if channel.topic == "/front/scan":
-                writer.add_message(rear, m.log_time, m.data, m.publish_time, m.sequence)
-        writer.finish()
+    # a second LaserScan topic, same messages
+    two = copy_trace(out / "run.mcap", out / "two.mcap", rename={"/scan": "/front/scan"}, double={"/scan": "/rear/scan"})
     assert main(["replay", str(two)]) == BAD_INPUT
     err = error_of(capsys)
     assert "2 LaserScan topics and none named /scan: /front/scan, /rear/scan; choose one with --scan-topic" in err

@@ -16,13 +16,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
-from mcap.writer import Writer
+from trace_copies import copy_trace
 
 from harness.cli import main
 from harness.replay import ReplayOptions, replay
-from harness.scenario.loader import load_scenario
-from harness.scenario.runner import run_scenario
 from harness.scorer import Scorer
 from harness.stream import EVENT, GROUND_TRUTH, Delivery, Event, TruePose
 from harness.trace import read_trace
@@ -31,49 +28,10 @@ ROOT = Path(__file__).resolve().parents[1]
 NAV2_FILE = ROOT / "scenarios" / "params" / "nav2_amcl_kobuki.yaml"
 BAD_INPUT, INTERRUPTED = 2, 130
 
-DRIVE = """
-name: replay_options_drive
-world: {preset: paper001_corridor}
-robot: {name: kobuki, calibration: {wheel_radius_error: 0.01}}
-stack: {method: dead_reckoning}
-start: {pose: {x: 2.0, y: 0.925, yaw_deg: 0}, initial_pose_known: true}
-script:
-  - drive: {distance: 3.0, speed: 0.5}
-expect:
-  run:
-    - {metric: final_position_error, "<=": 0.1, unit: m, source: "goal"}
-"""
 
-
-@pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
-    out = tmp_path_factory.mktemp("replay_options")
-    (out / "s.yaml").write_text(DRIVE)
-    result = run_scenario(load_scenario(out / "s.yaml"), seed=0, record=out / "run.mcap")
-    return out / "run.mcap", result
-
-
-def rewrite(src: Path, dst: Path, keep, delay: dict[str, float] | None = None) -> Path:
-    """The trace at `src` with only the messages for which keep(topic, index on its topic)
-    holds, those of the topics in `delay` logged that many seconds later."""
-    delay = delay or {}
-    with open(src, "rb") as f, open(dst, "wb") as out:
-        reader, writer = make_reader(f), Writer(out)
-        writer.start(profile="ros2", library="test")
-        summary = reader.get_summary()
-        schemas = {sid: writer.register_schema(s.name, s.encoding, s.data) for sid, s in summary.schemas.items()}
-        channels = {cid: writer.register_channel(c.topic, c.message_encoding, schemas[c.schema_id], c.metadata)
-                    for cid, c in summary.channels.items()}
-        for record in reader.iter_metadata():
-            writer.add_metadata(record.name, record.metadata)
-        seen: dict[str, int] = {}
-        for _, channel, m in reader.iter_messages(log_time_order=False):
-            index = seen[channel.topic] = seen.get(channel.topic, -1) + 1
-            if keep(channel.topic, index):
-                log_time = m.log_time + int(delay.get(channel.topic, 0.0) * 1e9)
-                writer.add_message(channels[channel.id], log_time, m.data, m.publish_time, m.sequence)
-        writer.finish()
-    return dst
+def truth_where(kept):
+    """keep= of copy_trace: every message but the true poses whose index fails `kept`."""
+    return lambda topic, i: topic != "/ground_truth" or kept(i)
 
 
 def json_replay(capsys, *args) -> dict:
@@ -82,8 +40,8 @@ def json_replay(capsys, *args) -> dict:
 
 
 # ------------------------------------------------------------------ the start
-def test_the_default_start_is_the_bags_initialpose_and_gives_the_live_estimates(recorded):
-    path, live = recorded
+def test_the_default_start_is_the_bags_initialpose_and_gives_the_live_estimates(recorded_drive):
+    path, live = recorded_drive
     r = replay(path)
     assert r.start == "initialpose" and r.skipped_scans == 0
     replayed = np.array([pose for _, pose, _ in r.estimates])
@@ -93,8 +51,8 @@ def test_the_default_start_is_the_bags_initialpose_and_gives_the_live_estimates(
     assert r.trajectory["trajectory_matched"] == len(live.record.samples)
 
 
-def test_start_truth_begins_at_the_first_true_pose_and_global_at_none(recorded, tmp_path):
-    path, live = recorded
+def test_start_truth_begins_at_the_first_true_pose_and_global_at_none(recorded_drive, tmp_path):
+    path, live = recorded_drive
     truth = replay(path, options=ReplayOptions(start="truth"))
     first_true = live.record.truth_path[0]
     # dead reckoning carries the start pose: the first estimate is one odometry step from it
@@ -106,20 +64,20 @@ def test_start_truth_begins_at_the_first_true_pose_and_global_at_none(recorded, 
     assert glob.trajectory["within_bounds_fraction"] == 0.0 and math.isinf(glob.trajectory["time_to_converge"])
 
 
-def test_a_start_the_trace_cannot_give_is_exit_2(recorded, tmp_path, capsys):
-    path, _ = recorded
-    no_initial = rewrite(path, tmp_path / "no_initial.mcap", lambda topic, i: topic != "/initialpose")
+def test_a_start_the_trace_cannot_give_is_exit_2(recorded_drive, tmp_path, capsys):
+    path, _ = recorded_drive
+    no_initial = copy_trace(path, tmp_path / "no_initial.mcap", keep=lambda topic, i: topic != "/initialpose")
     assert replay(no_initial).start == "global"
     assert main(["replay", str(no_initial), "--start", "initialpose"]) == BAD_INPUT
     assert "--start initialpose: the trace has no /initialpose" in capsys.readouterr().err
-    no_truth = rewrite(path, tmp_path / "no_truth.mcap", lambda topic, i: topic != "/ground_truth")
+    no_truth = copy_trace(path, tmp_path / "no_truth.mcap", keep=lambda topic, i: topic != "/ground_truth")
     assert main(["replay", str(no_truth), "--start", "truth"]) == BAD_INPUT
     assert "--start truth: the trace has no /ground_truth" in capsys.readouterr().err
 
 
-def test_start_truth_skips_the_scans_before_the_first_true_pose(recorded, tmp_path):
-    path, live = recorded
-    late = rewrite(path, tmp_path / "late.mcap", lambda topic, i: topic != "/ground_truth" or i >= 150)
+def test_start_truth_skips_the_scans_before_the_first_true_pose(recorded_drive, tmp_path):
+    path, live = recorded_drive
+    late = copy_trace(path, tmp_path / "late.mcap", keep=truth_where(lambda i: i >= 150))
     r = replay(late, options=ReplayOptions(start="truth"))
     in_trace = sum(m.topic == "/scan" for m in read_trace(late))
     assert r.skipped_scans > 0 and r.scans == r.scans_total == in_trace - r.skipped_scans == len(r.estimates)
@@ -127,11 +85,11 @@ def test_start_truth_skips_the_scans_before_the_first_true_pose(recorded, tmp_pa
     assert r.estimates[0][0] >= first_true
 
 
-def test_start_initialpose_skips_the_scans_before_a_late_initialpose(recorded, tmp_path):
+def test_start_initialpose_skips_the_scans_before_a_late_initialpose(recorded_drive, tmp_path):
     """An /initialpose given after the bag starts (clicked in RViz): the filter starts there,
     not globally at the first scan, as nav2's AMCL waits for it."""
-    path, _ = recorded
-    late = rewrite(path, tmp_path / "late_initial.mcap", lambda topic, i: True, delay={"/initialpose": 2.0})
+    path, _ = recorded_drive
+    late = copy_trace(path, tmp_path / "late_initial.mcap", delay={"/initialpose": 2.0})
     r = replay(late)
     assert r.start == "initialpose"
     assert r.skipped_scans == sum(m.topic == "/scan" and m.log_time_s < 2.0 for m in read_trace(late)) > 0
@@ -139,19 +97,19 @@ def test_start_initialpose_skips_the_scans_before_a_late_initialpose(recorded, t
     assert len(r.estimates) == r.scans_total
 
 
-def test_a_trace_without_ground_truth_has_no_trajectory_metrics(recorded, tmp_path, capsys):
-    path, _ = recorded
-    no_truth = rewrite(path, tmp_path / "no_truth.mcap", lambda topic, i: topic != "/ground_truth")
+def test_a_trace_without_ground_truth_has_no_trajectory_metrics(recorded_drive, tmp_path, capsys):
+    path, _ = recorded_drive
+    no_truth = copy_trace(path, tmp_path / "no_truth.mcap", keep=lambda topic, i: topic != "/ground_truth")
     doc = json_replay(capsys, no_truth, "--tum", tmp_path / "tum")
     assert doc["trajectory"] == {} and doc["trajectory_unscored"] == "no /ground_truth in the trace"
     assert (tmp_path / "tum" / "truth.tum").read_text() == ""
     assert len((tmp_path / "tum" / "estimate.tum").read_text().splitlines()) == len(doc["estimates"])
 
 
-def test_no_estimate_within_the_time_tolerance_is_said(recorded, tmp_path, capsys):
-    path, _ = recorded
+def test_no_estimate_within_the_time_tolerance_is_said(recorded_drive, tmp_path, capsys):
+    path, _ = recorded_drive
     # true poses halfway between the scans (10 Hz scans, 100 Hz truth): 0.05 s from every estimate
-    between = rewrite(path, tmp_path / "between.mcap", lambda topic, i: topic != "/ground_truth" or i % 10 == 5)
+    between = copy_trace(path, tmp_path / "between.mcap", keep=truth_where(lambda i: i % 10 == 5))
     doc = json_replay(capsys, between, "--max-time-diff", "0.01")
     assert doc["trajectory"] == {}
     assert doc["trajectory_unscored"].startswith("no estimate within 0.01 s (max time diff) of a true pose")
@@ -160,8 +118,8 @@ def test_no_estimate_within_the_time_tolerance_is_said(recorded, tmp_path, capsy
 
 
 # ------------------------------------------------------------------ parameters, pace, progress
-def test_params_may_be_a_nav2_file(recorded, capsys):
-    path, _ = recorded
+def test_params_may_be_a_nav2_file(recorded_drive, capsys):
+    path, _ = recorded_drive
     by_file = json_replay(capsys, path, "--params", NAV2_FILE)
     assert by_file["method"] == "amcl"
     by_json = json_replay(capsys, path, "--method", "amcl", "--params", json.dumps({"params_file": str(NAV2_FILE)}))
@@ -170,8 +128,8 @@ def test_params_may_be_a_nav2_file(recorded, capsys):
     assert "--params missing.yaml: no such file" in capsys.readouterr().err
 
 
-def test_rate_paces_the_replay_to_the_bags_clock(recorded, capsys):
-    path, _ = recorded
+def test_rate_paces_the_replay_to_the_bags_clock(recorded_drive, capsys):
+    path, _ = recorded_drive
     fast = json_replay(capsys, path)
     paced = json_replay(capsys, path, "--rate", "5")
     bag_seconds = (fast["scans_total"] - 1) / fast["bag_scans_per_second"]
@@ -181,8 +139,8 @@ def test_rate_paces_the_replay_to_the_bags_clock(recorded, capsys):
     assert main(["replay", str(path), "--rate", "0"]) == BAD_INPUT
 
 
-def test_progress_line_on_stderr(recorded, capsys):
-    path, _ = recorded
+def test_progress_line_on_stderr(recorded_drive, capsys):
+    path, _ = recorded_drive
     assert main(["replay", str(path), "--progress"]) == 0
     captured = capsys.readouterr()
     total = replay(path).scans_total
@@ -201,16 +159,16 @@ def test_progress_line_on_stderr(recorded, capsys):
     ("--bounds", "0.2", "--bounds: expected M,DEG like 0.2,5"),
     ("--bounds", "0.2,-5", "--bounds (degrees): must be a positive number"),
 ])
-def test_bad_option_values_are_exit_2(recorded, capsys, option, value, message):
-    path, _ = recorded
+def test_bad_option_values_are_exit_2(recorded_drive, capsys, option, value, message):
+    path, _ = recorded_drive
     assert main(["replay", str(path), option, value]) == BAD_INPUT
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
 
 
 # ------------------------------------------------------------------ outputs
-def test_record_report_and_tum_files_of_a_replay(recorded, tmp_path, capsys):
-    path, _ = recorded
+def test_record_report_and_tum_files_of_a_replay(recorded_drive, tmp_path, capsys):
+    path, _ = recorded_drive
     out = tmp_path / "out"
     assert main(["replay", str(path), "--record", str(tmp_path / "r.mcap"), "--report", str(tmp_path / "r.png"),
                  "--tum", str(out), "--json"]) == 0
@@ -228,10 +186,10 @@ def test_record_report_and_tum_files_of_a_replay(recorded, tmp_path, capsys):
     assert len((out / "truth.tum").read_text().splitlines()) == counts["/ground_truth"]
 
 
-def test_evo_ape_on_a_replays_tum_files_agrees_with_the_replay(recorded, tmp_path, capsys):
+def test_evo_ape_on_a_replays_tum_files_agrees_with_the_replay(recorded_drive, tmp_path, capsys):
     from test_trajectory_metrics import evo_cli
 
-    path, _ = recorded
+    path, _ = recorded_drive
     doc = json_replay(capsys, path, "--tum", tmp_path / "tum")
     m = doc["trajectory"]
     files = ["tum", str(tmp_path / "tum" / "truth.tum"), str(tmp_path / "tum" / "estimate.tum")]
@@ -246,8 +204,8 @@ def test_evo_ape_on_a_replays_tum_files_agrees_with_the_replay(recorded, tmp_pat
 # ------------------------------------------------------------------ cut short
 @pytest.mark.parametrize("sig, code", [pytest.param(signal.SIGINT, INTERRUPTED, marks=pytest.mark.slow),
                                        (signal.SIGTERM, 128 + signal.SIGTERM)])
-def test_a_replay_cut_short_writes_what_it_has(recorded, tmp_path, sig, code):
-    path, _ = recorded
+def test_a_replay_cut_short_writes_what_it_has(recorded_drive, tmp_path, sig, code):
+    path, _ = recorded_drive
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen([sys.executable, "-m", "harness.cli", "replay", str(path), "--rate", "1", "--progress",
                              "--tum", str(tmp_path / "tum"), "--record", str(tmp_path / "cut.mcap"),
@@ -283,11 +241,11 @@ def test_distance_counts_every_step_of_sparse_truth_and_no_kidnap():
     assert scorer.record.distance_travelled == pytest.approx(13.5 + 4 * 1.2)
 
 
-def test_a_replay_of_sparse_truth_counts_the_whole_path(recorded, tmp_path):
-    path, live = recorded
+def test_a_replay_of_sparse_truth_counts_the_whole_path(recorded_drive, tmp_path):
+    path, live = recorded_drive
     every = 150  # a true pose every 1.5 s: 0.75 m apart at 0.5 m/s
-    sparse = rewrite(path, tmp_path / "sparse.mcap", lambda topic, i: topic != "/ground_truth" or i % every == 0)
-    far = rewrite(path, tmp_path / "far.mcap", lambda topic, i: topic != "/ground_truth" or i % (2 * every) == 0)
+    sparse = copy_trace(path, tmp_path / "sparse.mcap", keep=truth_where(lambda i: i % every == 0))
+    far = copy_trace(path, tmp_path / "far.mcap", keep=truth_where(lambda i: i % (2 * every) == 0))
     whole = live.metrics["distance_travelled"]
     assert whole == pytest.approx(3.0, abs=0.05)
     for trace in (sparse, far):  # steps under and over 1 m
