@@ -12,6 +12,11 @@ its stacks run, and it fails when any of them misses its expectations. A failure
 metric table the terminal shows for `twin run` / `twin sweep`. Scenarios tagged `long` carry
 the `slow` marker (`pytest -m slow` runs them; this repository's default suite deselects them).
 
+`--loc-twin-seeds=N` (ini `loc_twin_seeds`) caps the seeds a sweep item runs: a scenario of
+more seeds is one item over its first N seeds (the same starts, stacks and expectations) and
+one more, `NAME[all seeds]`, over all of them with the `slow` marker, so a quick suite
+checks every scenario and `-m slow` every seed.
+
 `--loc-twin-baseline=DIR_OR_FILE` gates the sweep items as `twin sweep FILE --baseline` does
 (docs/sweeps.md): a directory holds one `<scenario file stem>.json` per sweep item (a sweep
 item without one fails), a file is the baseline of the one scenario it names.
@@ -39,6 +44,10 @@ def pytest_addoption(parser):
                     help="collect the scenario files in DIR as tests (repeatable)")
     parser.addini("loc_twin_scenarios", "folders whose scenario files are collected as tests (relative to the "
                                         "rootdir)", type="paths", default=[])
+    group.addoption("--loc-twin-seeds", metavar="N", type=int, default=None,
+                    help="sweep items run at most the first N seeds of their scenario; a scenario with more is "
+                         "collected once more as NAME[all seeds], marked slow")
+    parser.addini("loc_twin_seeds", "as --loc-twin-seeds (empty: every seed)", default="")
     group.addoption("--loc-twin-baseline", metavar="DIR_OR_FILE", default=None,
                     help="compare every sweep item with a saved `twin sweep FILE --json`: DIR/<file stem>.json, "
                          "or the one scenario a FILE names; a regression fails the item")
@@ -61,12 +70,35 @@ def scenario_folders(config) -> set[Path]:
     return folders
 
 
+def seed_cap(config) -> int | None:
+    """The seeds a sweep item runs at most (option, then ini), None for every seed."""
+    given = config.getoption("loc_twin_seeds")
+    if given is None and str(config.getini("loc_twin_seeds")).strip():
+        try:
+            given = int(config.getini("loc_twin_seeds"))
+        except ValueError:
+            raise pytest.UsageError(f"loc_twin_seeds: must be a whole number, got "
+                                    f"{config.getini('loc_twin_seeds')!r}") from None
+    if given is not None and given < 1:
+        raise pytest.UsageError(f"--loc-twin-seeds / loc_twin_seeds: must be at least 1, got {given}")
+    return given
+
+
+def capped_seeds(config, scenario) -> int | None:
+    """The seeds an item of `scenario` runs under the cap: the cap where the scenario has more
+    seeds, else None (the scenario's own count)."""
+    cap = config.stash[_SEED_CAP] if _SEED_CAP in config.stash else seed_cap(config)
+    return cap if cap is not None and scenario.seeds > cap else None
+
+
 _FOLDERS = pytest.StashKey[set]()
+_SEED_CAP = pytest.StashKey[object]()
 
 
 def pytest_configure(config):
     limit_threads()  # one thread per numeric pool, as every harness process (harness/threads.py)
     config.stash[_FOLDERS] = scenario_folders(config)
+    config.stash[_SEED_CAP] = seed_cap(config)
 
 
 def pytest_collection_finish(session):
@@ -98,52 +130,72 @@ class ScenarioFile(pytest.File):
         except ScenarioError as err:
             yield BrokenScenario.from_parent(self, name=self.path.stem, error=str(err))
             return
-        item = ScenarioItem.from_parent(self, name=scenario.name, scenario=scenario)
+        item = ScenarioItem.from_parent(self, name=scenario.name, scenario=scenario,
+                                        seeds=capped_seeds(self.config, scenario))
         if "long" in scenario.tags:
             item.add_marker(pytest.mark.slow)
         yield item
+        if item.seeds is not None and "long" not in scenario.tags:
+            every = ScenarioItem.from_parent(self, name=f"{scenario.name}[all seeds]", scenario=scenario)
+            every.add_marker(pytest.mark.slow)
+            yield every
 
 
 class ScenarioFailed(Exception):
     pass
 
 
+def is_sweep(scenario) -> bool:
+    """Several start locations or seeds (what --loc-twin-baseline gates)."""
+    from harness.scenario.runner import start_locations
+    return scenario.seeds > 1 or len(start_locations(scenario, 0)) > 1
+
+
+def scenario_results(scenario, seeds: int | None = None) -> tuple[list, str]:
+    """What a scenario item runs, and the metric table it prints: every stack checked on its
+    map first (a refused method or parameter raises ScenarioError); a sweep (two workers) or
+    stacks compared (one run each: in this process, cheaper than starting workers) through
+    run_comparison over the first `seeds` seeds (None: the scenario's), so that compare_expect
+    is checked; one stack's one run in this process."""
+    from harness.scenario.sweep import check_stacks, format_comparison, run_comparison
+
+    if is_sweep(scenario) or scenario.variants:
+        results = run_comparison(scenario, seeds=seeds, jobs=2 if is_sweep(scenario) else 1)  # checks the stacks
+        return results, format_comparison(results)
+    from harness.scenario.report import format_run
+    from harness.scenario.runner import run_scenario
+    check_stacks(scenario, scenario.expand())
+    results = [run_scenario(row, seed=0) for row in scenario.expand()]
+    return results, "\n\n".join(format_run(r) for r in results)
+
+
 class ScenarioItem(pytest.Item):
-    def __init__(self, *, scenario, **kw):
+    def __init__(self, *, scenario, seeds: int | None = None, **kw):
+        """`seeds`: run the scenario's first `seeds` seeds (--loc-twin-seeds), None: all of them."""
         super().__init__(**kw)
-        self.scenario = scenario
+        self.scenario, self.seeds = scenario, seeds
 
     def is_sweep(self) -> bool:
-        from harness.scenario.runner import start_locations
-        return self.scenario.seeds > 1 or len(start_locations(self.scenario, 0)) > 1
+        return is_sweep(self.scenario)
 
     def runtest(self):
-        from harness.scenario.sweep import check_stacks
+        baseline = self.baseline() if self.is_sweep() else None  # refused before any run when it does not fit
         try:  # a method or parameter the stack refuses: the file's error, not a traceback
-            check_stacks(self.scenario, self.scenario.expand())
+            results, text = scenario_results(self.scenario, self.seeds)
         except ScenarioError as err:
             raise ScenarioFailed(f"invalid scenario file: {err}") from None
-        if self.is_sweep():
+        if baseline is not None and not results[0].interrupted:
             from harness.scenario import gates
-            from harness.scenario.sweep import comparison_json, format_comparison, run_comparison
-            baseline = self.baseline()  # refused before the sweep runs when it does not fit
-            results = run_comparison(self.scenario, jobs=2)
-            text = format_comparison(results)
-            if baseline is not None and not results[0].interrupted:
-                where, old = baseline
-                gate = {"alpha": self.config.getoption("loc_twin_alpha"),
-                        "margin": self.config.getoption("loc_twin_margin"),
-                        "timing_margin": self.config.getoption("loc_twin_timing_margin")}
-                findings = gates.compare(old, comparison_json(results), baseline=where, **gate)
-                text += "\n" + gates.format_findings(findings, where, **gate)
-                if any(f.regression for f in findings):
-                    self.add_report_section("call", "metrics", text)
-                    raise ScenarioFailed(text)
-        else:
-            from harness.scenario.report import format_run
-            from harness.scenario.runner import run_scenario
-            results = [run_scenario(row, seed=0) for row in self.scenario.expand()]
-            text = "\n\n".join(format_run(r) for r in results)
+            from harness.scenario.sweep import comparison_json
+            where, old = baseline
+            gate = {"alpha": self.config.getoption("loc_twin_alpha"),
+                    "margin": self.config.getoption("loc_twin_margin"),
+                    "timing_margin": self.config.getoption("loc_twin_timing_margin")}
+            findings = gates.compare(old, comparison_json(results), baseline=where, **gate)
+            text += "\n" + gates.format_findings(findings, where, **gate)
+            if any(f.regression for f in findings):
+                self.add_report_section("call", "metrics", text)
+                raise ScenarioFailed(text)
         self.add_report_section("call", "metrics", text)
         if not all(r.verdict for r in results):
             raise ScenarioFailed(text)

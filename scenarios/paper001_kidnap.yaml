@@ -62,5 +62,5 @@ script:
   - drive: {distance: 2.0, speed: 0.3}
 events:
   - kidnap: {after_distance: 4.65, x: 21.10, y: 0.925, yaw_deg: 0}
-seeds: 5   # pytest and twin sweep run seeds 0-4 for both stacks; twin run one seed (--seed)
+seeds: 5   # twin sweep and pytest -m slow ([all seeds]) run seeds 0-4 for both stacks; the default suite seed 0 (loc_twin_seeds); twin run one seed (--seed)
 duration_limit: 150

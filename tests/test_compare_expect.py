@@ -65,3 +65,24 @@ def test_compare_expect_needs_compared_stacks(tmp_path):
     path.write_text(text + 'compare_expect:\n  - {metric: update_time_ratio, of: A, "<": B, source: s}\n')
     with pytest.raises(ScenarioError, match="compares none"):
         load_scenario(path)
+
+
+def test_a_scenario_item_of_one_run_per_stack_checks_its_compare_expect(tmp_path):
+    """The pytest item of a comparison with one start and one seed (paper000_markov_small's
+    shape) runs its stacks as a comparison (in this process), so its compare_expect is
+    checked; it used to run each stack alone and pass whatever compare_expect said."""
+    from harness.pytest_plugin import scenario_results
+
+    path = tmp_path / "across.yaml"
+    path.write_text(BASE.replace("seeds: 2\n", "") + "compare_expect:\n"
+                    '  - {metric: update_time_ratio, of: A, "<": B, times: 0.000001, source: "goal: impossible"}\n')
+    scenario = load_scenario(path)
+    assert scenario.seeds == 1
+    (a, b), text = scenario_results(scenario)
+    assert [len(a.runs), len(b.runs)] == [1, 1] and a.jobs == 1
+    (failed,) = [c for c in a.checks if c.metric == "update_time_ratio"]
+    assert not failed.ok and not a.verdict and b.verdict and "FAIL" in text
+    # a sweep capped to its first seed (the default suite's loc_twin_seeds): still checked
+    (a, b), _ = scenario_results(_scenario(tmp_path, '  - {metric: update_time_ratio, of: A, "<": B, times: 0.000001, '
+                                                     'source: "goal: impossible"}\n'), seeds=1)
+    assert [r.seed for r in a.runs + b.runs] == [0, 0] and not a.verdict

@@ -2,9 +2,10 @@
 
 Each ```yaml block of the doc's "Worked examples" section sits under a line naming its file
 (`scenarios/examples/NAME.yaml`:) and must be that file's text byte for byte; every file there
-must be shown. Each file then runs as loc-twin's pytest plugin runs a scenario file: one run at
-seed 0 per stack of `scenario.expand()`, or, with several start locations or seeds, a sweep
-(`run_comparison`, 2 jobs); the verdict must be PASS, and a failure prints the metric table.
+must be shown. Each file then runs as loc-twin's pytest plugin runs a scenario file (`scenario_results`:
+one run at seed 0, or a sweep / the compared stacks through `run_comparison`, 2 jobs, over
+the default suite's `loc_twin_seeds`; every seed under `-m slow`); the verdict must be
+PASS, and a failure prints the metric table.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from harness.pytest_plugin import capped_seeds, scenario_results
 from harness.scenario.loader import load_scenario
 
 
@@ -64,23 +66,17 @@ def test_doc_shows_the_file_verbatim(path):
     assert blocks[name] == path.read_text(), f"docs/scenarios.md's block for {name} differs from the file"
 
 
-def _is_sweep(scenario) -> bool:
-    from harness.scenario.runner import start_locations
-    return scenario.seeds > 1 or len(start_locations(scenario, 0)) > 1
+# every example at the default suite's seeds (the plugin's loc_twin_seeds cap), and an example
+# of more seeds once more over all of them (slow)
+CASES = [pytest.param(path, False, id=path.stem) for path in EXAMPLE_FILES] + [
+    pytest.param(path, True, id=f"{path.stem}-all-seeds", marks=pytest.mark.slow)
+    for path in EXAMPLE_FILES if load_scenario(path).seeds > 1]
 
 
-@pytest.mark.parametrize("path", EXAMPLE_FILES, ids=[p.stem for p in EXAMPLE_FILES])
-def test_example_passes(path):
+@pytest.mark.parametrize("path, every_seed", CASES)
+def test_example_passes(path, every_seed, request):
     scenario = load_scenario(path)
     assert "long" not in scenario.tags, f"{path.name}: a worked example runs in the default suite"
-    if _is_sweep(scenario):
-        from harness.scenario.sweep import format_comparison, run_comparison
-        results = run_comparison(scenario, jobs=2)
-        text = format_comparison(results)
-    else:
-        from harness.scenario.report import format_run
-        from harness.scenario.runner import run_scenario
-        results = [run_scenario(row, seed=0) for row in scenario.expand()]
-        text = "\n\n".join(format_run(r) for r in results)
+    results, text = scenario_results(scenario, None if every_seed else capped_seeds(request.config, scenario))
     print(text)
     assert results and all(r.verdict for r in results), f"{path.relative_to(ROOT)} failed:\n{text}"

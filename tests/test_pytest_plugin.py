@@ -71,6 +71,14 @@ def test_a_project_of_its_own_gets_its_scenarios_collected_and_the_fixtures(tmp_
     broken = _pytest(project, site, "--loc-twin-scenarios=scenarios", "scenarios/broken.yaml", "-q")
     assert broken.returncode == 1 and "invalid scenario file" in broken.stdout and "no_such_method" in broken.stdout, \
         broken.stdout
+    (project / "sweeps").mkdir()  # --loc-twin-seeds: the first seeds by default, every seed marked slow
+    (project / "sweeps" / "drives.yaml").write_text(scenario.replace("team_short_drive", "team_drives") + "seeds: 3\n")
+    capped = _pytest(project, site, "--loc-twin-scenarios=sweeps", "--loc-twin-seeds=2", "--collect-only", "-q",
+                     "-m", "slow", "sweeps")  # two items, the one over every seed marked slow
+    assert "sweeps/drives.yaml::team_drives[all seeds]\n" in capped.stdout and "1/2 tests collected" in capped.stdout, \
+        capped.stdout + capped.stderr
+    zero = _pytest(project, site, "--loc-twin-scenarios=sweeps", "--loc-twin-seeds=0", "--collect-only", "-q")
+    assert zero.returncode == 4 and "must be at least 1, got 0" in zero.stderr, zero.stdout + zero.stderr
     missing = _pytest(project, site, "--loc-twin-scenarios=nowhere", "--collect-only", "-q")
     assert missing.returncode == 4 and "nowhere is not a folder" in missing.stderr, missing.stdout + missing.stderr
 
