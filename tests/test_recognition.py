@@ -1,6 +1,7 @@
 """Paper 001's Table 1 experiment: plates read from the moving strategy's capture poses.
 
-The default suite checks the experiment's bookkeeping on one seed; the full gate (the
+The default suite checks the experiment's bookkeeping on one seed (on the corridor cut to three
+doors and the elevator; the whole corridor with -m slow); the full gate (the
 paper's figures, 95.3 % one shot and 98.4 % best two of three for room numbers, over 10
 seeds) is marked slow: `python -m pytest -m slow tests/test_recognition.py -s` (-s prints
 the figures). It holds. Seeds 0-9: room numbers 300/300 (100 %) one shot, 100/100 best
@@ -23,18 +24,33 @@ from harness.recognition import PAPER_TABLE1, format_recognition, recognition_sw
 PAPER_ONE_SHOT, PAPER_TWO_OF_THREE = PAPER_TABLE1["door"]  # paper 001, Table 1, room numbers
 
 
-def test_one_seed_reads_every_plate_three_times():
-    result = recognition_sweep(preset("paper001_corridor"), seeds=1)
-    assert result.visits == {"door": 10, "elevator": 1}
-    assert result.captures == {"door": 30, "elevator": 3}
+# paper 001's corridor cut to its first three doors and the elevator (as in test_text_mapping)
+SHORT_CORRIDOR = {"corridor": {"length": 17.0, "elevator": {"position": 15.4},
+                               "doors": [{"position": x, "depth": 0.15} for x in (3.0, 8.15, 13.3)]}}
+
+
+def assert_one_seed_reads_every_plate_three_times(world, doors: int):
+    result = recognition_sweep(world, seeds=1)
+    assert result.visits == {"door": doors, "elevator": 1}
+    assert result.captures == {"door": 3 * doors, "elevator": 3}
     wrong = sum(result.confusions.values())
     assert wrong == sum(result.captures.values()) - sum(result.one_shot_correct.values())
     assert result.one_shot("door") > 0.5  # far from guessing: most captures read right
     report = format_recognition(result, 1)  # what `twin recognize` prints
-    assert f"({result.one_shot_correct['door']}/30)" in report and f"({result.voted_correct['door']}/10)" in report
+    assert f"({result.one_shot_correct['door']}/{3 * doors})" in report
+    assert f"({result.voted_correct['door']}/{doors})" in report
     assert "95.3 % / 98.4 %" in report
     for (true, read), n in result.confusions.items():
         assert f"{true} -> {read}: {n}" in report
+
+
+def test_one_seed_reads_every_plate_three_times():
+    assert_one_seed_reads_every_plate_three_times(preset("paper001_corridor", SHORT_CORRIDOR), 3)
+
+
+@pytest.mark.slow
+def test_one_seed_reads_every_plate_of_paper001s_corridor_three_times():
+    assert_one_seed_reads_every_plate_three_times(preset("paper001_corridor"), 10)
 
 
 def _report(result, seeds: str) -> None:
