@@ -92,6 +92,7 @@ def capped_seeds(config, scenario) -> int | None:
 
 
 _FOLDERS = pytest.StashKey[set]()
+_SHARED_RUNS = pytest.StashKey[dict]()  # run_scenario(path, share=True): {resolved path: RunResult}
 _SEED_CAP = pytest.StashKey[object]()
 
 
@@ -151,12 +152,13 @@ def is_sweep(scenario) -> bool:
     return scenario.seeds > 1 or len(start_locations(scenario, 0)) > 1
 
 
-def scenario_results(scenario, seeds: int | None = None) -> tuple[list, str]:
+def scenario_results(scenario, seeds: int | None = None, shared: dict | None = None) -> tuple[list, str]:
     """What a scenario item runs, and the metric table it prints: every stack checked on its
     map first (a refused method or parameter raises ScenarioError); a sweep (two workers) or
     stacks compared (one run each: in this process, cheaper than starting workers) through
     run_comparison over the first `seeds` seeds (None: the scenario's), so that compare_expect
-    is checked; one stack's one run in this process."""
+    is checked; one stack's one run in this process, or the run a test already made of this
+    file (`shared`: {resolved file path: RunResult}, the `run_scenario` fixture's share=True)."""
     from harness.scenario.sweep import check_stacks, format_comparison, run_comparison
 
     if is_sweep(scenario) or scenario.variants:
@@ -165,7 +167,8 @@ def scenario_results(scenario, seeds: int | None = None) -> tuple[list, str]:
     from harness.scenario.report import format_run
     from harness.scenario.runner import run_scenario
     check_stacks(scenario, scenario.expand())
-    results = [run_scenario(row, seed=0) for row in scenario.expand()]
+    ran = (shared or {}).pop(Path(scenario.path).resolve(), None)
+    results = [ran] if ran is not None else [run_scenario(row, seed=0) for row in scenario.expand()]
     return results, "\n\n".join(format_run(r) for r in results)
 
 
@@ -181,7 +184,7 @@ class ScenarioItem(pytest.Item):
     def runtest(self):
         baseline = self.baseline() if self.is_sweep() else None  # refused before any run when it does not fit
         try:  # a method or parameter the stack refuses: the file's error, not a traceback
-            results, text = scenario_results(self.scenario, self.seeds)
+            results, text = scenario_results(self.scenario, self.seeds, self.config.stash.get(_SHARED_RUNS, None))
         except ScenarioError as err:
             raise ScenarioFailed(f"invalid scenario file: {err}") from None
         if baseline is not None and not results[0].interrupted:
@@ -248,14 +251,22 @@ class BrokenScenario(pytest.Item):
 
 
 @pytest.fixture
-def run_scenario():
-    """`run_scenario(scenario_or_path, seed=0, start=None, record=None)`: one run of a
-    single-stack scenario (a comparison's stacks: run each of `load_scenario(p).expand()`),
-    its RunResult (`.verdict`, `.metrics`, `.checks`, `.failures`)."""
+def run_scenario(request):
+    """`run_scenario(scenario_or_path, seed=0, start=None, record=None, share=False)`: one run of
+    a single-stack scenario (a comparison's stacks: run each of `load_scenario(p).expand()`),
+    its RunResult (`.verdict`, `.metrics`, `.checks`, `.failures`). `share=True` (a collected
+    scenario file's path, seed 0, no start or record: the run its item makes): that item takes
+    this run instead of running the file again, when it comes later in the session."""
     from harness import api
 
-    def run(scenario, *, seed: int = 0, start: str | None = None, record=None):
-        return api.run_scenario(api.as_scenario(scenario), seed=seed, start=start, record=record)
+    def run(scenario, *, seed: int = 0, start: str | None = None, record=None, share: bool = False):
+        if share and (not isinstance(scenario, (str, Path)) or seed != 0 or start is not None or record is not None):
+            raise ValueError("run_scenario(share=True) takes a scenario file's path, seed 0, no start or record")
+        loaded = api.as_scenario(scenario)
+        result = api.run_scenario(loaded, seed=seed, start=start, record=record)
+        if share and not loaded.variants:
+            request.config.stash.setdefault(_SHARED_RUNS, {})[Path(loaded.path).resolve()] = result
+        return result
 
     return run
 

@@ -102,3 +102,15 @@ def test_twin_run_json_has_one_versioned_shape_and_no_inf_strings():
     assert set(compared) == set(single) and [r["label"] for r in compared["rows"]] == ["A", "B"]
     assert compared["rows"][1]["infinite"] == {"recovered_after_kidnap_distance": -1}
     assert compared["verdict"] == "pass"
+
+
+def test_a_run_a_test_shares_is_the_one_its_scenario_item_takes(tmp_path, drive_scenario):
+    from harness.pytest_plugin import scenario_results
+    from harness.scenario.loader import load_scenario
+
+    path = tmp_path / "drive.yaml"
+    path.write_text(drive_scenario())
+    ran = _result("", {"recovered_after_kidnap_distance": 1.0})  # stands for the test's run: nothing runs again
+    shared = {path.resolve(): ran}
+    results, text = scenario_results(load_scenario(path), shared=shared)
+    assert results == [ran] and shared == {} and "recovered_after_kidnap_distance" in text

@@ -171,13 +171,11 @@ def test_one_wrong_capture_of_three_is_outvoted_on_real_images(grid):
     assert abs(x - door_503) < 0.10
 
 
-def test_a_plate_not_in_the_map_is_ignored_and_logged_in_a_run():
+def test_a_plate_not_in_the_map_is_ignored_and_logged_in_a_run(run_scenario):
     """The bad-input scenario's run: the 555 plate is refused (and said so in the run's
-    events and trace), the next plates re-seed on the right floor."""
-    from harness.scenario.loader import load_scenario
-    from harness.scenario.runner import run_scenario
-
-    result = run_scenario(load_scenario(LANDMARKS.parents[1] / "text_mcl_bad_plate_not_in_map.yaml"), seed=0)
+    events and trace), the next plates re-seed on the right floor. The run is shared with the
+    file's scenario item (share=True: the plugin does not run the file again)."""
+    result = run_scenario(LANDMARKS.parents[1] / "text_mcl_bad_plate_not_in_map.yaml", share=True)
     notes = [e.detail for e in result.record.events if e.kind == "localizer"]
     assert notes[0] == "ignored a reading: '555' is not in the text map", notes
     assert notes[1:] == ["re-seeded at 502 (floor 5)", "re-seeded at 503 (floor 5)"], notes
