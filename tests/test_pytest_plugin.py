@@ -19,19 +19,6 @@ from harness.scenario.runner import Check, RunResult
 
 ROOT = Path(__file__).resolve().parents[1]
 
-SCENARIO = """
-name: team_short_drive
-world: {preset: paper001_corridor}
-robot: {name: kobuki}
-stack: {method: dead_reckoning}
-start: {pose: {x: 2.0, y: 0.925, yaw_deg: 0}, initial_pose_known: true}
-script:
-  - drive: {distance: 0.5, speed: 0.5}
-expect:
-  run:
-    - {metric: final_position_error, "<=": 0.05, unit: m, source: "goal: exact odometry over 0.5 m"}
-"""
-
 OWN_TEST = """
 def test_the_team_drives(run_scenario, loc_twin_simulation):
     result = run_scenario("scenarios/drive.yaml", seed=3)
@@ -64,11 +51,13 @@ def _pytest(project: Path, site: Path, *args) -> subprocess.CompletedProcess:
                            *args], capture_output=True, text=True, timeout=600, cwd=project, env=env)
 
 
-def test_a_project_of_its_own_gets_its_scenarios_collected_and_the_fixtures(tmp_path):
+def test_a_project_of_its_own_gets_its_scenarios_collected_and_the_fixtures(tmp_path, drive_scenario):
+    scenario = drive_scenario("team_short_drive", distance=0.5, wheel_radius_error=0, tolerance=0.05,
+                              source="goal: exact odometry over 0.5 m")
     site = _entry_points_site(tmp_path)
     project = tmp_path / "team"
     (project / "scenarios" / "params").mkdir(parents=True)
-    (project / "scenarios" / "drive.yaml").write_text(SCENARIO)
+    (project / "scenarios" / "drive.yaml").write_text(scenario)
     (project / "scenarios" / "params" / "not_a_scenario.yaml").write_text("amcl: {}\n")  # subfolders: not collected
     (project / "test_own.py").write_text(OWN_TEST)
     listed = _pytest(project, site, "--collect-only", "-q")
@@ -78,10 +67,18 @@ def test_a_project_of_its_own_gets_its_scenarios_collected_and_the_fixtures(tmp_
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "scenarios/drive.yaml::team_short_drive PASSED" in proc.stdout, proc.stdout
     assert "test_own.py::test_the_team_drives PASSED" in proc.stdout and "2 passed" in proc.stdout, proc.stdout
-    (project / "scenarios" / "broken.yaml").write_text(SCENARIO.replace("dead_reckoning", "no_such_method"))
+    (project / "scenarios" / "broken.yaml").write_text(scenario.replace("dead_reckoning", "no_such_method"))
     broken = _pytest(project, site, "--loc-twin-scenarios=scenarios", "scenarios/broken.yaml", "-q")
     assert broken.returncode == 1 and "invalid scenario file" in broken.stdout and "no_such_method" in broken.stdout, \
         broken.stdout
+    (project / "sweeps").mkdir()  # --loc-twin-seeds: the first seeds by default, every seed marked slow
+    (project / "sweeps" / "drives.yaml").write_text(scenario.replace("team_short_drive", "team_drives") + "seeds: 3\n")
+    capped = _pytest(project, site, "--loc-twin-scenarios=sweeps", "--loc-twin-seeds=2", "--collect-only", "-q",
+                     "-m", "slow", "sweeps")  # two items, the one over every seed marked slow
+    assert "sweeps/drives.yaml::team_drives[all seeds]\n" in capped.stdout and "1/2 tests collected" in capped.stdout, \
+        capped.stdout + capped.stderr
+    zero = _pytest(project, site, "--loc-twin-scenarios=sweeps", "--loc-twin-seeds=0", "--collect-only", "-q")
+    assert zero.returncode == 4 and "must be at least 1, got 0" in zero.stderr, zero.stdout + zero.stderr
     missing = _pytest(project, site, "--loc-twin-scenarios=nowhere", "--collect-only", "-q")
     assert missing.returncode == 4 and "nowhere is not a folder" in missing.stderr, missing.stdout + missing.stderr
 
@@ -105,3 +102,15 @@ def test_twin_run_json_has_one_versioned_shape_and_no_inf_strings():
     assert set(compared) == set(single) and [r["label"] for r in compared["rows"]] == ["A", "B"]
     assert compared["rows"][1]["infinite"] == {"recovered_after_kidnap_distance": -1}
     assert compared["verdict"] == "pass"
+
+
+def test_a_run_a_test_shares_is_the_one_its_scenario_item_takes(tmp_path, drive_scenario):
+    from harness.pytest_plugin import scenario_results
+    from harness.scenario.loader import load_scenario
+
+    path = tmp_path / "drive.yaml"
+    path.write_text(drive_scenario())
+    ran = _result("", {"recovered_after_kidnap_distance": 1.0})  # stands for the test's run: nothing runs again
+    shared = {path.resolve(): ran}
+    results, text = scenario_results(load_scenario(path), shared=shared)
+    assert results == [ran] and shared == {} and "recovered_after_kidnap_distance" in text
