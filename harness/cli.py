@@ -466,6 +466,9 @@ def _run(args) -> int:
                 raise BadInput(str(err)) from None
             except OutputError as err:
                 raise BadInput(f"--record {err}") from None
+        if args.variant is None and len(results) == len(rows) and not any(r.interrupted for r in results):
+            from harness.scenario.sweep import compare_runs
+            compare_runs(scenario.across, results)  # compare_expect, on this one run of each stack
         if args.json:
             print(json.dumps(run_document(scenario.name, results), allow_nan=False), flush=True)
         else:

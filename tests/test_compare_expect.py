@@ -1,6 +1,8 @@
 """compare_expect: a compared stack's sweep metric against another's, as a check of the sweep
 (the speed claims of paper 001's Table 3 are ratios to reference work timed in the same runs)."""
 
+import json
+
 import pytest
 
 from harness.scenario.loader import ScenarioError, load_scenario
@@ -86,3 +88,23 @@ def test_a_scenario_item_of_one_run_per_stack_checks_its_compare_expect(tmp_path
     (a, b), _ = scenario_results(_scenario(tmp_path, '  - {metric: update_time_ratio, of: A, "<": B, times: 0.000001, '
                                                      'source: "goal: impossible"}\n'), seeds=1)
     assert [r.seed for r in a.runs + b.runs] == [0, 0] and not a.verdict
+
+
+def test_twin_run_of_a_comparison_checks_its_compare_expect(tmp_path, capsys):
+    """`twin run` runs each stack once; compare_expect is checked on those runs, so an
+    impossible comparison fails the run (exit 1, the comparison in the table) and a
+    comparison that holds leaves it passing."""
+    from harness.cli import EXIT_FAILED, EXIT_OK, main
+
+    text = BASE.replace("seeds: 2\n", "") + "compare_expect:\n"
+    impossible = tmp_path / "impossible.yaml"
+    impossible.write_text(text + '  - {metric: update_time_ratio, of: A, "<": B, times: 0.000001, source: "goal: x"}\n')
+    assert main(["run", str(impossible), "--json"]) == EXIT_FAILED
+    doc = json.loads(capsys.readouterr().out)
+    checks = [c for row in doc["rows"] for c in row["expectations"] if c["metric"] == "update_time_ratio"]
+    assert len(checks) == 1 and not checks[0]["ok"] and "against 1e-06 x B's" in checks[0]["source"]
+    assert doc["verdict"] == "fail" and [row["verdict"] for row in doc["rows"]] == ["fail", "pass"]
+    holds = tmp_path / "holds.yaml"
+    holds.write_text(text + '  - {metric: update_time_ratio, of: A, "<": B, times: 1000000, source: "goal: x"}\n')
+    assert main(["run", str(holds)]) == EXIT_OK
+    assert "against 1e+06 x B's" in capsys.readouterr().out

@@ -30,6 +30,7 @@ import threading
 import time
 import traceback
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 from multiprocessing.connection import wait
 from pathlib import Path
 
@@ -180,6 +181,14 @@ def compare_stacks(comparisons, results: list[SweepResult]) -> None:
             and OPERATORS[c.op](measured, expected)
         what = f"{c.times:g} x {c.other}'s" if c.times != 1 else f"{c.other}'s"
         of.checks.append(Check(c.metric, c.op, expected, measured, "", f"{c.source} (against {what})", bool(ok)))
+
+
+def compare_runs(comparisons, results) -> None:
+    """compare_expect on one run per stack (`twin run` of a `compare:` file): each stack's
+    sweep metrics are those of its one run, and each comparison's check is appended to the
+    checks of its stack's RunResult, so a comparison that fails fails the run's verdict."""
+    compare_stacks(comparisons, [SimpleNamespace(label=r.label, metrics=sweep_metrics([r.metrics]), checks=r.checks)
+                                 for r in results])
 
 
 # --- engines: what runs the runs -------------------------------------------------------------------
