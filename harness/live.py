@@ -72,9 +72,11 @@ class TwinSource:
     asked for, with the true pose they were taken at."""
 
     def __init__(self, scenario, seed: int, pose, floor: int, world, profile, calibration, grid,
-                 mounts: list[SensorMount], initial: PoseWithCovariance | None, rng_strategy, worlds=None, timing: bool = True) -> None:
+                 mounts: list[SensorMount], initial: PoseWithCovariance | None, rng_strategy, worlds=None,
+                 timing: bool = True) -> None:
         """`worlds`: a twin.sim.WorldCache whose built world the run may reuse (None: its own).
-        `timing`: False times no reference work beside the steps (--no-timing): no twin_* metrics."""
+        `timing`: False times no reference work beside the steps (--no-timing): no twin_*
+        metrics."""
         self.worlds = worlds
         self.scenario, self.seed, self.pose, self.floor = scenario, seed, pose, floor
         self.world, self.profile, self.calibration, self.grid = world, profile, calibration, grid

@@ -236,11 +236,14 @@ def _open_grid(size_m: float = 20.0, resolution: float = 0.05) -> OccupancyGrid:
     ("markov", {"heading_step_deg": 0.01}),
     ("angle_histogram", {"cell_size": 0.05, "heading_step_deg": 0.1}),
 ])
-def test_grid_methods_refuse_more_states_than_the_cap(method, params):
+@pytest.mark.parametrize("memory, refusal", [({}, "max_memory_mb"), ({"max_memory_mb": 10**7}, "MAX_GRID_STATES")])
+def test_grid_methods_refuse_more_states_than_the_cap(method, params, memory, refusal):
+    """Refused at once, before any allocation: by the memory bound (stack/grid/memory.py) at
+    its default, and by the state cap when the bound is raised past what the states need."""
     from stack.registry import create_localizer
     t0 = time.perf_counter()
-    with pytest.raises(StackConfigError, match="MAX_GRID_STATES"):
-        create_localizer(method, _open_grid(), params, np.random.default_rng(0))
+    with pytest.raises(StackConfigError, match=refusal):
+        create_localizer(method, _open_grid(), params | memory, np.random.default_rng(0))
     assert time.perf_counter() - t0 < 2.0
 
 

@@ -391,7 +391,8 @@ def test_foxglove_decodes_every_message_of_a_run_and_runs_the_layout_scripts(dec
     fox, expected = _check_every_message(decoder, run_bag, "--layout", str(layout), script_probes=SCRIPT_PROBES)
     assert set(expected) == set(TOPICS) - {"/camera/image_raw"}  # the recorder's every topic
     _check_scripts(fox, expected)
-    assert fox["/rosout"]["probes"]["level"] == [30]  # the kidnap, WARN
+    levels = fox["/rosout"]["probes"]["level"]
+    assert levels.count(30) == 1 and set(levels) <= {20, 30}  # the kidnap, WARN; the stack's notes, INFO
 
 
 def test_foxglove_decodes_every_topic_the_writer_has(decoder, every_topic_trace, tmp_path):
