@@ -12,7 +12,8 @@ bench-gate, fails on a regression of the ratios).
    uniform belief, in the same run. The speed-up (goal: at least 325, paper 000 sec. 4.2,
    met when the lowest of its rounds is) is measured interleaved: INTERLEAVED_ROUNDS
    Markov updates, each next to INTERLEAVED_SFML SFML updates, one ratio per round
-   (median, quartiles, min, max in extra_info["speedup_vs_markov"]); also the operation
+   of their CPU times (median, quartiles, min, max in extra_info["speedup_vs_markov"]; the
+   same rounds' wall-time ratios in "speedup_vs_markov_wall", reported); also the operation
    counts as the paper defines them, Nx * Ny * Ntheta * Ndata against
    Nx * Ny * (reduced Ntheta) * 5.
 2. Group `sfml-paper-grid`: SFML on a synthetic orthogonal building of 30 m x 40 m at
@@ -20,7 +21,8 @@ bench-gate, fails on a regression of the ratios).
    Baseline: the numpy floor for the same count, one float32 multiply-add per reduced
    state and feature (a cell-major matrix-vector product). The goal, at most 20 ms per
    update, is absolute on the issue's machine; here it is the update's cost in floors
-   timed interleaved (one floor next to each update: extra_info["update_over_floor"]),
+   timed interleaved (one floor next to each update, CPU time: extra_info["update_over_floor"];
+   wall time of the same rounds: "update_over_floor_wall", reported),
    at most FLOOR_RATIO_GOAL (20 ms over the issue machine's floor, ISSUE_FLOOR_S) at its
    upper quartile; extra_info["update_at_issue_floor_ms"] is the median in ms there.
 3. The precomputed table's memory per grid size, in each item's extra_info and printed.
@@ -60,22 +62,28 @@ PAPER_GRID = (30.0, 40.0)  # m: 300 x 400 cells of 10 cm (paper 000 sec. 2)
 PAPER_GRID_RES = 0.10
 PAPER_TRUE_LASER_POSE = (13.37, 21.63, math.radians(-37.0))  # off cell centres and heading steps
 
-def _timed(fn, reset) -> float:
+def _timed(fn, reset) -> tuple[float, float]:
+    """(wall, CPU) seconds of fn(): perf_counter and process_time around the same call."""
     reset()
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     fn()
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
-def interleaved_ratios(item, item_reset, base, base_reset, rounds: int, per_round: int = 1) -> np.ndarray:
+def interleaved_ratios(item, item_reset, base, base_reset, rounds: int, per_round: int = 1) -> dict:
     """base / item per round, each round one base run next to `per_round` item runs (their
-    median), so a load that comes and goes slows both sides of each ratio alike."""
-    out = []
+    median), so a load that comes and goes slows both sides of each ratio alike. Each run is
+    timed on both clocks at once: {"cpu": ratios of CPU time, "wall": of wall time}. The
+    goals are judged on CPU time (one thread per numeric pool, harness/threads.py, so the
+    process's CPU time is the work's): a preemption, which lands on the long side (a Markov
+    update, about a second) far more often than on the short one, is left out of it."""
+    cpu, wall = [], []
     for _ in range(rounds):
-        b = _timed(base, base_reset)
-        i = float(np.median([_timed(item, item_reset) for _ in range(per_round)]))
-        out.append(b / i)
-    return np.array(out)
+        bw, bc = _timed(base, base_reset)
+        items = np.array([_timed(item, item_reset) for _ in range(per_round)])
+        wall.append(bw / float(np.median(items[:, 0])))
+        cpu.append(bc / float(np.median(items[:, 1])))
+    return {"cpu": np.array(cpu), "wall": np.array(wall)}
 
 
 def _spread(ratios: np.ndarray) -> dict:
@@ -163,11 +171,13 @@ def test_sfml_update_on_the_same_map_and_scan(benchmark, record, corridor):
     speedups = interleaved_ratios(lambda: sfml.update(scan), lambda: sfml.initialize(None),
                                   lambda: markov.update(scan), lambda: markov.initialize(None),
                                   INTERLEAVED_ROUNDS, INTERLEAVED_SFML)
-    extra["speedup_vs_markov"] = _spread(speedups)
+    extra["speedup_vs_markov"] = _spread(speedups["cpu"])
+    extra["speedup_vs_markov_wall"] = _spread(speedups["wall"])
     benchmark.extra_info.update(extra)
-    s = extra["speedup_vs_markov"]
+    s, sw = extra["speedup_vs_markov"], extra["speedup_vs_markov_wall"]
     record(f"SFML update: {sg.nx} x {sg.ny} x {info.headings} states x {info.features} features; Markov / SFML "
-           f"interleaved {s['median']:.0f} x (min {s['min']:.0f}, max {s['max']:.0f}, {s['rounds']} rounds)",
+           f"interleaved, CPU time {s['median']:.0f} x (min {s['min']:.0f}, max {s['max']:.0f}, {s['rounds']} rounds; "
+           f"wall time {sw['median']:.0f} x, min {sw['min']:.0f})",
            goal=f"Markov / SFML >= {SPEEDUP_GOAL:g} (paper 000: 1/325), lowest round",
            check=lambda m, x: x["speedup_vs_markov"]["min"] >= SPEEDUP_GOAL)
 
@@ -277,12 +287,14 @@ def test_sfml_update_on_the_papers_300_by_400_grid(benchmark, record, paper_grid
     table, w, out = _floor_work(sfml)
     floors = interleaved_ratios(lambda: np.matmul(table, w, out=out), lambda: None,
                                 lambda: sfml.update(scan), lambda: sfml.initialize(None), SFML_ROUNDS)
-    extra["update_over_floor"] = _spread(floors)
+    extra["update_over_floor"] = _spread(floors["cpu"])
+    extra["update_over_floor_wall"] = _spread(floors["wall"])
     extra["update_at_issue_floor_ms"] = round(extra["update_over_floor"]["median"] * ISSUE_FLOOR_S * 1e3, 1)
     benchmark.extra_info.update(extra)
-    f = extra["update_over_floor"]
+    f, fw = extra["update_over_floor"], extra["update_over_floor_wall"]
     record(f"SFML update: {sg.nx} x {sg.ny} x {info.headings} states x {info.features} features = "
-           f"{f['median']:.2f} x floor interleaved (q1 {f['q1']:.2f}, q3 {f['q3']:.2f}; "
+           f"{f['median']:.2f} x floor interleaved, CPU time (q1 {f['q1']:.2f}, q3 {f['q3']:.2f}; wall time "
+           f"{fw['median']:.2f}, q3 {fw['q3']:.2f}; "
            f"{extra['update_at_issue_floor_ms']} ms at the issue's {ISSUE_FLOOR_S * 1e3:g} ms floor)",
            goal=f"<= {FLOOR_RATIO_GOAL:.2f} x floor, q3 (= {PAPER_GRID_GOAL_S * 1e3:g} ms on the issue's machine)",
            check=lambda m, x: x["update_over_floor"]["q3"] <= FLOOR_RATIO_GOAL)

@@ -22,7 +22,8 @@ The gates, each through the harness's own runner (harness.api) or the benchmark'
   `--table3-repeats` times (default 2).
 - sfml_speedup / sfml_floor: benchmarks/test_sfml_benchmark.py's goals, measured by its own
   functions: Markov / SFML interleaved, lowest of its rounds >= 325 (paper 000), and the
-  300 x 400 SFML update's upper quartile <= 1.5 numpy floors timed next to it.
+  300 x 400 SFML update's upper quartile <= 1.5 numpy floors timed next to it; judged on
+  CPU time as the benchmark is, the same rounds' wall-time figures and verdicts in `extra`.
 """
 
 from __future__ import annotations
@@ -119,10 +120,15 @@ class SfmlGates:
         floors = b.interleaved_ratios(lambda: np.matmul(table, w, out=out), lambda: None,
                                       lambda: paper.update(paper_scan), lambda: paper.initialize(None),
                                       b.SFML_ROUNDS)
-        q3 = float(np.percentile(floors, 75))
-        return [("sfml_speedup", bool(speedups.min() >= b.SPEEDUP_GOAL), float(speedups.min()),
-                 {"median": float(np.median(speedups))}),
-                ("sfml_floor", bool(q3 <= b.FLOOR_RATIO_GOAL), q3, {"median": float(np.median(floors))})]
+        # judged on CPU time, as the benchmark's goals; the wall-time figures of the same rounds beside
+        q3, q3_wall = (float(np.percentile(floors[k], 75)) for k in ("cpu", "wall"))
+        low, low_wall = float(speedups["cpu"].min()), float(speedups["wall"].min())
+        return [("sfml_speedup", bool(low >= b.SPEEDUP_GOAL), low,
+                 {"median": float(np.median(speedups["cpu"])), "wall_min": low_wall,
+                  "wall_median": float(np.median(speedups["wall"])), "wall_passed": float(low_wall >= b.SPEEDUP_GOAL)}),
+                ("sfml_floor", bool(q3 <= b.FLOOR_RATIO_GOAL), q3,
+                 {"median": float(np.median(floors["cpu"])), "wall_q3": q3_wall,
+                  "wall_median": float(np.median(floors["wall"])), "wall_passed": float(q3_wall <= b.FLOOR_RATIO_GOAL)})]
 
 
 GOALS = {"twin": "twin_real_time_factor_normalised >= 50",
@@ -148,6 +154,8 @@ def summarise(records: list[dict]) -> list[dict]:
             if gate == "twin":
                 raw = np.array([r["extra"]["raw_rtf"] for r in rs], float)
                 row["raw_rtf"] = (float(np.nanmin(raw)), float(np.nanmedian(raw)), float(np.nanmax(raw)))
+            if gate.startswith("sfml"):
+                row["wall_failures"] = sum(not r["extra"]["wall_passed"] for r in rs)
             out.append(row)
     return out
 
@@ -156,7 +164,7 @@ def print_table(rows: list[dict]) -> None:
     print(f"{'gate':13} {'goal':45} {'load':8} {'runs':>4} {'fail':>4} {'median':>9} {'min':>9} {'max':>9}  load avg")
     for r in rows:
         extra = (f"   raw RTF {r['raw_rtf'][1]:.1f} ({r['raw_rtf'][0]:.1f}-{r['raw_rtf'][2]:.1f})"
-                 if "raw_rtf" in r else "")
+                 if "raw_rtf" in r else f"   wall time: {r['wall_failures']} failures" if "wall_failures" in r else "")
         print(f"{r['gate']:13} {r['goal']:45} {r['load']:8} {r['runs']:4d} {r['failures']:4d} {r['median']:9.4g} "
               f"{r['min']:9.4g} {r['max']:9.4g}  {r['load_average'][0]:.1f}-{r['load_average'][1]:.1f}{extra}")
 
