@@ -56,9 +56,9 @@ def pump(stream: Iterable[Delivery], localizer, subscribers: Iterable[Subscriber
             elif topic == image_topic:
                 localizer.on_image(*msg)
             else:
-                t0 = wallclock.perf_counter()
+                t0 = wallclock.process_time()  # CPU time, as the reference's (harness/timing.py)
                 estimate = localizer.on_scan(msg)
-                spent = wallclock.perf_counter() - t0
+                spent = wallclock.process_time() - t0
                 at = reference.tick(spent) if reference is not None else float("nan")
                 if estimate is not None:
                     publish(Delivery(d.time, ESTIMATE, Estimate(estimate, spent, at)))

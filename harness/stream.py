@@ -101,8 +101,8 @@ class Event:
 
 @dataclass(frozen=True)
 class Estimate:
-    """One filter update's answer, with the wall time the update took and the reference
-    work's time at that moment (harness/timing.py; nan when none was timed)."""
+    """One filter update's answer, with the CPU time the update took and the reference
+    work's CPU time at that moment (harness/timing.py; nan when none was timed)."""
 
     estimate: PoseEstimate
     update_seconds: float

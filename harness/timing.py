@@ -5,7 +5,11 @@ neighbour is busy, so a wall time says little about the code. What survives the 
 the ratio of the update to a fixed piece of reference work timed right next to it: the
 pump offers a tick of `ReferenceWork` after every update (`InterleavedReference.tick`),
 and each update is divided by the median of the last REFERENCE_WINDOW reference timings,
-so a load that comes and goes during the run slows both sides of the ratio alike.
+so a load that comes and goes during the run slows both sides of the ratio alike. Both
+sides are CPU time (process_time; one thread per numeric pool, harness/threads.py): a
+preemption lands in a long update (a Markov one, about a second) far more often than in a
+short one or in a reference run, so wall-time ratios of a fast and a slow method drifted
+apart under a competing load; CPU time leaves preemption out (docs/timing.md).
 
 The reference work is ray casting on the run's own map (the operation every method's
 sensor model rests on): REFERENCE_POSES poses x REFERENCE_BEAMS beams to REFERENCE_RANGE,
@@ -70,8 +74,8 @@ class ReferenceWork:
 
 class InterleavedReference:
     """The reference work, timed between updates: `tick(update_seconds)` after each update
-    (skipped while over REFERENCE_BUDGET), `seconds()` the median of the last
-    REFERENCE_WINDOW timings (nan before the first)."""
+    (its CPU seconds; the reference run skipped while over REFERENCE_BUDGET), `seconds()` the
+    median CPU time of the last REFERENCE_WINDOW reference runs (nan before the first)."""
 
     def __init__(self, grid: OccupancyGrid) -> None:
         self.work = ReferenceWork(grid)
@@ -83,7 +87,9 @@ class InterleavedReference:
     def tick(self, update_seconds: float) -> float:
         self.update_total += update_seconds
         if not self.recent or self.reference_total <= REFERENCE_BUDGET * self.update_total:
-            spent = self.work.seconds()
+            c0 = wallclock.process_time()
+            self.work.seconds()
+            spent = wallclock.process_time() - c0
             self.reference_total += spent
             self.recent.append(spent)
             self._median = float(np.median(self.recent))
