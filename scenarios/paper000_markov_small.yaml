@@ -61,7 +61,7 @@ compare_expect:
   # (profiled: 0.28 s of 1.0 s over 83 updates), Markov's cycle is its update, so the cycle
   # is asserted at 1/20. Measured, seeds 0-2, load average 5-7.7: SFML 1.11 / 1.09 / 1.07,
   # Markov 40.9 / 40.7 / 42.6 reference works, 1/38 (wall time). In CPU time, as the pump
-  # times updates now: 0.029-0.034 (1/31 median) in 12 runs, 6 of them beside a process
-  # burning a core, load 5.7-7.4 (docs/timing.md, timing gate flake counts).
+  # times updates now: 0.029-0.036 (1/30 median) in 24 runs, 12 of them beside a process
+  # burning a core, load 4.4-7.4 (docs/timing.md, timing gate flake counts).
   - {metric: update_time_ratio, of: SFML, "<": Markov, times: 0.05,
      source: "paper 000 sec. 4.2 (update 1/325 of Markov's), for the whole cycle: goal 1/20"}
