@@ -39,10 +39,12 @@ from stack.maps import FREE, OCCUPIED, OccupancyGrid, cast_rays
 
 REFERENCE_POSES, REFERENCE_BEAMS, REFERENCE_RANGE = 10, 36, 8.0
 REFERENCE_WINDOW = 9  # reference timings an update is divided by the median of (its neighbours in time)
-REFERENCE_BUDGET = 0.25  # the reference's share of the updates' time, at most
+REFERENCE_BUDGET = 0.10  # the reference's share of the updates' time, at most (CPU time barely moves: few suffice)
 # The twin's steps: a smaller share than the updates' (a live run spends much of its time
-# stepping the twin): a 5 ms reference runs about every 2 simulated s at 27 ms a simulated s
-TWIN_REFERENCE_BUDGET = 0.10
+# stepping the twin): a 5 ms reference runs about every 10 simulated s at 27 ms a simulated s
+# (2 %: its CPU time barely moves, so few runs suffice; twin figures and the Table 3 sweep's
+# cost measured at 10 % and 2 %: docs/timing.md)
+TWIN_REFERENCE_BUDGET = 0.02
 # The CPU time of one run of ReferenceWork on twin_reference_grid() on the nominal machine:
 # the CI kind, a 2-core AMD EPYC VM (this project's machine), one thread per numeric
 # library. Measured 2026-12-23 14:04 UTC at load average 2.6-3.3 with `python -m

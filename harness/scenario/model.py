@@ -99,15 +99,15 @@ RUN_METRICS: dict[str, Metric] = _metrics(
            "the success criterion and stays so to the end (inf if it never does)"),
     Metric("wrong_jumps", "", "iterations at which the estimate, tracking within 0.5 m of the truth, jumped more than "
            "1 m to a pose more than 1 m from the truth (e.g. re-seeded at a plate that moved after mapping)"),
-    Metric("mean_update_time_ratio", "", "mean over the updates of each update's wall time divided by reference "
+    Metric("mean_update_time_ratio", "", "mean over the updates of each update's CPU time divided by reference "
                                          "work timed next to it (ray casting on the run's map, median of the last 9 "
-                                         "timings, at most a quarter of the updates' time; harness/timing.py)"),
+                                         "timings, at most a tenth of the updates' time; harness/timing.py)"),
     Metric("median_update_time_ratio", "", "median over the updates of the same ratio"),
     Metric("p90_update_time_ratio", "", "90th percentile over the updates of the same ratio: the spread a timing "
                                         "gate allows for"),
     Metric("twin_step_time_ratio", "", "CPU time the twin spent stepping (physics, sensors, captures) per simulated "
            "second, in reference work timed between its steps (ray casting on a fixed map, mean CPU time of the "
-           "last 9 runs, at most a tenth of the stepping's; harness/timing.py); live runs only"),
+           "last 9 runs, at most 2 % of the stepping's; harness/timing.py); live runs only"),
     Metric("twin_real_time_factor_normalised", "", "the twin's real-time factor on the nominal machine: "
            "1 / (twin_step_time_ratio x 5.2 ms, the reference work's CPU time there; docs/timing.md); "
            "live runs only"),
