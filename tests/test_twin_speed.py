@@ -78,7 +78,9 @@ def test_the_timer_divides_each_step_by_the_reference_next_to_it():
 def test_the_reference_costs_at_most_its_budget_of_the_twins_cpu_time():
     timer = TwinStepTimer()
     busy = lambda: sum(range(20_000))  # noqa: E731  (CPU-bound, a few hundred us)
-    for _ in range(1000):
+    timer.timed(busy)  # the first call always runs the reference: it sets the pace below
+    # enough stepping for the budget to allow about three more reference runs
+    while timer.cpu_seconds < 3.5 * timer.reference_cpu_seconds / TWIN_REFERENCE_BUDGET:
         timer.timed(busy)
     assert len(timer.recent) > 1
     # within the budget, give or take the one run that crossed it
