@@ -80,7 +80,8 @@ def test_the_reference_costs_at_most_its_budget_of_the_twins_cpu_time():
     busy = lambda: sum(range(20_000))  # noqa: E731  (CPU-bound, a few hundred us)
     timer.timed(busy)  # the first call always runs the reference: it sets the pace below
     # enough stepping for the budget to allow about three more reference runs
-    while timer.cpu_seconds < 3.5 * timer.reference_cpu_seconds / TWIN_REFERENCE_BUDGET:
+    target = 3.5 * timer.reference_cpu_seconds / TWIN_REFERENCE_BUDGET
+    while timer.cpu_seconds < target:
         timer.timed(busy)
     assert len(timer.recent) > 1
     # within the budget, give or take the one run that crossed it
