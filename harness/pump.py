@@ -29,38 +29,51 @@ def pump(stream: Iterable[Delivery], localizer, subscribers: Iterable[Subscriber
     It localizes on the scans of `scan_topic` and reads the images of `image_topic`; a robot's
     other lidars' scans and other cameras' images go to the subscribers only. `reference`:
     timed after every scan update, its figure goes with the update's time."""
-    subscribers = list(subscribers)
+    feed = Feed(localizer, subscribers, reference, scan_topic, image_topic)
+    for d in stream:
+        feed(d)
 
-    def publish(d: Delivery) -> None:
-        for s in subscribers:
+
+class Feed:
+    """One localizer and its subscribers, fed one message at a time (`feed(d)`): what `pump`
+    does with each message of its stream. Several feeds may take the same stream in lockstep
+    (harness/scenario/runner.py run_shared), each with its own localizer and subscribers."""
+
+    def __init__(self, localizer, subscribers: Iterable[Subscriber], reference: InterleavedReference | None = None,
+                 scan_topic: str = SCAN, image_topic: str = IMAGE) -> None:
+        self.localizer, self.subscribers, self.reference = localizer, list(subscribers), reference
+        self.scan_topic, self.image_topic = scan_topic, image_topic
+        self.started = False
+
+    def _publish(self, d: Delivery) -> None:
+        for s in self.subscribers:
             s.on_message(d)
 
-    started = False
-    for d in stream:
-        publish(d)
-        topic, msg = d.topic, d.msg
+    def __call__(self, d: Delivery) -> None:
+        self._publish(d)
+        localizer, topic, msg = self.localizer, d.topic, d.msg
         if topic == TF_STATIC:
             for m in msg:
                 localizer.on_static_transform(m.parent, m.child, m.xyz[0], m.xyz[1], Quaternion(*m.quaternion).yaw())
 
         elif topic == INITIAL_POSE:
-            if not started:
+            if not self.started:
                 localizer.initialize(msg)
-                started = True
-        elif topic in (ODOM, scan_topic, image_topic):
-            if not started:
+                self.started = True
+        elif topic in (ODOM, self.scan_topic, self.image_topic):
+            if not self.started:
                 localizer.initialize(None)
-                started = True
+                self.started = True
             if topic == ODOM:
                 localizer.on_odometry(msg)
-            elif topic == image_topic:
+            elif topic == self.image_topic:
                 localizer.on_image(*msg)
             else:
                 t0 = wallclock.process_time()  # CPU time, as the reference's (harness/timing.py)
                 estimate = localizer.on_scan(msg)
                 spent = wallclock.process_time() - t0
-                at = reference.tick(spent) if reference is not None else float("nan")
+                at = self.reference.tick(spent) if self.reference is not None else float("nan")
                 if estimate is not None:
-                    publish(Delivery(d.time, ESTIMATE, Estimate(estimate, spent, at)))
+                    self._publish(Delivery(d.time, ESTIMATE, Estimate(estimate, spent, at)))
         for _, note in localizer.take_notes():
-            publish(Delivery(d.time, EVENT, Event(LOCALIZER_NOTE, note)))
+            self._publish(Delivery(d.time, EVENT, Event(LOCALIZER_NOTE, note)))

@@ -126,14 +126,14 @@ def test_a_node_with_other_code_refuses_the_run():
     rel, text = "scenarios/corridor_dead_reckoning.yaml", (root / "scenarios" / "corridor_dead_reckoning.yaml").read_text()
     other = "0" * 64
     assert code_version(root) != other
-    run = _run_task(rel, text, "", "start", 0, other)
+    (run,) = _run_task(rel, text, ("",), "start", 0, other)
     assert run.error.startswith("refused by node ") and f"the sweep's {other[:12]}" in run.error, run.error
     assert run.metrics == {"crashed": 1.0} and not run.verdict
 
 
 def test_a_scenario_that_changed_since_it_was_shipped_is_refused():
     root = project_root()
-    run = _run_task("scenarios/corridor_dead_reckoning.yaml", "name: other\n", "", "start", 0, code_version(root))
+    (run,) = _run_task("scenarios/corridor_dead_reckoning.yaml", "name: other\n", ("",), "start", 0, code_version(root))
     assert "differs from the sweep's" in run.error, run.error
 
 

@@ -1,7 +1,9 @@
 """The sweep's Ray engine (`twin sweep FILE --engine ray [--address ADDR]`): each run a Ray task.
 
 A run is a pure function of (scenario, start, seed, code version), so a task gets exactly
-those, and its SweepRun is the one the local process pool would return:
+those (and the labels of the stacks it runs at that start and seed: several when they
+share one simulation, harness.scenario.sweep.share_groups), and its SweepRuns are the ones
+the local process pool would return:
 
 - the code and the files runs read: the project folder (the checkout holding harness/, with
   its maps, robot files and parameter files) is Ray's job-level `working_dir`, uploaded once
@@ -40,7 +42,7 @@ import tomllib
 from pathlib import Path
 
 from harness.scenario.loader import ScenarioError
-from harness.scenario.sweep import POLL_SECONDS, SweepRun, _one
+from harness.scenario.sweep import POLL_SECONDS, SweepRun, _group
 from harness.threads import limit_threads
 
 CONNECT_SECONDS = 10.0  # how long a cluster's address may take to answer
@@ -129,28 +131,33 @@ def shipped_scenario(scenario, root: Path) -> tuple[str | None, str]:
     return (path.relative_to(root).as_posix() if inside else None), text
 
 
-def _run_task(rel: str | None, text: str, label: str, start: str, seed: int, version: str) -> SweepRun:
-    """A Ray task: one run on whichever node Ray chose, its cwd that node's copy of the project folder."""
+def _run_task(rel: str | None, text: str, labels: tuple[str, ...], start: str, seed: int,
+              version: str) -> list[SweepRun]:
+    """A Ray task: the runs of the stacks `labels` at one start and seed (one simulation when
+    they share it, harness.scenario.sweep._group) on whichever node Ray chose, its cwd that
+    node's copy of the project folder; one SweepRun per label."""
     root = project_root()
     here = code_version(root)
     if here != version:
-        return _refused(start, seed, f"its code version is {here[:12]}, the sweep's {version[:12]} (other code, "
-                                     "dependency versions, Python or CPU architecture than the sweep's machine)")
+        return _refused(labels, start, seed, f"its code version is {here[:12]}, the sweep's {version[:12]} (other "
+                                             "code, dependency versions, Python or CPU architecture than the sweep's "
+                                             "machine)")
     limit_threads()  # one task per CPU, one thread each
     if rel is None:
         with tempfile.TemporaryDirectory(prefix="twin-sweep-") as tmp:
             path = Path(tmp, "scenario.yaml")
             path.write_text(text, encoding="utf-8")
-            return _one(str(path), label, start, seed)
+            return _group(str(path), labels, start, seed)
     path = root / rel
     if not path.is_file() or path.read_text(encoding="utf-8") != text:
-        return _refused(start, seed, f"its copy of {rel} differs from the sweep's or is missing (edited after the "
-                                     "sweep started, or a file .gitignore names, which Ray does not ship)")
-    return _one(str(path), label, start, seed)
+        return _refused(labels, start, seed, f"its copy of {rel} differs from the sweep's or is missing (edited after "
+                                             "the sweep started, or a file .gitignore names, which Ray does not ship)")
+    return _group(str(path), labels, start, seed)
 
 
-def _refused(start: str, seed: int, why: str) -> SweepRun:
-    return SweepRun(start, seed, {"crashed": 1.0}, False, f"refused by node {socket.gethostname()}: {why}")
+def _refused(labels, start: str, seed: int, why: str) -> list[SweepRun]:
+    return [SweepRun(start, seed, {"crashed": 1.0}, False, f"refused by node {socket.gethostname()}: {why}")
+            for _ in labels]
 
 
 # --- the engine -----------------------------------------------------------------------------------
@@ -170,34 +177,36 @@ class RayEngine:
         rel, text = shipped_scenario(scenario, self.root)
         version = code_version(self.root)
         text_ref = ray.put(text)
-        pending = {self._task.remote(rel, text_ref, label, start, seed, version): (label, start, seed)
-                   for label, start, seed in work}
+        pending = {self._task.remote(rel, text_ref, labels, start, seed, version): (labels, start, seed)
+                   for labels, start, seed in work}
         try:
             while pending and not stop.signum:
                 ready, _ = ray.wait(list(pending), num_returns=len(pending), timeout=POLL_SECONDS)
                 for ref in ready:
                     if stop.signum:
                         break
-                    label, start, seed = pending.pop(ref)
-                    finished(label, self._result(ref, start, seed))
+                    labels, start, seed = pending.pop(ref)
+                    for label, run in zip(labels, self._result(ref, labels, start, seed), strict=True):
+                        finished(label, run)
         finally:
             for ref in pending:  # a stopped sweep: what has not finished is dropped
                 with contextlib.suppress(Exception):
                     ray.cancel(ref, force=True)
 
-    def _result(self, ref, start: str, seed: int) -> SweepRun:
+    def _result(self, ref, labels, start: str, seed: int) -> list[SweepRun]:
         exceptions = self._ray.exceptions
         try:
             return self._ray.get(ref)
         except (exceptions.WorkerCrashedError, exceptions.NodeDiedError, exceptions.ObjectLostError,
                 exceptions.OwnerDiedError) as err:
             why = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-            return SweepRun(start, seed, {"crashed": 1.0}, False,
-                            f"worker died while running start {start} seed {seed} (on each of Ray's {MAX_RETRIES + 1} "
-                            f"attempts; {type(err).__name__}: {why})")
-        except exceptions.RayError as err:  # the task itself failed outside the run (_one catches the run's)
-            return SweepRun(start, seed, {"crashed": 1.0}, False,
-                            f"Ray task failed: {type(err).__name__}: {str(err).strip().splitlines()[-1]}")
+            return [SweepRun(start, seed, {"crashed": 1.0}, False,
+                             f"worker died while running start {start} seed {seed} (on each of Ray's "
+                             f"{MAX_RETRIES + 1} attempts; {type(err).__name__}: {why})") for _ in labels]
+        except exceptions.RayError as err:  # the task itself failed outside the run (_group catches the run's)
+            return [SweepRun(start, seed, {"crashed": 1.0}, False,
+                             f"Ray task failed: {type(err).__name__}: {str(err).strip().splitlines()[-1]}")
+                    for _ in labels]
 
 
 def _check_answers(address: str) -> None:

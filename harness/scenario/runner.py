@@ -14,13 +14,13 @@ import math
 import os
 import sys
 import time as wallclock
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from harness.live import TwinSource, initial_pose
-from harness.pump import pump
+from harness.pump import Feed, pump
 from harness.signals import SIGNALS, StopOnSignal
 from harness.scenario.changes import apply_changes
 from harness.scenario.metrics import TIMING_METRICS, RunRecord, run_metrics
@@ -114,61 +114,171 @@ def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None,
     is of the run so far (`interrupted` names the signal; a failure says it was cut short).
     `timing`: False times no reference work beside the updates (harness/timing.py), so the
     update time ratios are not measured; an expectation on one fails, saying why."""
-    if scenario.variants:
-        raise ValueError(f"{scenario.path}: compares {len(scenario.variants)} stacks "
-                         f"({', '.join(v.label for v in scenario.variants)}); run each of scenario.expand()")
-    starts = start_locations(scenario, seed)
-    if start is not None:
-        starts = [s for s in starts if s[0] == start]
-        if not starts:
-            names = ", ".join(n for n, _, _ in start_locations(scenario, seed))
-            raise ValueError(f"{scenario.path}: no start location named {start!r}; named: {names}")
-    name, pose, start_floor = starts[0]
-    world = scenario.world.build()
-    floor = start_floor or scenario.world.floor or world.floors[0]
-    profile, calibration = scenario.robot.build()
-    laser_height = scan_height(profile, scenario.stack.scan_topic)
-    grid = stack_grid(scenario, world, floor, laser_height)  # the world as mapped
-    localizer = create_localizer(scenario.stack.method, grid, scenario.stack.params, stream(seed, "stack"))
-    initial = initial_pose(pose, scenario.start.initial_covariance) if scenario.start.initial_pose_known else None
-    simulated = apply_changes(world, scenario.changes)  # the twin runs the world as it is now
-    source = TwinSource(scenario, seed, pose, floor, simulated, profile, calibration, grid, sensor_mounts(profile),
-                        initial, stream(seed, "strategy"), worlds, timing)
-    scorer = Scorer(map_floor=floor)
-    images = image_topic(scenario.stack.camera_topic)  # the camera the stack reads; the others' go to the trace
-    reference = InterleavedReference(grid) if timing else None
+    run = _Run(scenario, seed, start)
+    lane = _Lane(run, scenario, seed, timing)
+    source = run.source(lane.grid, worlds, timing)
+    scorer = lane.scorer
     line = ProgressLine(scenario.name, scorer) if progress and sys.stderr.isatty() else None
-    subscribers = [scorer] + ([line] if line else [])
+    subscribers = lane.subscribers + ([line] if line else [])
     from harness.trace import TraceWriter, install_signal_handlers
     handlers = install_signal_handlers() if record is not None or stop_on_signal else contextlib.nullcontext()
     try:
         with handlers, StopOnSignal() if stop_on_signal else contextlib.nullcontext() as stop:
             stream_in = stop.stream(source) if stop is not None else source
             if record is None:
-                pump(stream_in, localizer, subscribers, reference, scenario.stack.scan_topic, images)
+                pump(stream_in, lane.localizer, subscribers, lane.reference, scenario.stack.scan_topic, lane.images)
             else:
                 from harness.trace.recorder import RUN_METADATA, TraceRecorder
                 with TraceWriter(record) as trace:
-                    trace.metadata(RUN_METADATA, run_metadata(scenario, seed, name, floor, world))
-                    recorder = TraceRecorder(trace, lambda: scorer.path.metres, robot=profile.urdf, world=world,
-                                             floor=floor, localizer_name=scenario.stack.method)
-                    pump(stream_in, localizer, subscribers + [recorder], reference, scenario.stack.scan_topic, images)
+                    trace.metadata(RUN_METADATA, run_metadata(scenario, seed, run.name, run.floor, run.world))
+                    recorder = TraceRecorder(trace, lambda: scorer.path.metres, robot=run.profile.urdf, world=run.world,
+                                             floor=run.floor, localizer_name=scenario.stack.method)
+                    pump(stream_in, lane.localizer, subscribers + [recorder], lane.reference,
+                         scenario.stack.scan_topic, lane.images)
     finally:
         if line:
             print(file=sys.stderr)
-    metrics = score(scorer.record, scenario.success, door_spacing(world)) | source.speed()
-    result = RunResult(scenario.name, seed, name, metrics, evaluate(scenario.expect.run, metrics),
-                       scorer.record, grid, pose)
-    result.captures = source.captures
-    result.label = scenario.label
-    result.failures = (source.failures(stopped=bool(stop is not None and stop.signal))
-                       + unmeasured(result.checks, timing_off=not timing))
-    if stop is not None and stop.signal:
+    stopped = stop is not None and bool(stop.signal)
+    result = lane.result(source, stopped)
+    if stopped:
         result.interrupted = SIGNALS[stop.signal]
         t = scorer.record.truth_path[-1][0] if scorer.record.truth_path else 0.0
         result.failures.insert(0, f"cut short by {result.interrupted} at t={t:.1f} s (simulated) after "
                                   f"{scorer.path.metres:.2f} m: the metrics are of the run so far")
     return result
+
+
+def run_shared(scenarios: list[Scenario], *, seed: int = 0, start: str | None = None, worlds=None,
+               timing: bool = True) -> list[RunResult | Exception]:
+    """The runs of `scenarios` (expanded, each `may_share` with the first) at one seed and start,
+    on ONE simulation: the twin's stream, a function of the world, robot, script, start and
+    seed only (no behaviour, event or stack can steer it: `may_share`), goes message by
+    message to every stack in lockstep, each with its own localizer, scorer and reference
+    work. Each result is the one run_scenario gives for its scenario (timing metrics aside;
+    the twin's are the one simulation's, each stack's update times its own). A stack that
+    raises gets its exception in its place and the others run on; an error of the twin is the
+    exception of every stack still running."""
+    first = scenarios[0]
+    refused = [s.label for s in scenarios[1:] if not may_share(first, s)]
+    if refused:
+        raise ValueError(f"{first.path}: stacks {', '.join(map(repr, refused))} cannot share the simulation of "
+                         f"{first.label!r} (harness.scenario.runner.may_share)")
+    run = _Run(first, seed, start)
+    lanes: list[_Lane | Exception] = []
+    for scenario in scenarios:
+        try:
+            lanes.append(_Lane(run, scenario, seed, timing))
+        except Exception as err:  # the stack refused to start: its run crashed, the others go on
+            lanes.append(err)
+    live = [lane for lane in lanes if isinstance(lane, _Lane)]
+    if not live:  # no stack started: nothing to simulate for
+        return lanes
+    source = run.source(live[0].grid, worlds, timing)
+    feeds = [lane.feed for lane in live]
+    failed: Exception | None = None
+    with contextlib.closing(iter(source)) as messages:
+        try:
+            for d in messages:
+                for i, feed in enumerate(feeds):
+                    if feed is None:
+                        continue
+                    try:
+                        feed(d)
+                    except Exception as err:  # this stack's run crashed here; the others run on
+                        live[i].error, feeds[i] = err, None
+                if not any(feeds):
+                    break
+        except Exception as err:  # the twin's: every stack still running crashed on it
+            failed = err
+    return [lane if isinstance(lane, Exception) else lane.error or failed or lane.result(source) for lane in lanes]
+
+
+# Event kinds whose trigger and action read nothing of the stack: a time or a true distance
+# triggers them, and they act on harness.live.RunControl (simulator, operator, true path),
+# which holds no estimate. A kind not listed here keeps its runs from sharing a simulation.
+TWIN_ONLY_EVENTS = ("kidnap", "lidar_dropout", "lidar_noise_burst", "camera_off", "odometry_slip", "door_open")
+
+
+def may_share(a: Scenario, b: Scenario) -> bool:
+    """Whether runs of `a` and `b` at the same seed and start see the same stream from the twin,
+    so one simulation may feed both stacks (run_shared): nothing differs but the stack, its
+    expectations and label; both stacks localize on the same lidar and read the same camera
+    with the same map; the script has no behaviour (robot software answering the sensors,
+    a plugin: it could, by any side channel, depend on the stack); every event is of
+    TWIN_ONLY_EVENTS; and both methods are this project's own (stack/, which never imports
+    the twin; a plugin could reach it). When in doubt: False."""
+    from harness.scenario.model import Expectations, StackRef, StrategyStep
+    from stack.plugins import PluginError
+    from stack.registry import LOCALIZERS
+
+    def own(method: str) -> bool:
+        try:
+            return getattr(LOCALIZERS.factory(method), "__module__", "").startswith("stack.")
+        except PluginError:
+            return False
+
+    def twin_part(s: Scenario) -> Scenario:
+        return replace(s, stack=StackRef(), expect=Expectations(), label="")
+
+    sa, sb = a.stack, b.stack
+    return (twin_part(a) == twin_part(b)
+            and (sa.scan_topic, sa.camera_topic, sa.map) == (sb.scan_topic, sb.camera_topic, sb.map)
+            and not a.variants and not any(isinstance(step, StrategyStep) for step in a.script)
+            and all(e.kind in TWIN_ONLY_EVENTS for e in a.events)
+            and own(sa.method) and own(sb.method))
+
+
+class _Run:
+    """What a run's twin is made of, from the scenario, seed and start: shared by run_shared's stacks."""
+
+    def __init__(self, scenario: Scenario, seed: int, start: str | None) -> None:
+        if scenario.variants:
+            raise ValueError(f"{scenario.path}: compares {len(scenario.variants)} stacks "
+                             f"({', '.join(v.label for v in scenario.variants)}); run each of scenario.expand()")
+        starts = start_locations(scenario, seed)
+        if start is not None:
+            starts = [s for s in starts if s[0] == start]
+            if not starts:
+                names = ", ".join(n for n, _, _ in start_locations(scenario, seed))
+                raise ValueError(f"{scenario.path}: no start location named {start!r}; named: {names}")
+        self.scenario, self.seed = scenario, seed
+        self.name, self.pose, start_floor = starts[0]
+        self.world = scenario.world.build()
+        self.floor = start_floor or scenario.world.floor or self.world.floors[0]
+        self.profile, self.calibration = scenario.robot.build()
+        self.laser_height = scan_height(self.profile, scenario.stack.scan_topic)
+
+    def source(self, grid, worlds, timing: bool) -> TwinSource:
+        sc = self.scenario
+        initial = initial_pose(self.pose, sc.start.initial_covariance) if sc.start.initial_pose_known else None
+        simulated = apply_changes(self.world, sc.changes)  # the twin runs the world as it is now
+        return TwinSource(sc, self.seed, self.pose, self.floor, simulated, self.profile, self.calibration, grid,
+                          sensor_mounts(self.profile), initial, stream(self.seed, "strategy"), worlds, timing)
+
+
+class _Lane:
+    """One stack's side of a run: its map, localizer, scorer and reference work."""
+
+    def __init__(self, run: _Run, scenario: Scenario, seed: int, timing: bool) -> None:
+        self.run, self.scenario, self.timing = run, scenario, timing
+        self.grid = stack_grid(scenario, run.world, run.floor, run.laser_height)  # the world as mapped
+        self.localizer = create_localizer(scenario.stack.method, self.grid, scenario.stack.params, stream(seed, "stack"))
+        self.scorer = Scorer(map_floor=run.floor)
+        self.images = image_topic(scenario.stack.camera_topic)  # the camera the stack reads; the others' go to the trace
+        self.reference = InterleavedReference(self.grid) if timing else None
+        self.subscribers = [self.scorer]
+        self.error: Exception | None = None
+        self.feed = Feed(self.localizer, self.subscribers, self.reference, scenario.stack.scan_topic, self.images)
+
+    def result(self, source: TwinSource, stopped: bool = False) -> RunResult:
+        sc, run = self.scenario, self.run
+        metrics = score(self.scorer.record, sc.success, door_spacing(run.world)) | source.speed()
+        result = RunResult(sc.name, run.seed, run.name, metrics, evaluate(sc.expect.run, metrics),
+                           self.scorer.record, self.grid, run.pose)
+        result.captures = list(source.captures)
+        result.label = sc.label
+        result.failures = source.failures(stopped=stopped) + unmeasured(result.checks, timing_off=not self.timing)
+        return result
 
 
 def score(record: RunRecord, success, spacing: float | None) -> dict[str, float]:

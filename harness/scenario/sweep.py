@@ -9,9 +9,10 @@ pool, and prints one table.
 Before any run, every stack's localizer is built once on its map (`check_stacks`), so a
 method or parameter the stack refuses is a ScenarioError naming the file, the stack and
 the field. The workers are spawned processes, one job at a time each, so the sweep knows
-which run each one holds: a worker that dies fails that run only ("worker died while
-running ...") and a fresh worker takes the remaining runs. SIGINT or SIGTERM stops the
-sweep: no further run starts, the workers are stopped, and the finished runs come back
+which runs each one holds: a worker that dies fails those runs only ("worker died while
+running ...") and a fresh worker takes the remaining runs. Stacks that see the same twin
+(`share_groups`) are one job per start and seed, on one simulation (docs/sweeps.md).
+SIGINT or SIGTERM stops the sweep: no further run starts, the workers are stopped, and the finished runs come back
 with `interrupted` set (the verdict is FAIL). A worker exits when the sweep's process is
 gone, SIGKILLed included (`die_with_parent`).
 """
@@ -41,7 +42,7 @@ from harness.scenario.model import OPERATORS
 from harness.scenario.stack_map import stack_grid
 from harness.signals import SignalScope
 from harness.threads import limit_threads
-from harness.scenario.runner import Check, evaluate, run_scenario, scan_height, start_locations
+from harness.scenario.runner import Check, evaluate, may_share, run_scenario, run_shared, scan_height, start_locations
 from stack.localizer import StackConfigError
 from stack.registry import create_localizer
 from twin.random_streams import stream
@@ -99,14 +100,50 @@ def _one(path: str, label: str, start: str, seed: int, worlds=None, loaded: dict
     `loaded`: the worker's parsed scenario files (path -> Scenario), for this sweep."""
     try:
         scenario = _load(path, loaded)
-        result = run_scenario(scenario.variant(label) if label else scenario, seed=seed, start=start, worlds=worlds)
-        failed = [f"{c.metric} {'n/a' if c.measured is None else f'{c.measured:.4g}'} not {c.op} {c.expected:g}"
-                  for c in result.checks if not c.ok]
-        return SweepRun(start, seed, result.metrics, result.verdict, failures=result.failures + failed)
+        return _sweep_run(start, seed, run_scenario(scenario.variant(label) if label else scenario, seed=seed,
+                                                    start=start, worlds=worlds))
     except Exception as err:  # a crashed run is data, not the end of the sweep
-        last = traceback.extract_tb(err.__traceback__)[-1]
-        return SweepRun(start, seed, {"crashed": 1.0}, False,
-                        f"{type(err).__name__}: {err} ({Path(last.filename).name}:{last.lineno})")
+        return _crashed(start, seed, err)
+
+
+def _group(path: str, labels: tuple[str, ...], start: str, seed: int, worlds=None,
+           loaded: dict | None = None) -> list[SweepRun]:
+    """The runs of the stacks `labels` at one start and seed, one per label: on one simulation
+    when there are several (they share it: `share_groups`, runner.run_shared), else `_one`."""
+    if len(labels) == 1:
+        return [_one(path, labels[0], start, seed, worlds, loaded)]
+    try:
+        scenario = _load(path, loaded)
+        results = run_shared([scenario.variant(label) for label in labels], seed=seed, start=start, worlds=worlds)
+    except Exception as err:  # before any stack ran (or the twin failed): every run crashed on it
+        return [_crashed(start, seed, err) for _ in labels]
+    return [_crashed(start, seed, r) if isinstance(r, Exception) else _sweep_run(start, seed, r) for r in results]
+
+
+def _sweep_run(start: str, seed: int, result) -> SweepRun:
+    failed = [f"{c.metric} {'n/a' if c.measured is None else f'{c.measured:.4g}'} not {c.op} {c.expected:g}"
+              for c in result.checks if not c.ok]
+    return SweepRun(start, seed, result.metrics, result.verdict, failures=result.failures + failed)
+
+
+def _crashed(start: str, seed: int, err: Exception) -> SweepRun:
+    """A crashed run is data, not the end of the sweep: its error and where it was raised."""
+    last = traceback.extract_tb(err.__traceback__)[-1]
+    return SweepRun(start, seed, {"crashed": 1.0}, False,
+                    f"{type(err).__name__}: {err} ({Path(last.filename).name}:{last.lineno})")
+
+
+def share_groups(rows) -> list[tuple[str, ...]]:
+    """The rows' labels in groups whose runs at a start and seed share one simulation (each
+    row joins the first group whose first row it `may_share` with), in the rows' order."""
+    groups: list[list] = []
+    for row in rows:
+        group = next((g for g in groups if may_share(g[0], row)), None)
+        if group is None:
+            groups.append([row])
+        else:
+            group.append(row)
+    return [tuple(row.label for row in g) for g in groups]
 
 
 def plan(scenario, seeds: int) -> list[tuple[str, int]]:
@@ -125,15 +162,22 @@ def run_sweep(scenario, *, seeds: int | None = None, jobs: int = 2, on_done=None
 
 
 def run_comparison(scenario, *, seeds: int | None = None, jobs: int = 2, on_done=None,
-                   variant: str | None = None, engine=None) -> list[SweepResult]:
+                   variant: str | None = None, engine=None, share: bool = True) -> list[SweepResult]:
     """Every compared stack (or the one stack, or the compared stack labelled `variant`) over
     every start x seed: one result per row. `engine` runs the runs (see `open_engine`); None:
-    this machine's process pool with `jobs` workers, in this process when `jobs` <= 1."""
+    this machine's process pool with `jobs` workers, in this process when `jobs` <= 1.
+    `share`: stacks whose runs see the same twin (`share_groups`) run on one simulation per
+    start and seed (the same per-run metrics as apart, timing aside; docs/sweeps.md); False:
+    every run simulates its own."""
     seeds = seeds or scenario.seeds
     wall0 = time.perf_counter()
     rows = [scenario.variant(variant)] if variant is not None else scenario.expand()
     check_stacks(scenario, rows)
-    work = [(row.label, start, seed) for row in rows for start, seed in plan(row, seeds)]
+    by_label = {row.label: row for row in rows}
+    groups = share_groups(rows) if share else [(row.label,) for row in rows]
+    # a job: the runs of a group's stacks at one start and seed
+    work = [(labels, start, seed) for labels in groups for start, seed in plan(by_label[labels[0]], seeds)]
+    total = sum(len(labels) for labels, _, _ in work)
     runs: dict[str, list[SweepRun]] = {row.label: [] for row in rows}
     done = 0
 
@@ -142,7 +186,7 @@ def run_comparison(scenario, *, seeds: int | None = None, jobs: int = 2, on_done
         runs[label].append(run)
         done += 1
         if on_done:
-            on_done(run, done, len(work))
+            on_done(run, done, total)
 
     engine = engine or LocalPool(jobs)
     jobs = engine.jobs
@@ -152,7 +196,7 @@ def run_comparison(scenario, *, seeds: int | None = None, jobs: int = 2, on_done
         except _Interrupted:  # in-process: the run under way is dropped
             pass
     wall = time.perf_counter() - wall0
-    interruption = (f"interrupted after {done} of {len(work)} runs ({signal.Signals(stop.signum).name})"
+    interruption = (f"interrupted after {done} of {total} runs ({signal.Signals(stop.signum).name})"
                     if stop.signum else "")
     results = []
     for row in rows:
@@ -198,8 +242,9 @@ ENGINES = ("local", "ray")
 class LocalPool:
     """The default engine: this machine's spawned worker processes, `jobs` of them (in this
     process when `jobs` <= 1). An engine has `jobs`, `in_process` and
-    run(scenario, work, finished, stop), which hands each finished (label, SweepRun) to
-    `finished` as it comes and returns when all are done or `stop` has a signal."""
+    run(scenario, work, finished, stop): `work` is jobs (labels, start, seed), each the runs of
+    those stacks at that start and seed (`_group`); it hands each finished (label, SweepRun)
+    to `finished` as it comes and returns when all are done or `stop` has a signal."""
 
     def __init__(self, jobs: int = 2) -> None:
         self.jobs = jobs
@@ -210,8 +255,10 @@ class LocalPool:
             from twin.sim import WorldCache
             with WorldCache() as worlds:
                 loaded: dict = {}
-                for label, start, seed in work:
-                    finished(label, _one(str(scenario.path), label, start, seed, worlds, loaded))
+                for labels, start, seed in work:
+                    for label, run in zip(labels, _group(str(scenario.path), labels, start, seed, worlds, loaded),
+                                          strict=True):
+                        finished(label, run)
         else:
             _run_in_workers(str(scenario.path), work, self.jobs, finished, stop)
 
@@ -343,14 +390,14 @@ def _worker(conn, parent_pid: int) -> None:
                 job = conn.recv()
             except EOFError:
                 return
-            conn.send(_one(*job, worlds, loaded))
+            conn.send(_group(*job, worlds, loaded))
 
 
 @dataclass
 class _Worker:
     proc: multiprocessing.process.BaseProcess
     conn: multiprocessing.connection.Connection
-    job: tuple[str, str, int] | None = None  # (label, start, seed) it is running
+    job: tuple[tuple[str, ...], str, int] | None = None  # (labels, start, seed) it is running
 
 
 def _start_worker(ctx) -> _Worker:
@@ -372,7 +419,7 @@ def _death(proc) -> str:
 
 def _run_in_workers(path: str, work: list, jobs: int, finished, stop: _StopSignals) -> None:
     """Hand the jobs to at most `jobs` spawned workers, one at a time each, until all are done
-    or `stop` has a signal. A worker that dies fails only the run it held; a fresh one
+    or `stop` has a signal. A worker that dies fails only the runs it held; a fresh one
     replaces it while jobs remain."""
     ctx = multiprocessing.get_context("spawn")
     queue = list(work)
@@ -399,17 +446,18 @@ def _run_in_workers(path: str, work: list, jobs: int, finished, stop: _StopSigna
                 if stop.signum:
                     break
                 try:
-                    run = w.conn.recv()
+                    got = w.conn.recv()
                 except (EOFError, OSError):  # the worker process died
                     workers.remove(w)
                     w.conn.close()
                     if w.job is None:
                         continue
-                    label, start, seed = w.job
-                    run = SweepRun(start, seed, {"crashed": 1.0}, False,
-                                   f"worker died while running start {start} seed {seed} ({_death(w.proc)})")
+                    labels, start, seed = w.job
+                    why = f"worker died while running start {start} seed {seed} ({_death(w.proc)})"
+                    got = [SweepRun(start, seed, {"crashed": 1.0}, False, why) for _ in labels]
                 job, w.job = w.job, None
-                finished(job[0], run)
+                for label, run in zip(job[0], got, strict=True):
+                    finished(label, run)
     finally:
         _stop_workers(workers)
 
