@@ -78,6 +78,22 @@ def test_ray_tasks_give_the_local_pools_runs(engine):
     assert all({"mean_update_seconds", "median_update_time_ratio"} <= set(run.metrics) for run in on_ray.runs)  # not compared
 
 
+def test_ray_tasks_share_a_simulation_as_the_local_pool_does(engine, tmp_path):
+    """Stacks that see the same twin are one task per start and seed (harness.scenario.sweep
+    share_groups); every run's metrics are those of the stacks' separate runs."""
+    from test_shared_twin import SHARED, without_timing as rows_without_timing
+
+    path = tmp_path / "shared_twin.yaml"  # outside the project folder: sent as text, it references no files
+    path.write_text(SHARED)
+    scenario = load_scenario(path)
+    apart = run_comparison(scenario, jobs=1, share=False)
+    streamed = []
+    on_ray = run_comparison(scenario, engine=engine, on_done=lambda run, done, total: streamed.append((done, total)))
+    assert streamed == [(i, 6) for i in range(1, 7)]  # 2 tasks, 6 runs
+    assert rows_without_timing(on_ray) == rows_without_timing(apart)
+    assert all(run.error is None for row in on_ray for run in row.runs)
+
+
 def test_sigint_cancels_the_outstanding_tasks_and_keeps_the_finished_runs(engine, tmp_path):
     path = tmp_path / "drive.yaml"
     path.write_text(DIES_ONCE.replace("'sweep_test_stacks:dies_once', params: {marker: 'MARKER', how: kill}",
