@@ -12,6 +12,8 @@ Two modes:
         process each, its own imports, one thread, a reused world: what `twin sweep` runs), fed the
         same runs one after the other, alternating which tree goes first; each worker times its
         own run in CPU seconds (process_time), so set-up and imports are left out on both sides.
+        A job is the runs of one group of stacks at a start and seed (this tree's share_groups:
+        stacks on one simulation); each tree runs them as its sweep would.
 
 Both print CPU seconds per run and compare each run's non-timing metrics (they must be equal).
 """
@@ -70,10 +72,12 @@ def in_process() -> None:
 
 
 def worker() -> None:
-    """`--worker`: a sweep worker of this tree, reading JSON jobs [scenario, label, start, seed] from
-    stdin and writing {cpu, wall, metrics} lines to stdout."""
+    """`--worker`: a sweep worker of this tree, reading JSON jobs [scenario, labels, start, seed] from
+    stdin and writing {cpu, wall, metrics, errors} lines to stdout (metrics and errors per label).
+    A tree whose sweep shares simulations (`_group`) runs the labels as its sweep does; an older
+    tree runs them one after the other (`_one`), as its sweep does."""
+    import harness.scenario.sweep as sweep
     from harness.scenario.metrics import TIMING_METRICS
-    from harness.scenario.sweep import _one
     from harness.threads import limit_threads
     from twin.sim import WorldCache
 
@@ -82,29 +86,34 @@ def worker() -> None:
     os.dup2(2, 1)  # PyBullet and friends print to fd 1: keep the protocol's stream clean
     import inspect
     loaded: dict = {}
-    kept = {"loaded": loaded} if "loaded" in inspect.signature(_one).parameters else {}  # as the tree's worker does
+    kept = {"loaded": loaded} if "loaded" in inspect.signature(sweep._one).parameters else {}  # as the tree's worker
     with WorldCache() as worlds:
         for line in sys.stdin:
-            path, label, start, seed = json.loads(line)
+            path, labels, start, seed = json.loads(line)
             cpu, wall = time.process_time(), time.perf_counter()
-            run = _one(path, label, start, seed, worlds, **kept)
+            if hasattr(sweep, "_group"):
+                runs = sweep._group(path, tuple(labels), start, seed, worlds, **kept)
+            else:
+                runs = [sweep._one(path, label, start, seed, worlds, **kept) for label in labels]
             cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
-            metrics = {k: v for k, v in run.metrics.items() if k not in TIMING_METRICS}
-            out.write(json.dumps({"cpu": cpu, "wall": wall, "metrics": metrics, "error": run.error}) + "\n")
+            metrics = [{k: v for k, v in run.metrics.items() if k not in TIMING_METRICS} for run in runs]
+            out.write(json.dumps({"cpu": cpu, "wall": wall, "metrics": metrics, "errors": [r.error for r in runs]})
+                      + "\n")
             out.flush()
 
 
 def against(other: str, scenario: str, runs: int | None) -> None:
     from harness.scenario.loader import load_scenario
-    from harness.scenario.sweep import plan
+    from harness.scenario.sweep import plan, share_groups
 
     here = str(Path(__file__).resolve().parent.parent)
     trees = {"this": here, "other": str(Path(other).resolve())}
     sc = load_scenario(scenario)
-    jobs = [(scenario, v.label, start, seed)  # each tree's own file (relative: cwd is the tree)
-            for v in sc.variants for start, seed in plan(sc, sc.seeds)]
-    if runs is not None:  # an even spread over the stacks
-        jobs = [j for v in sc.variants for j in [j for j in jobs if j[1] == v.label][:runs]]
+    groups = share_groups(sc.expand())  # this tree's: the other runs a group's labels as its sweep does
+    jobs = [(scenario, labels, start, seed)  # each tree's own file (relative: cwd is the tree)
+            for labels in groups for start, seed in plan(sc, sc.seeds)]
+    if runs is not None:  # an even spread over the groups
+        jobs = [j for g in groups for j in [j for j in jobs if j[1] == g][:runs]]
     procs = {}
     for name, tree in trees.items():
         env = dict(os.environ, PYTHONPATH=tree)
@@ -124,11 +133,12 @@ def against(other: str, scenario: str, runs: int | None) -> None:
     try:
         for i, job in enumerate(jobs):
             got = {name: one(name, job) for name in (("this", "other") if i % 2 else ("other", "this"))}
+            what = " + ".join(job[1])
             for name in trees:
-                cpu[name].setdefault(job[1], []).append(got[name]["cpu"])
-            equal = got["this"]["metrics"] == got["other"]["metrics"] and not got["this"]["error"]
+                cpu[name].setdefault(what, []).append(got[name]["cpu"])
+            equal = got["this"]["metrics"] == got["other"]["metrics"] and not any(got["this"]["errors"])
             same += equal
-            print(f"{job[1]} {job[2]} seed {job[3]}: {'identical' if equal else 'DIFFER'}, CPU other "
+            print(f"{what} {job[2]} seed {job[3]}: {'identical' if equal else 'DIFFER'}, CPU other "
                   f"{got['other']['cpu']:.2f} s, this {got['this']['cpu']:.2f} s", flush=True)
             if not equal:
                 print(f"  other {got['other']}\n  this  {got['this']}", flush=True)
@@ -139,9 +149,9 @@ def against(other: str, scenario: str, runs: int | None) -> None:
     for label in cpu["this"]:
         a, b = sum(cpu["other"][label]), sum(cpu["this"][label])
         n = len(cpu["this"][label])
-        print(f"{label}: {n} runs, CPU per run other {a / n:.3f} s, this {b / n:.3f} s, this / other {b / a:.3f}")
+        print(f"{label}: {n} jobs (a start x seed each), CPU per job other {a / n:.3f} s, this {b / n:.3f} s, this / other {b / a:.3f}")
     a, b = (sum(sum(v) for v in cpu[name].values()) for name in ("other", "this"))
-    print(f"all: CPU other {a:.2f} s, this {b:.2f} s, this / other {b / a:.3f}; {same} of {len(jobs)} runs identical; "
+    print(f"all: CPU other {a:.2f} s, this {b:.2f} s, this / other {b / a:.3f}; {same} of {len(jobs)} jobs identical; "
           f"load average {os.getloadavg()[0]:.2f}")
 
 
