@@ -143,3 +143,21 @@ def test_run_shared_refuses_stacks_that_may_not_share():
     amcl, _, text = table3.expand()
     with pytest.raises(ValueError, match="cannot share the simulation of 'AMCL 500'"):
         run_shared([amcl, text], seed=0, start="L01")
+
+
+@pytest.mark.slow
+def test_table3_amcl_rows_on_one_simulation_are_their_separate_runs():
+    """Table 3's AMCL 500 and AMCL 5000 (global localization, 20 m, the sweep's setting) at a few
+    starts and seeds: shared, each run's non-timing metrics, verdict and failures are its
+    separate run's. Slow (~30 s): python -m pytest -m slow tests/test_shared_twin.py"""
+    from twin.sim import WorldCache
+    table3 = load_scenario("scenarios/paper001_table3_global.yaml")
+    rows = [table3.variant("AMCL 500"), table3.variant("AMCL 5000")]
+    strip = lambda m: {k: v for k, v in m.items() if k not in TIMING_METRICS}  # noqa: E731
+    with WorldCache() as worlds:
+        for start, seed in (("L01", 0), ("L12", 4), ("L20", 9)):
+            together = run_shared(rows, seed=seed, start=start, worlds=worlds)
+            for row, shared in zip(rows, together, strict=True):
+                alone = run_scenario(row, seed=seed, start=start, worlds=worlds)
+                assert strip(shared.metrics) == strip(alone.metrics), (row.label, start, seed)
+                assert (shared.failures, shared.verdict) == (alone.failures, alone.verdict)
