@@ -139,3 +139,17 @@ def test_a_landmark_file_parsed_once_gives_each_caller_a_map_of_its_own(tmp_path
     copy = tmp_path / "landmarks.yaml"
     copy.write_text(open(path).read().replace("501", "599", 1))  # a changed file is read again
     assert "599" in TextLandmarkMap.load(copy).landmarks
+
+
+def test_a_nav2_file_parsed_once_gives_each_caller_parameters_of_its_own(tmp_path):
+    from stack.amcl.params import _parse_nav2_yaml, load_nav2_yaml
+    path = tmp_path / "amcl.yaml"
+    source = open("scenarios/params/nav2_amcl_kobuki.yaml").read()
+    path.write_text(source)
+    first = load_nav2_yaml(path)
+    assert first == _parse_nav2_yaml(path, source, "stack.params.", None) and len(first) > 10  # the old parse
+    first["alpha1"] = -1.0  # a caller's change stays its own
+    second = load_nav2_yaml(path)
+    assert second is not first and second == _parse_nav2_yaml(path, source, "stack.params.", None)
+    path.write_text(source.replace("alpha1: 0.05", "alpha1: 0.3"))  # a changed file is read again
+    assert load_nav2_yaml(path)["alpha1"] == 0.3

@@ -18,6 +18,7 @@ ignored) plus overrides that win over the file. The scenario loader makes a rela
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -281,12 +282,28 @@ def load_nav2_yaml(path: str | Path, where: str = "stack.params.", namespace: st
     mapping, under a namespace (`robot1: amcl:` or `/robot1/amcl:`; `namespace` chooses one
     when the file holds several), over what the `/**` and `/**/amcl` wildcard sections give
     every node (of a `/**` section, the names AMCL does not declare are other nodes' and are
-    left alone, as ROS 2 does)."""
+    left alone, as ROS 2 does). A file's text is parsed once per process (a sweep worker
+    builds hundreds of filters on it); each call gets a copy of its own."""
     path = Path(path)
     try:
-        doc = load_yaml(path.read_text(encoding="utf-8"))  # bounded (stack.core.yaml_input)
+        text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as err:
         raise param_error("params_file", f"cannot read {path}: {err}", where) from None
+    key = (str(path), text, where, namespace)
+    if key not in _NAV2_PARSED:
+        if len(_NAV2_PARSED) >= NAV2_PARSED_KEPT:
+            _NAV2_PARSED.pop(next(iter(_NAV2_PARSED)))
+        _NAV2_PARSED[key] = _parse_nav2_yaml(path, text, where, namespace)
+    return copy.deepcopy(_NAV2_PARSED[key])
+
+
+NAV2_PARSED_KEPT = 8  # parameter files kept parsed (a sweep reads one or two)
+_NAV2_PARSED: dict[tuple, dict] = {}
+
+
+def _parse_nav2_yaml(path: Path, text: str, where: str, namespace: str | None) -> dict:
+    try:
+        doc = load_yaml(text)  # bounded (stack.core.yaml_input)
     except (yaml.YAMLError, YamlInputError) as err:
         raise param_error("params_file", f"{path} is not YAML: {err}", where) from None
     found = _amcl_sections(doc, path, namespace, where)
