@@ -149,7 +149,8 @@ def against(other: str, scenario: str, runs: int | None) -> None:
     for label in cpu["this"]:
         a, b = sum(cpu["other"][label]), sum(cpu["this"][label])
         n = len(cpu["this"][label])
-        print(f"{label}: {n} jobs (a start x seed each), CPU per job other {a / n:.3f} s, this {b / n:.3f} s, this / other {b / a:.3f}")
+        print(f"{label}: {n} jobs (a start x seed each), CPU per job other {a / n:.3f} s, this {b / n:.3f} s, "
+              f"this / other {b / a:.3f}")
     a, b = (sum(sum(v) for v in cpu[name].values()) for name in ("other", "this"))
     print(f"all: CPU other {a:.2f} s, this {b:.2f} s, this / other {b / a:.3f}; {same} of {len(jobs)} jobs identical; "
           f"load average {os.getloadavg()[0]:.2f}")
