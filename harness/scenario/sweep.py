@@ -12,9 +12,9 @@ the field. The workers are spawned processes, one job at a time each, so the swe
 which runs each one holds: a worker that dies fails those runs only ("worker died while
 running ...") and a fresh worker takes the remaining runs. Stacks that see the same twin
 (`share_groups`) are one job per start and seed, on one simulation (docs/sweeps.md).
-SIGINT or SIGTERM stops the sweep: no further run starts, the workers are stopped, and the finished runs come back
-with `interrupted` set (the verdict is FAIL). A worker exits when the sweep's process is
-gone, SIGKILLed included (`die_with_parent`).
+SIGINT or SIGTERM stops the sweep: no further run starts, the workers are stopped, and the
+finished runs come back with `interrupted` set (the verdict is FAIL). A worker exits when
+the sweep's process is gone, SIGKILLed included (`die_with_parent`).
 """
 
 from __future__ import annotations
