@@ -11,6 +11,7 @@ registration code running in them.
 from __future__ import annotations
 
 import importlib
+import sys
 from importlib.metadata import entry_points
 from typing import Any
 from collections.abc import Callable
@@ -24,20 +25,32 @@ class Plugins:
     def __init__(self, group: str, what: str, field: str) -> None:
         self.group, self.what, self.field = group, what, field  # e.g. "loc_twin.localizers", "method", "stack.method"
         self._registered: dict[str, Callable[..., Any]] = {}
+        self._scanned: tuple[tuple[str, ...], dict[str, str]] | None = None  # (sys.path, name -> value)
+
+    def _entry_points(self) -> dict[str, str]:
+        """The group's entry points, scanned once per sys.path (a scan of every installed
+        distribution costs ~16 ms, and a sweep builds a localizer per run)."""
+        path = tuple(sys.path)
+        if self._scanned is None or self._scanned[0] != path:
+            found: dict[str, str] = {}
+            for ep in entry_points(group=self.group):
+                found.setdefault(ep.name, ep.value)
+            self._scanned = (path, found)
+        return self._scanned[1]
 
     def register(self, name: str, factory: Callable[..., Any]) -> None:
         """In this process only; installed packages declare an entry point instead."""
         self._registered[name] = factory
 
     def names(self) -> list[str]:
-        return sorted(set(self._registered) | {ep.name for ep in entry_points(group=self.group)})
+        return sorted(set(self._registered) | set(self._entry_points()))
 
     def factory(self, name: str) -> Callable[..., Any]:
         if name in self._registered:
             return self._registered[name]
-        found = [ep for ep in entry_points(group=self.group) if ep.name == name]
-        if found:
-            return self._load(found[0].value, f"entry point {name!r} of group {self.group!r}")
+        value = self._entry_points().get(name)
+        if value is not None:
+            return self._load(value, f"entry point {name!r} of group {self.group!r}")
         if ":" in name:
             return self._load(name, "path")
         known = ", ".join(self.names()) or f"none (no package declares entry points in {self.group!r}: is it installed?)"
