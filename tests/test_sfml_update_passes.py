@@ -1,8 +1,9 @@
-"""The SFML measurement update over a feature-major table in two passes a heading slice
-at a time (stack/grid/angle_histogram.py `SfmlLocalizer._update`) gives the posterior of
+"""The SFML measurement update (stack/grid/angle_histogram.py `SfmlLocalizer._update`:
+a feature-major table, a few heading slices at a time, and either only the states above
+the likelihood floor raised or every compared state multiplied) gives the posterior of
 the whole-array update over the cell-major table it replaced (kept here as the oracle,
 verbatim but for the table it is given), to float32 rounding, from a uniform and from a
-peaked belief."""
+peaked belief, by both paths, and over repeated updates that rescale the raised slices."""
 
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ import pytest
 
 from benchmarks.grid_setup import render_scan
 from benchmarks.test_sfml_benchmark import synthetic_building
+import stack.grid.angle_histogram as angle_histogram
+from stack.grid.belief import RESCALE_ABOVE, GridBelief
 from stack.grid.histogram import fold_heading, part_lengths, scan_pieces
 from stack.registry import create_localizer
 from twin.robots import robot_profile
@@ -98,16 +101,43 @@ def _posteriors(loc, scans, start) -> tuple[list, list, list[float]]:
     return out[0], out[1], magnitudes
 
 
-@pytest.mark.parametrize("start", ["uniform", "peaked"])
-def test_two_pass_update_gives_the_old_posterior(building, start):
-    loc, scans = building
+@pytest.fixture
+def calls(monkeypatch):
+    """How often the update took each path, and how often a slice was rescaled inside
+    multiply_states (a raised slice above RESCALE_ABOVE)."""
+    seen = {"sparse": 0, "dense": 0, "rescaled": 0, "inside": False}
+    states, dense, renormalise = GridBelief.multiply_states, GridBelief.multiply_range, GridBelief._renormalise_slices
+
+    def multiply_states(self, *args):
+        seen["sparse"] += 1
+        seen["inside"] = True
+        try:
+            return states(self, *args)
+        finally:
+            seen["inside"] = False
+
+    def multiply_range(self, *args):
+        seen["dense"] += 1
+        return dense(self, *args)
+
+    def renormalise_slices(self, a, b):
+        seen["rescaled"] += seen["inside"]
+        return renormalise(self, a, b)
+
+    monkeypatch.setattr(GridBelief, "multiply_states", multiply_states)
+    monkeypatch.setattr(GridBelief, "multiply_range", multiply_range)
+    monkeypatch.setattr(GridBelief, "_renormalise_slices", renormalise_slices)
+    return seen
+
+
+def _begin(start):
     if start == "uniform":
-        def begin(loc):
-            loc.initialize(None)
-    else:
-        def begin(loc):  # a prior peaked near the first pose: most states far below the best
-            loc.belief.set_gaussian(2.2, 2.5, math.radians(-35.0), 0.3, 0.3, 0.2)
-    news, olds, magnitudes = _posteriors(loc, scans, begin)
+        return lambda loc: loc.initialize(None)
+    # a prior peaked near the first pose: most states far below the best
+    return lambda loc: loc.belief.set_gaussian(2.2, 2.5, math.radians(-35.0), 0.3, 0.3, 0.2)
+
+
+def _assert_same(news, olds, magnitudes) -> None:
     tolerance = 0.0
     for new, old, magnitude in zip(news, olds, magnitudes, strict=True):
         assert new.shape == old.shape
@@ -115,9 +145,47 @@ def test_two_pass_update_gives_the_old_posterior(building, start):
         assert np.array_equal(new > 0, old > 0)
         # each log-likelihood is a float32 sum of 6 terms: a different order of summation
         # changes it by about an ulp of its largest term, the state's and its row's best
-        # (measured: 2.4e-4 where the bound is 1.6e-3); the errors of successive updates add up
-        tolerance += 2 * EPS32 * magnitude
+        # (measured: 2.4e-4 where the bound is 1.6e-3); the errors of successive updates add
+        # up. The paths' own roundings (a float32 exp of the row-relative likelihood, or a
+        # float64 exp of the floor-relative one) are a few ulps of numbers below 10.
+        step = 2 * EPS32 * magnitude
+        assert 0 < step < 5e-3, step  # a real bound: a wrong likelihood is off by O(1)
+        tolerance += step
         both = new > 0
         gap = np.abs(np.log(new[both]) - np.log(old[both]))
         assert gap.max() <= tolerance, (gap.max(), tolerance)
-        assert 0 < tolerance < 1e-2, tolerance  # a real bound: a wrong likelihood is off by O(1)
+
+
+@pytest.mark.parametrize("path", ["sparse", "dense"])
+@pytest.mark.parametrize("start", ["uniform", "peaked"])
+def test_the_update_gives_the_old_posterior(building, start, path, calls, monkeypatch):
+    loc, scans = building
+    if path == "dense":
+        monkeypatch.setattr(angle_histogram, "SPARSE_MAX_FRACTION", 0.0)
+    news, olds, magnitudes = _posteriors(loc, scans, _begin(start))
+    _assert_same(news, olds, magnitudes)
+    # the path under test took every update (the oracle multiplies every compared slice)
+    assert calls["sparse"] > 0 if path == "sparse" else calls["sparse"] == 0
+
+
+def test_repeated_updates_rescale_the_raised_slices(building, calls, monkeypatch):
+    """5 updates on the same scan from a uniform belief, likelihood_floor 1e-10: the best
+    slices are raised by up to 1e10 each time, so they pass RESCALE_ABOVE = 1e30 and are
+    rescaled; the posterior stays the oracle's."""
+    loc, scans = building
+    monkeypatch.setitem(loc.params, "likelihood_floor", 1e-10)
+    tops = []
+    monkeypatch.setattr(loc.belief, "normalise", lambda: (tops.append(loc.belief.top.max()),
+                                                          GridBelief.normalise(loc.belief)))
+    news, olds, magnitudes = _posteriors(loc, scans[:1] * 5, _begin("uniform"))
+    _assert_same(news, olds, magnitudes)
+    assert calls["rescaled"] >= 1, calls
+    assert max(tops) <= RESCALE_ABOVE
+
+
+def test_a_floor_below_one_over_max_gain_takes_the_dense_path(building, calls, monkeypatch):
+    loc, scans = building
+    monkeypatch.setitem(loc.params, "likelihood_floor", 1e-25)  # raising by 1e25 is above MAX_GAIN
+    news, olds, magnitudes = _posteriors(loc, scans, _begin("uniform"))
+    _assert_same(news, olds, magnitudes)
+    assert calls["sparse"] == 0 and calls["dense"] > 0

@@ -59,7 +59,7 @@ from stack.core.odometry_buffer import OdometryBuffer, Rule
 from stack.core.params import NON_NEGATIVE, POSITIVE, Check, Param, between, param_error, resolve
 from stack.core.se2 import relative, wrap_angle
 from stack.core.update_policy import TravelGate
-from stack.grid.belief import BeliefSummary, GridBelief
+from stack.grid.belief import MAX_GAIN, BeliefSummary, GridBelief
 from stack.grid.histogram import (N_PARTS, Pieces, angle_histogram, box_sum, fold_heading, part_lengths,
                                   scan_pieces)
 from stack.grid.histogram_tables import BasicTable, SfmlTable, build_basic_table, build_sfml_table
@@ -82,6 +82,9 @@ MAX_LOWPASS_HALF_WINDOW = 100  # scan points either side (the papers' 2 and 3)
 # SFML's update works through the compared slices in runs of this many bytes of float32
 # likelihoods: with the belief's float64 rows, 3 x this stays in a core's L2 cache
 CHUNK_BYTES = 1 << 19
+# SFML raises only the states whose likelihood beats the floor (`_above_floor`), unless more
+# than this share of the compared states do: then every compared state is multiplied
+SPARSE_MAX_FRACTION = 0.1
 MAX_PEAKS = 90  # histogram peaks compared per state (paper 000: 4); each costs every state once
 LOWPASS = Check(lambda v: 0 <= v <= MAX_LOWPASS_HALF_WINDOW,
                 f"an integer from 0 to {MAX_LOWPASS_HALF_WINDOW} (MAX_LOWPASS_HALF_WINDOW)")
@@ -435,7 +438,7 @@ class SfmlLocalizer(_HistogramGridLocalizer):
         self._part_halfwidth = math.radians(params["part_halfwidth_deg"])
         sig = np.array([params["sigma_length"]] * N_PARTS + [params["sigma_min_range"]], np.float32)
         self._inv_var = (1.0 / sig ** 2).astype(np.float32)
-        self._quad = None
+        self._ll = self._above = None
 
     def _build_table(self, geo: ScanGeometry) -> tuple[SfmlTable, str]:
         p = self.params
@@ -493,9 +496,17 @@ class SfmlLocalizer(_HistogramGridLocalizer):
         step = max(1, CHUNK_BYTES // (4 * self.sg.nx * self.sg.ny))
         return [(lo, min(lo + step, b)) for lo in range(a, b, step)]
 
+    def _buffers(self, total: int, cells: int) -> tuple[np.ndarray, np.ndarray]:
+        """The compared states' float32 log-likelihoods and a bool mask of the same shape,
+        kept between updates (fresh arrays this size would be new pages every update)."""
+        if self._ll is None or self._ll.shape != (total, cells):
+            self._ll = np.empty((total, cells), np.float32)
+            self._above = np.empty((total, cells), bool)
+        return self._ll, self._above
+
     def _update(self, pieces: Pieces, fold) -> None:
         heading = self._histogram_heading(fold)
-        n, cells = self.sg.n_theta, self.sg.nx * self.sg.ny
+        cells = self.sg.nx * self.sg.ny
         if heading is None:  # no walls in view: nothing to compare, the prediction stands
             self.last_update = UpdateInfo(0, 0, self.features_per_state, self.table_bytes)
             return
@@ -503,10 +514,9 @@ class SfmlLocalizer(_HistogramGridLocalizer):
         ranges = self.window_slices(heading)
         slices = np.concatenate([np.arange(a, b) for _, a, b in ranges])
         total = slices.size
-        # Two passes over the compared slices, a few slices at a time (`_chunks`) so that
-        # their rows stay in the cache between the steps. Pass 1: each state's
-        # log-likelihood and each row's maximum.
-        ll = np.empty((total, cells), np.float32)
+        # Pass 1, a few slices at a time (`_chunks`) so that their rows stay in the cache
+        # between the steps: each state's log-likelihood and each row's maximum.
+        ll, above = self._buffers(total, cells)
         row_max = np.empty(total, np.float64)
         row = 0
         with np.errstate(invalid="ignore"):
@@ -520,17 +530,65 @@ class SfmlLocalizer(_HistogramGridLocalizer):
                     np.max(block, axis=1, out=row_max[row:row + hi - lo])
                     row += hi - lo
         row_max[~np.isfinite(row_max)] = -np.inf
-        # the likelihood is floored at likelihood_floor x the best state's, and each row is
-        # scaled to its own maximum (the shifts go into the slices' scales, not their cells)
+        # the likelihood is floored at likelihood_floor x the best state's
         heading_term = self.heading_log_weight(slices, heading).astype(np.float64)
         top = float(np.max(row_max + heading_term))
         floor = math.log(self.params["likelihood_floor"])
+        picked = None
+        if math.isfinite(top) and -floor <= math.log(MAX_GAIN):
+            picked = self._above_floor(ll, above, ranges, row_max, top + floor - heading_term)
+        if picked is None:
+            self._apply_dense(ll, ranges, slices, row_max, heading_term, top, floor)
+        else:
+            for first, flat, factors in picked:
+                self.belief.multiply_states(first, flat, factors)
+        self.belief.normalise()
+        self.last_update = UpdateInfo(cells * total * self.features_per_state, total, self.features_per_state,
+                                      self.table_bytes)
+
+    def _above_floor(self, ll, above, ranges, row_max, threshold) -> list | None:
+        """The sparse form of the floored likelihood. Relative to the floor (likelihood_floor
+        x the best state's likelihood), a state's likelihood is max(1, exp(ll - threshold)),
+        threshold the row's log of the floor: every state at the floor, compared or not,
+        keeps its value (one factor common to all states, which normalising removes), and
+        only the states above it are raised, by their ratio to it. Returns, per compared
+        range, (first slice, flat indices from that slice's first cell, factors), or None
+        when more than SPARSE_MAX_FRACTION of the compared states beat the floor (the dense
+        pass is then cheaper)."""
+        cells = ll.shape[1]
+        live = row_max > threshold  # rows with a state above the floor
+        # a float32 threshold at or below the float64 one: a superset of the states above,
+        # the extra ones (within an ulp) get max(1, ...) = 1
+        t32 = threshold.astype(np.float32)
+        t32 = np.where(t32 > threshold, np.nextafter(t32, np.float32(-np.inf)), t32)
+        limit = SPARSE_MAX_FRACTION * ll.size
+        picked, count, row = [], 0, 0
+        for _, a, b in ranges:
+            rows = np.flatnonzero(live[row:row + b - a])
+            if rows.size:
+                r0, r1 = row + int(rows[0]), row + int(rows[-1]) + 1  # the live rows' span
+                mask = above[r0:r1]
+                np.greater(ll[r0:r1], t32[r0:r1, None], out=mask)
+                flat = np.flatnonzero(mask)
+                count += flat.size
+                if count > limit:
+                    return None
+                values = ll[r0:r1].reshape(-1).take(flat).astype(np.float64)
+                excess = values - threshold[r0 + flat // cells]
+                picked.append((a + r0 - row, flat, np.exp(np.maximum(excess, 0.0))))
+            row += b - a
+        return picked
+
+    def _apply_dense(self, ll, ranges, slices, row_max, heading_term, top: float, floor: float) -> None:
+        """The floored likelihood into every compared state: each row scaled to its own
+        maximum (the shifts go into the slices' scales, not their cells), the slices not
+        compared at the floor."""
         # shift[r]: log of row r's best likelihood relative to the overall best (<= 0)
-        shift = np.maximum(np.where(np.isfinite(row_max), row_max + heading_term - top, floor), floor)
+        with np.errstate(invalid="ignore"):
+            shift = np.maximum(np.where(np.isfinite(row_max), row_max + heading_term - top, floor), floor)
         dead = shift <= floor  # nothing in these slices beats the floor
         sub = np.where(dead, 0.0, row_max).astype(np.float32)
         low = (floor - shift).astype(np.float32)
-        # pass 2: the floored likelihood relative to the row's best, into the belief
         row = 0
         for _, a, b in ranges:
             for first, stop in self._chunks(a, b):
@@ -542,12 +600,9 @@ class SfmlLocalizer(_HistogramGridLocalizer):
                 np.exp(x, out=x)
                 self.belief.multiply_range(first, stop, x, shift[rows])
                 row += stop - first
-        kept = np.zeros(n, dtype=bool)
+        kept = np.zeros(self.sg.n_theta, dtype=bool)
         kept[slices] = True
         self.belief.scale_slices(~kept, floor)  # states not compared: the floor
-        self.belief.normalise()
-        self.last_update = UpdateInfo(self.sg.nx * self.sg.ny * total * self.features_per_state, total,
-                                      self.features_per_state, self.table_bytes)
 
 
 # ---------------------------------------------------------------------------- registry

@@ -56,7 +56,13 @@ from stack.grid.lattice_fans import StateGrid
 BLUR_MIN_VARIANCE = 0.25  # cells^2 (steps^2): motion noise is applied once its std reaches half a
 # cell / heading step (fewer passes over the grid; smaller amounts wait, they are not lost)
 SMALL_VARIANCE = 0.5  # up to this variance the blur is the 3-tap kernel of exactly that variance
-RESCALE_BELOW = 1e-150  # a slice whose largest entry sinks below this is rescaled to 1
+RESCALE_BELOW = 1e-150  # a slice whose mass sinks below this is rescaled to a maximum of 1
+# multiply_states raises states by factors of up to MAX_GAIN; a slice whose maximum rises
+# above RESCALE_ABOVE is rescaled to 1. A slice's stored maximum then stays within about
+# 1e-155 .. 1e50, so the best slice's scale is at most ~470 (natural log) below any other
+# slice's: inside the 575 of TINY, which `materialise` drops slices at.
+RESCALE_ABOVE = 1e30
+MAX_GAIN = 1e20
 TINY = 1e-250  # probabilities below this (relative to the largest) count as zero
 MAX_REPORTED_STATES = 2000  # significant states handed out as weighted "particles"
 
@@ -295,6 +301,30 @@ class GridBelief:
         self._top_exact[start:stop] = False
         low = np.flatnonzero(self.mass[start:stop] < RESCALE_BELOW)
         for k in low + start:  # rare: the few slices that sank that low
+            self._renormalise_slices(int(k), int(k) + 1)
+
+    def multiply_states(self, start: int, flat: np.ndarray, factors: np.ndarray) -> None:
+        """p[start:].ravel()[flat] *= factors: a few states of slices start, start + 1, ...
+        raised by factors from 1 to MAX_GAIN (flat: sorted, no repeats; the others keep
+        their values). The slices' masses and maxima are updated from the changed states
+        alone (an exact maximum stays exact, a bound stays a bound); a slice whose maximum
+        rises above RESCALE_ABOVE is rescaled to a maximum of 1."""
+        if flat.size == 0:
+            return
+        cells = self.p[0].size
+        at = start * cells + flat
+        view = self.p.reshape(-1)
+        old = view.take(at)
+        new = old * factors
+        view[at] = new
+        row = flat // cells
+        n = int(row[-1]) + 1
+        self.mass[start:start + n] += np.bincount(row, weights=new - old, minlength=n)
+        peak = np.zeros(n)
+        np.maximum.at(peak, row, new)
+        top = self.top[start:start + n]
+        np.maximum(top, peak, out=top)
+        for k in np.flatnonzero(top > RESCALE_ABOVE) + start:  # rare: every few dozen sharp updates
             self._renormalise_slices(int(k), int(k) + 1)
 
     def _exact_top(self, ks: np.ndarray) -> None:
