@@ -189,3 +189,51 @@ def test_a_floor_below_one_over_max_gain_takes_the_dense_path(building, calls, m
     news, olds, magnitudes = _posteriors(loc, scans, _begin("uniform"))
     _assert_same(news, olds, magnitudes)
     assert calls["sparse"] == 0 and calls["dense"] > 0
+
+
+def _brute_force(ll, h, floor):
+    """(row, cell, factor) of every state above the floor, factor its likelihood over the floor's."""
+    top = float(np.max(ll.astype(np.float64) + h[:, None]))
+    excess = ll.astype(np.float64) + h[:, None] - top - floor
+    rows, cells = np.nonzero(excess > 0)
+    return rows, cells, np.exp(excess[rows, cells])
+
+
+@pytest.mark.parametrize("limit", [np.inf, 1005])
+def test_candidates_chunk_by_chunk_are_the_states_above_the_final_floor(limit):
+    """The first chunk's best is 0, so all its 1000 states are within its floor; the
+    second chunk's spikes (15 to 20) raise the floor above them. With a limit of 1005 the
+    second chunk's states overflow it until the first chunk's are dropped; either way the
+    result is the states above the final floor, with their factors."""
+    rng = np.random.default_rng(0)
+    n_rows, cells, floor = 8, 500, math.log(1e-3)
+    ll = np.zeros((n_rows, cells), np.float32)
+    ll[2, rng.choice(cells, 6, replace=False)] = rng.uniform(15.0, 20.0, 6)
+    ll[3, rng.choice(cells, 4, replace=False)] = rng.uniform(15.0, 20.0, 4)
+    ll[5, :7] = -np.inf  # states the robot cannot be in
+    h = rng.uniform(-1.0, 0.0, n_rows)
+    rows, cols, factors = _brute_force(ll, h, floor)
+    assert rows.size == 10 and set(rows) == {2, 3}
+    found = angle_histogram._Candidates(h, floor, limit)
+    mask = np.empty((2, cells), bool)
+    counts = []
+    for r in range(0, n_rows, 2):  # chunks of 2 rows; slice numbers 10 + row
+        block = ll[r:r + 2]
+        assert found.add(10 + r, r, block, block.max(axis=1).astype(np.float64), mask)
+        counts.append(found.count)
+    assert counts[0] == 2 * cells and counts[-1] == (10 if limit < np.inf else 2 * cells + 10)
+    top = float(np.max(ll.max(axis=1) + h))
+    got = [(first - 10 + flat // cells, flat % cells, f) for first, flat, f in found.raised(top, cells)]
+    got_rows, got_cols, got_factors = (np.concatenate(x) for x in zip(*got, strict=True))
+    order = np.lexsort((got_cols, got_rows))
+    assert np.array_equal(got_rows[order], rows) and np.array_equal(got_cols[order], cols)
+    np.testing.assert_allclose(got_factors[order], factors, rtol=1e-12)
+    assert factors.min() > 1.0
+
+
+def test_candidates_say_when_too_many_beat_the_floor():
+    ll = np.zeros((2, 100), np.float32)  # every state as good as the best
+    found = angle_histogram._Candidates(np.zeros(2), math.log(1e-3), 150)
+    mask = np.empty((1, 100), bool)
+    assert found.add(0, 0, ll[:1], np.zeros(1), mask)
+    assert not found.add(1, 1, ll[1:], np.zeros(1), mask)

@@ -85,6 +85,7 @@ CHUNK_BYTES = 1 << 19
 # SFML raises only the states whose likelihood beats the floor (`_above_floor`), unless more
 # than this share of the compared states do: then every compared state is multiplied
 SPARSE_MAX_FRACTION = 0.1
+_ROLLED = (np.arange(N_PARTS)[None, :] - np.arange(N_PARTS)[:, None]) % N_PARTS  # row i: np.roll(x, i)
 MAX_PEAKS = 90  # histogram peaks compared per state (paper 000: 4); each costs every state once
 LOWPASS = Check(lambda v: 0 <= v <= MAX_LOWPASS_HALF_WINDOW,
                 f"an integer from 0 to {MAX_LOWPASS_HALF_WINDOW} (MAX_LOWPASS_HALF_WINDOW)")
@@ -491,17 +492,21 @@ class SfmlLocalizer(_HistogramGridLocalizer):
                 ranges.append((i, lo, hi))
         return ranges
 
+    def _chunk_rows(self) -> int:
+        """Heading slices per run of at most CHUNK_BYTES of float32 rows (at least one)."""
+        return max(1, CHUNK_BYTES // (4 * self.sg.nx * self.sg.ny))
+
     def _chunks(self, a: int, b: int) -> list[tuple[int, int]]:
-        """Slices a..b-1 in runs of at most CHUNK_BYTES of float32 rows (at least one)."""
-        step = max(1, CHUNK_BYTES // (4 * self.sg.nx * self.sg.ny))
+        """Slices a..b-1 in runs of `_chunk_rows` slices."""
+        step = self._chunk_rows()
         return [(lo, min(lo + step, b)) for lo in range(a, b, step)]
 
     def _buffers(self, total: int, cells: int) -> tuple[np.ndarray, np.ndarray]:
-        """The compared states' float32 log-likelihoods and a bool mask of the same shape,
-        kept between updates (fresh arrays this size would be new pages every update)."""
+        """The compared states' float32 log-likelihoods and a chunk's bool mask, kept
+        between updates (fresh arrays this size would be new pages every update)."""
         if self._ll is None or self._ll.shape != (total, cells):
             self._ll = np.empty((total, cells), np.float32)
-            self._above = np.empty((total, cells), bool)
+            self._above = np.empty((self._chunk_rows(), cells), bool)
         return self._ll, self._above
 
     def _update(self, pieces: Pieces, fold) -> None:
@@ -514,70 +519,44 @@ class SfmlLocalizer(_HistogramGridLocalizer):
         ranges = self.window_slices(heading)
         slices = np.concatenate([np.arange(a, b) for _, a, b in ranges])
         total = slices.size
-        # Pass 1, a few slices at a time (`_chunks`) so that their rows stay in the cache
-        # between the steps: each state's log-likelihood and each row's maximum.
+        heading_term = self.heading_log_weight(slices, heading).astype(np.float64)
+        floor = math.log(self.params["likelihood_floor"])
+        # The likelihood is floored at likelihood_floor x the best state's. Pass 1, a few
+        # slices at a time (`_chunks`) so that their rows stay in the cache between the
+        # steps: each state's log-likelihood, each row's maximum and (`_Candidates`) the
+        # states that may beat the floor.
         ll, above = self._buffers(total, cells)
         row_max = np.empty(total, np.float64)
+        found = _Candidates(heading_term, floor, SPARSE_MAX_FRACTION * total * cells) \
+            if -floor <= math.log(MAX_GAIN) else None
+        # per copy i: observed part j points along map direction alpha + (i + j) * 90 deg at
+        # these headings (row i: parts rolled by i), then the minimum range and the constant
+        obs = np.empty((N_PARTS, N_PARTS + 2), np.float32)
+        obs[:, :N_PARTS] = parts[_ROLLED]
+        obs[:, N_PARTS] = pieces.min_range
+        obs[:, :N_PARTS + 1] *= self._inv_var
+        obs[:, N_PARTS + 1] = 1.0
         row = 0
         with np.errstate(invalid="ignore"):
             for i, a, b in ranges:
-                # observed part j points along map direction alpha + (i + j) * 90 deg at these headings
-                obs = np.append(np.roll(parts, i), pieces.min_range).astype(np.float32)
-                weights = np.append(obs * self._inv_var, np.float32(1.0))
+                weights = obs[i]
                 for lo, hi in self._chunks(a, b):
                     block = ll[row:row + hi - lo]
                     np.matmul(weights, self._aug[lo:hi], out=block)
                     np.max(block, axis=1, out=row_max[row:row + hi - lo])
+                    if found is not None and not found.add(lo, row, block, row_max[row:row + hi - lo], above):
+                        found = None  # too many: the dense pass
                     row += hi - lo
         row_max[~np.isfinite(row_max)] = -np.inf
-        # the likelihood is floored at likelihood_floor x the best state's
-        heading_term = self.heading_log_weight(slices, heading).astype(np.float64)
         top = float(np.max(row_max + heading_term))
-        floor = math.log(self.params["likelihood_floor"])
-        picked = None
-        if math.isfinite(top) and -floor <= math.log(MAX_GAIN):
-            picked = self._above_floor(ll, above, ranges, row_max, top + floor - heading_term)
-        if picked is None:
+        if found is None or not math.isfinite(top):
             self._apply_dense(ll, ranges, slices, row_max, heading_term, top, floor)
         else:
-            for first, flat, factors in picked:
+            for first, flat, factors in found.raised(top, cells):
                 self.belief.multiply_states(first, flat, factors)
         self.belief.normalise()
         self.last_update = UpdateInfo(cells * total * self.features_per_state, total, self.features_per_state,
                                       self.table_bytes)
-
-    def _above_floor(self, ll, above, ranges, row_max, threshold) -> list | None:
-        """The sparse form of the floored likelihood. Relative to the floor (likelihood_floor
-        x the best state's likelihood), a state's likelihood is max(1, exp(ll - threshold)),
-        threshold the row's log of the floor: every state at the floor, compared or not,
-        keeps its value (one factor common to all states, which normalising removes), and
-        only the states above it are raised, by their ratio to it. Returns, per compared
-        range, (first slice, flat indices from that slice's first cell, factors), or None
-        when more than SPARSE_MAX_FRACTION of the compared states beat the floor (the dense
-        pass is then cheaper)."""
-        cells = ll.shape[1]
-        live = row_max > threshold  # rows with a state above the floor
-        # a float32 threshold at or below the float64 one: a superset of the states above,
-        # the extra ones (within an ulp) get max(1, ...) = 1
-        t32 = threshold.astype(np.float32)
-        t32 = np.where(t32 > threshold, np.nextafter(t32, np.float32(-np.inf)), t32)
-        limit = SPARSE_MAX_FRACTION * ll.size
-        picked, count, row = [], 0, 0
-        for _, a, b in ranges:
-            rows = np.flatnonzero(live[row:row + b - a])
-            if rows.size:
-                r0, r1 = row + int(rows[0]), row + int(rows[-1]) + 1  # the live rows' span
-                mask = above[r0:r1]
-                np.greater(ll[r0:r1], t32[r0:r1, None], out=mask)
-                flat = np.flatnonzero(mask)
-                count += flat.size
-                if count > limit:
-                    return None
-                values = ll[r0:r1].reshape(-1).take(flat).astype(np.float64)
-                excess = values - threshold[r0 + flat // cells]
-                picked.append((a + r0 - row, flat, np.exp(np.maximum(excess, 0.0))))
-            row += b - a
-        return picked
 
     def _apply_dense(self, ll, ranges, slices, row_max, heading_term, top: float, floor: float) -> None:
         """The floored likelihood into every compared state: each row scaled to its own
@@ -603,6 +582,71 @@ class SfmlLocalizer(_HistogramGridLocalizer):
         kept = np.zeros(self.sg.n_theta, dtype=bool)
         kept[slices] = True
         self.belief.scale_slices(~kept, floor)  # states not compared: the floor
+
+
+class _Candidates:
+    """The sparse form of SFML's floored likelihood. Relative to the floor (likelihood_floor
+    x the best state's likelihood), a state's likelihood is max(1, exp(ll + h - top) /
+    likelihood_floor) (h its slice's heading term, top the best state's log-likelihood):
+    every state at the floor, compared or not, keeps its value (a factor common to all
+    states, which normalising removes), and only the states above it are raised, by their
+    ratio to it.
+
+    top is known only after the last slice; `add` keeps, chunk by chunk while it is in the
+    cache, the states above the floor of the best state so far (a lower floor, so a
+    superset), and `raised` keeps those above the final one. More than `limit` of them
+    (after dropping the ones below the current floor): `add` says False, the dense pass is
+    then cheaper."""
+
+    def __init__(self, heading_term: np.ndarray, floor: float, limit: float):
+        self.h, self.floor, self.limit = heading_term, floor, limit
+        self.best = -np.inf
+        self.found: list[tuple[int, int, np.ndarray, np.ndarray]] = []  # (slice, row, flat, float32 values)
+        self.count = 0
+
+    def add(self, first_slice: int, row: int, block: np.ndarray, block_max: np.ndarray, mask: np.ndarray) -> bool:
+        h = self.h[row:row + block.shape[0]]
+        best = np.max(block_max + h)
+        if best > self.best:
+            self.best = float(best)
+        if not math.isfinite(self.best):
+            return True
+        threshold = self.best + self.floor - h  # a row's floor, in its log-likelihood
+        live = np.flatnonzero(block_max > threshold)
+        if live.size == 0:
+            return True
+        r0, r1 = int(live[0]), int(live[-1]) + 1
+        # a float32 threshold at or below the float64 one (a superset: `raised` sorts them out)
+        t32 = threshold[r0:r1].astype(np.float32)
+        t32 = np.where(t32 > threshold[r0:r1], np.nextafter(t32, np.float32(-np.inf)), t32)
+        m = mask[:r1 - r0]
+        np.greater(block[r0:r1], t32[:, None], out=m)
+        flat = np.flatnonzero(m)
+        self.found.append((first_slice + r0, row + r0, flat, block[r0:r1].reshape(-1).take(flat)))
+        self.count += flat.size
+        if self.count > self.limit:
+            self._keep_above(self.best, block.shape[1])
+        return self.count <= self.limit
+
+    def _keep_above(self, top: float, cells: int) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """Drops the states at or below the floor of `top`; returns per entry (first slice,
+        flat indices, the excess over the floor in log)."""
+        kept, self.count = [], 0
+        out = []
+        for first_slice, row, flat, values in self.found:
+            excess = values.astype(np.float64) - (top + self.floor - self.h[row + flat // cells])
+            up = excess > 0
+            flat, values, excess = flat[up], values[up], excess[up]
+            if flat.size:
+                kept.append((first_slice, row, flat, values))
+                out.append((first_slice, flat, excess))
+                self.count += flat.size
+        self.found = kept
+        return out
+
+    def raised(self, top: float, cells: int) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """Per run of slices: (first slice, flat indices from its first cell, factors > 1)."""
+        return [(first, flat, np.exp(excess)) for first, flat, excess in self._keep_above(top, cells)]
 
 
 # ---------------------------------------------------------------------------- registry

@@ -37,11 +37,11 @@ class MemoryEstimate:
 
 def sfml_estimate(n_theta: int, cells: int, compared: int, rays_per_block: int | None) -> MemoryEstimate:
     """SFML: float64 belief + validity (bool, twice) + the compared slices' float32
-    likelihoods and their bool mask (states above the floor); table: 5 features + the update's 6-row copy, float32; build: the fans
+    likelihoods; table: 5 features + the update's 6-row copy, float32; build: the fans
     (n_theta x rays_per_block directions, float32) with the per-laser features, then those
     with the per-state table, then the table with the update's copy."""
     states = n_theta * cells
-    belief = 8 * states + 2 * states + (4 + 1) * compared * cells
+    belief = 8 * states + 2 * states + 4 * compared * cells
     table = (5 + 6) * 4 * states
     build = None
     if rays_per_block is not None:
