@@ -26,6 +26,10 @@ the folded histogram's heading (``sigma_heading_deg``; an addition to the paper:
 it the belief drifts a step or two in heading while the robot turns, since part lengths
 hardly depend on small heading changes). Every likelihood is floored at
 ``likelihood_floor`` times the best state's, so one bad scan cannot erase the true state.
+SFML applies that floored likelihood relative to the floor: the states at the floor
+(nearly all: a scan fits few poses) keep their values and only those above it are raised
+(`_Candidates`, `GridBelief.multiply_states`; docs/timing.md "SFML's cheaper update"),
+unless many beat it (then every compared state is multiplied, as the basic method does).
 Updates happen when the odometry (extrapolated to the scan's stamp with its twist:
 `stack.core.odometry_buffer.Rule.EXTRAPOLATE`) has travelled ``min_travel_distance`` or
 turned ``min_travel_angle`` (`stack.core.update_policy.TravelGate`; defaults one cell and

@@ -6,8 +6,10 @@ state (heading k, cell (i, j)). Each slice's sum (``mass``) and largest entry (`
 an upper bound of it, made exact when the best state is asked for) are kept, so an update
 that touches only some heading slices (SFML's reduced states) costs only those slices:
 the others are rescaled by one number each (``scale_slices``), and normalisation is a sum
-over slices of their stored masses. States the robot cannot be in (cell not free, or the
-laser inside an obstacle at that heading: ``set_valid``) hold 0. float64, so that the
+over slices of their stored masses; an update that raises a few states (``multiply_states``,
+SFML's states above its likelihood floor) updates the masses and maxima from those alone.
+States the robot cannot be in (cell not free, or the laser inside an obstacle at that
+heading: ``set_valid``) hold 0. float64, so that the
 neighbours of a sharp peak stay representable for the estimate's sub-cell fit.
 
 The estimate (``summary``): the best state, refined inside its cell by the maximum of a
