@@ -86,7 +86,7 @@ MAX_LOWPASS_HALF_WINDOW = 100  # scan points either side (the papers' 2 and 3)
 # SFML's update works through the compared slices in runs of this many bytes of float32
 # likelihoods: with the belief's float64 rows, 3 x this stays in a core's L2 cache
 CHUNK_BYTES = 1 << 19
-# SFML raises only the states whose likelihood beats the floor (`_above_floor`), unless more
+# SFML raises only the states whose likelihood beats the floor (`_Candidates`), unless more
 # than this share of the compared states do: then every compared state is multiplied
 SPARSE_MAX_FRACTION = 0.1
 _ROLLED = (np.arange(N_PARTS)[None, :] - np.arange(N_PARTS)[:, None]) % N_PARTS  # row i: np.roll(x, i)
