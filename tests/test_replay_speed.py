@@ -114,3 +114,36 @@ def test_tf_buffer_takes_a_valid_transform():
     tf = TfBuffer()
     tf.add(_transform((0, 0, 0.3826834, 0.9238795), (1.0, 2.0, 0.0)), False, 0.0)
     assert tf.has("base") and tf.parent("base") == "odom"
+
+
+def test_quaternion_tilt_is_scipys_tilt():
+    from scipy.spatial.transform import Rotation
+
+    from harness.trace.tf_buffer import quaternion_tilt, tilt_of
+
+    rng = np.random.default_rng(3)
+    quats = rng.normal(size=(200, 4)) * rng.uniform(0.1, 10.0, (200, 1))  # any norm, as a bag may hold
+    quats[:3] = [(0, 0, 0, 1), (1, 0, 0, 0), (0, 0, 0.3826834, 0.9238795)]  # level, upside down, yawed
+    expected = tilt_of(Rotation.from_quat(quats))
+    got = np.array([quaternion_tilt(q) for q in quats])
+    assert np.allclose(got, expected, rtol=0, atol=1e-9)
+
+
+def test_a_twin_bag_replays_without_scipy_pybullet_or_the_scenario_loader(recorded_drive):
+    """`twin replay` on a twin bag (an odometry topic, the laser on one /tf_static transform)
+    imports neither scipy (0.3 s of CPU), PyBullet, nor the scenario loader and the twin's
+    robot modules behind it (docs/amcl_speed.md)."""
+    import subprocess
+    import sys
+
+    code = f"""
+import sys
+from harness.replay import replay
+r = replay({str(recorded_drive.trace)!r}, method="amcl")
+assert r.scans > 0 and r.scored
+print(sorted(m for m in sys.modules if m.split(".")[0] in ("scipy", "pybullet")
+             or m in ("harness.scenario.loader", "twin.robots", "twin.presets", "twin.bullet")))
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == "[]"

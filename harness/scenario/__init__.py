@@ -8,13 +8,21 @@
 The format is described field by field in docs/scenarios.md.
 """
 
-from harness.scenario.loader import load_scenario
-from harness.scenario.model import (
-    EVENT_KINDS, OPERATORS, RUN_METRICS, STEP_KINDS, SWEEP_METRICS, CameraOff, DriveStep, Event, Expectation,
-    Expectations, GotoStep, Kidnap, LidarDropout, LidarNoiseBurst, Metric, NamedPose, OdometrySlip, Region,
-    RobotRef, RotateStep, Scenario, ScenarioError, StackRef, StartSpec, Step, StrategyStep, SuccessCriterion,
-    Trigger, WaitStep, WorldRef,
-)
+import importlib
+
+# what each name is imported from, when first asked for (PEP 562): the loader pulls in the
+# twin's robot, world and people modules, which `twin replay` (harness.scenario.metrics,
+# .model) never needs (docs/amcl_speed.md)
+_FROM = {"load_scenario": "harness.scenario.loader"}
+
+
+def __getattr__(name: str):
+    if name in __all__:
+        value = getattr(importlib.import_module(_FROM.get(name, "harness.scenario.model")), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'harness.scenario' has no attribute {name!r}")
+
 
 __all__ = [
     "load_scenario", "ScenarioError", "Scenario", "WorldRef", "RobotRef", "StackRef", "StartSpec", "NamedPose",

@@ -22,6 +22,7 @@ that is not in the bag, a frame TF cannot resolve, or a message that is not its 
 from __future__ import annotations
 
 import json
+import math
 import re
 from pathlib import Path
 
@@ -38,7 +39,7 @@ from .bag import BagContents, read_bag
 from .inputs import ODOMETRY, POSE_STAMPED, ROLES, BagInputs, choose_topics, tf_topics
 from .reader import TraceError, to_camera_info, to_image, to_laser_scan, to_odometry, to_pose, to_pose_with_covariance
 from .recorder import RUN_METADATA
-from .tf_buffer import TfBuffer, TfError, tilt_of
+from .tf_buffer import TfBuffer, TfError, quaternion_tilt, tilt_of
 
 _FLOOR_FRAME = re.compile(r"map_(-?\d+)$")
 BASE_FRAMES = ("base_footprint", "base_link")  # what a robot's base frame is called when nothing says
@@ -224,17 +225,19 @@ class TraceSource:
                 mounts.append(SensorMount(base, frame, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)))
                 continue
             down_base, down_frame = self.tf.chain(base, frame)
-            xyz, rot, _ = self.tf.lookup(base, frame, [stamp], clamp=True)
-            tilt = float(np.degrees(tilt_of(rot)[0]))
+            if not down_base and down_frame == [frame] and self.tf.is_static(frame):
+                mount = self.tf.raw(frame)  # one /tf_static transform: as the bag stored it, bit for bit
+                tilt = math.degrees(quaternion_tilt(mount.quaternion))  # (no scipy import for it)
+            else:
+                xyz, rot, _ = self.tf.lookup(base, frame, [stamp], clamp=True)
+                tilt = float(np.degrees(tilt_of(rot)[0]))
+                mount = SensorMount(base, frame, tuple(float(v) for v in xyz[0]),
+                                    tuple(float(v) for v in rot[0].as_quat()))
             if frame in scan_frames and tilt > MAX_TILT_DEG:  # a camera's optical frame looks sideways: fine
                 raise TfError(f"frame '{frame}' is tilted {tilt:.0f} deg from level on '{base}' (more than "
                               f"{MAX_TILT_DEG:g} deg, e.g. mounted upside down): its scan is not a horizontal fan "
                               "the stack can use")
-            if not down_base and down_frame == [frame] and self.tf.is_static(frame):
-                mounts.append(self.tf.raw(frame))  # one /tf_static transform: as the bag stored it, bit for bit
-            else:
-                mounts.append(SensorMount(base, frame, tuple(float(v) for v in xyz[0]),
-                                          tuple(float(v) for v in rot[0].as_quat())))
+            mounts.append(mount)
         return tuple(mounts)
 
 

@@ -13,9 +13,17 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
 
 from harness.stream import SensorMount
+
+
+def _scipy_rotation():
+    """scipy's Rotation and Slerp, imported when a transform is first composed: importing
+    scipy.spatial costs a replay ~0.3 s of CPU, and a bag whose sensors sit on single
+    /tf_static transforms and that has an odometry topic needs none of it (docs/amcl_speed.md)."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    return Rotation, Slerp
 
 
 class TfError(ValueError):
@@ -40,6 +48,7 @@ class _Edge:
             t = t[order]
             keep = np.append(np.diff(t) > 0.0, True)  # a repeated stamp: the last one written
             idx = order[keep]
+            Rotation, _ = _scipy_rotation()
             self._arrays = (t[keep], np.asarray(self.xyz, dtype=np.float64)[idx],
                             Rotation.from_quat(np.asarray(self.quat, dtype=np.float64)[idx]),
                             np.asarray(self.log_times, dtype=np.float64)[idx],
@@ -159,7 +168,7 @@ class TfBuffer:
 
     def _compose(self, frames: list[str], times: np.ndarray, valid: np.ndarray, clamp: bool):
         xyz = np.zeros((len(times), 3))
-        rot = Rotation.identity(len(times))
+        rot = _scipy_rotation()[0].identity(len(times))
         for child in frames:
             e_xyz, e_rot = self._edge_at(self._edges[child], times, valid, clamp)
             xyz = xyz + rot.apply(e_xyz)
@@ -181,20 +190,28 @@ class TfBuffer:
         tc = np.clip(times, t[0], t[-1])
         i = np.clip(np.searchsorted(t, tc, side="right") - 1, 0, len(t) - 2)
         w = ((tc - t[i]) / (t[i + 1] - t[i]))[:, None]
-        return xyz[i] * (1.0 - w) + xyz[i + 1] * w, Slerp(t, rot)(tc)
+        return xyz[i] * (1.0 - w) + xyz[i + 1] * w, _scipy_rotation()[1](t, rot)(tc)
 
 
 def _frame(name: str) -> str:
     return str(name).lstrip("/")  # tf2 drops a leading slash (ROS 1 style "/base_link")
 
 
-def yaw_of(rot: Rotation) -> np.ndarray:
+def yaw_of(rot) -> np.ndarray:
     """The heading of each rotation's x axis in the horizontal plane [rad]."""
     x = rot.apply(np.array([1.0, 0.0, 0.0]))
     return np.arctan2(np.atleast_2d(x)[:, 1], np.atleast_2d(x)[:, 0])
 
 
-def tilt_of(rot: Rotation) -> np.ndarray:
-    """The angle between each rotation's z axis and the vertical [rad]."""
+def tilt_of(rot) -> np.ndarray:
+    """The angle between each rotation's (scipy Rotation) z axis and the vertical [rad]."""
     z = np.atleast_2d(rot.apply(np.array([0.0, 0.0, 1.0])))
     return np.arccos(np.clip(z[:, 2], -1.0, 1.0))
+
+
+def quaternion_tilt(quat) -> float:
+    """tilt_of for one quaternion (x, y, z, w, any norm > 0) without scipy: the z component of
+    the rotated z axis is 1 - 2 (x^2 + y^2) / |q|^2 [rad]."""
+    x, y, z, w = map(float, quat)
+    zz = 1.0 - 2.0 * (x * x + y * y) / (x * x + y * y + z * z + w * w)
+    return math.acos(min(1.0, max(-1.0, zz)))
