@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import gc
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -96,10 +95,9 @@ def test_a_replay_leaves_nothing_frozen(tmp_path):
 
 
 def _transform(q, t=(0.0, 0.0, 0.0)):
-    stamp = SimpleNamespace(sec=1, nanosec=0)
-    return SimpleNamespace(header=SimpleNamespace(frame_id="odom", stamp=stamp), child_frame_id="base",
-                           transform=SimpleNamespace(translation=SimpleNamespace(x=t[0], y=t[1], z=t[2]),
-                                                     rotation=SimpleNamespace(x=q[0], y=q[1], z=q[2], w=q[3])))
+    from harness.trace.fixed_layout import Transform
+
+    return Transform(1, 0, "odom", "base", tuple(map(float, t)), tuple(map(float, q)))
 
 
 @pytest.mark.parametrize("q, t", [((0, 0, 0, 0), (0, 0, 0)), ((0, 0, math.nan, 1), (0, 0, 0)),

@@ -198,14 +198,12 @@ def test_a_laser_mounted_upside_down_is_refused_naming_its_frame(bags, capsys):
 
 
 def test_dynamic_transforms_are_interpolated_and_never_extrapolated():
-    from types import SimpleNamespace as NS
-
+    from harness.trace.fixed_layout import Transform
     from harness.trace.tf_buffer import TfBuffer, yaw_of
 
     def tf(parent, child, t, x, yaw):
-        return NS(header=NS(frame_id=parent, stamp=NS(sec=int(t), nanosec=int(round((t % 1) * 1e9)))),
-                  child_frame_id=child, transform=NS(translation=NS(x=x, y=0.0, z=0.0),
-                                                     rotation=NS(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))))
+        return Transform(int(t), int(round((t % 1) * 1e9)), parent, child, (x, 0.0, 0.0),
+                         (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)))
     buf = TfBuffer()
     buf.add(tf("odom", "base", 1.0, 0.0, 0.0), False, 1.0)
     buf.add(tf("odom", "base", 2.0, 1.0, 1.0), False, 2.0)

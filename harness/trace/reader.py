@@ -30,6 +30,7 @@ from mcap.records import Channel, Footer, Message, Schema
 from mcap.stream_reader import MAGIC_SIZE, StreamReader
 from mcap_ros2.decoder import DecoderFactory
 
+from . import fixed_layout as layouts
 from stack.msgs import (
     CameraInfo,
     Header,
@@ -103,9 +104,10 @@ class TraceIterator:
     (what the damage was, or None), ``message_count`` and ``last_log_time_ns``.
     """
 
-    def __init__(self, path, *, strict: bool = False, topics=None):
+    def __init__(self, path, *, strict: bool = False, topics=None, fixed_layout: bool = False):
         self.path = Path(path)
         self.strict = strict
+        self.fixed_layout = fixed_layout
         self.topics = None if topics is None else set([topics] if isinstance(topics, str) else topics)
         self.complete = False
         self.truncated = False
@@ -220,7 +222,10 @@ class TraceIterator:
             decoder = self._decoders.decoder_for(channel.message_encoding, schema)
             if decoder is None:
                 raise McapError(f"no ROS 2 decoder for encoding {channel.message_encoding!r}")
-            ros_msg = decoder(message.data)
+            if self.fixed_layout and schema is not None and schema.name in layouts.FAST:
+                ros_msg = layouts.decode(message.data, schema.name, lambda data, _kind: decoder(data))
+            else:
+                ros_msg = decoder(message.data)
         except Exception as err:  # a schema/data mismatch is a bug, not damage: always raise
             raise TraceError(f"{self.path}: cannot decode message {self.message_count + 1} "
                              f"on {channel.topic} at t={message.log_time * 1e-9:.9f} s: "
@@ -246,7 +251,7 @@ class TraceIterator:
         log.warning("%s", text)
 
 
-def read_trace(path, *, strict: bool = False, topics=None) -> TraceIterator:
+def read_trace(path, *, strict: bool = False, topics=None, fixed_layout: bool = False) -> TraceIterator:
     """Iterate over the messages of the trace at ``path`` in the order they were
     written, as :class:`TraceMessage` (topic, log_time_ns, decoded ros_msg).
 
@@ -254,9 +259,10 @@ def read_trace(path, *, strict: bool = False, topics=None) -> TraceIterator:
     damaged yields every message before the damage and then stops; the returned
     iterator's ``truncated`` and ``error`` say so, or with ``strict=True`` the iteration
     raises ``TraceError("<path>: truncated after N messages (last at t=... s)")``.
-    ``topics`` (a name or a collection) restricts the messages yielded.
+    ``topics`` (a name or a collection) restricts the messages yielded. ``fixed_layout``:
+    PoseStamped and TFMessage messages come as ``harness.trace.fixed_layout`` tuples.
     """
-    return TraceIterator(path, strict=strict, topics=topics)
+    return TraceIterator(path, strict=strict, topics=topics, fixed_layout=fixed_layout)
 
 
 # ------------------------------------------------------------------ converters

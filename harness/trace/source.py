@@ -55,8 +55,8 @@ class TraceSource:
     def __init__(self, path, inputs: BagInputs | None = None) -> None:
         self.path = Path(path)
         inputs = inputs or BagInputs()
-        bag = read_bag(self.path)
-        if not bag.messages:
+        bag = read_bag(self.path, lambda listing: _wanted(listing, inputs))
+        if not bag.messages and not bag.unread:
             raise TraceError(_no_messages(self.path, bag))
         self.bag = bag
         self.topics = choose_topics(bag, inputs)
@@ -241,12 +241,22 @@ class TraceSource:
         return tuple(mounts)
 
 
+def _wanted(listing: BagContents, inputs: BagInputs) -> set[str] | None:
+    """The topics a replay decodes: its inputs' (harness.trace.inputs) and TF's; None (all)
+    when the choice fails, so that its error is raised after the bag is read, as before."""
+    try:
+        topics = choose_topics(listing, inputs)
+    except TraceError:
+        return None
+    return {t for t in topics.values() if t} | {t for t, _ in tf_topics(listing)}
+
+
 def _tf_buffer(bag: BagContents) -> TfBuffer:
     tf = TfBuffer()
     static = dict(tf_topics(bag))
     for k, m in enumerate(bag.messages):
         if m.topic in static:
-            for transform in m.ros_msg.transforms:
+            for transform in m.ros_msg:  # a list of fixed_layout.Transform
                 tf.add(transform, static[m.topic], m.log_time_s, k)
     return tf
 
@@ -302,9 +312,14 @@ def _delivery(t: float, role: str, msg, info, kind: str) -> Delivery | None:
 
 
 def _true_pose(msg, kind: str) -> TruePose:
-    """PoseStamped, Odometry or PoseWithCovarianceStamped -> TruePose at the header's stamp."""
+    """PoseStamped (read as a fixed_layout.StampedPose), Odometry or PoseWithCovarianceStamped
+    -> TruePose at the header's stamp."""
+    if kind == POSE_STAMPED:
+        floor = _FLOOR_FRAME.match(msg.frame_id)
+        return TruePose(msg.sec + msg.nanosec * 1e-9, Pose(Point(*msg.position), Quaternion(*msg.orientation)),
+                        int(floor.group(1)) if floor else None)
     s = msg.header.stamp
-    pose = msg.pose if kind == POSE_STAMPED else msg.pose.pose
+    pose = msg.pose.pose
     floor = _FLOOR_FRAME.match(msg.header.frame_id)
     return TruePose(s.sec + s.nanosec * 1e-9, to_pose(pose), int(floor.group(1)) if floor else None)
 

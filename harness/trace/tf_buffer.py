@@ -16,6 +16,8 @@ import numpy as np
 
 from harness.stream import SensorMount
 
+from .fixed_layout import Transform
+
 
 def _scipy_rotation():
     """scipy's Rotation and Slerp, imported when a transform is first composed: importing
@@ -60,13 +62,11 @@ class TfBuffer:
     def __init__(self) -> None:
         self._edges: dict[str, _Edge] = {}  # child frame -> its transform from the parent
 
-    def add(self, tf, static: bool, log_time: float, order: int = 0) -> None:
-        """One geometry_msgs/TransformStamped (as decoded from a bag), received at `log_time`
-        [s] in the bag's message number `order`."""
-        parent, child = _frame(tf.header.frame_id), _frame(tf.child_frame_id)
-        t, q = tf.transform.translation, tf.transform.rotation
-        quat = (float(q.x), float(q.y), float(q.z), float(q.w))
-        xyz = (float(t.x), float(t.y), float(t.z))
+    def add(self, tf: Transform, static: bool, log_time: float, order: int = 0) -> None:
+        """One TransformStamped (`harness.trace.fixed_layout.Transform`, as read from a bag),
+        received at `log_time` [s] in the bag's message number `order`."""
+        parent, child = _frame(tf.frame_id), _frame(tf.child_frame_id)
+        quat, xyz = tf.rotation, tf.translation
         if not all(map(math.isfinite, quat)) or not any(quat):  # per transform: math, not numpy (a bag has 10^4)
             raise TfError(f"the transform {parent} -> {child} has no valid rotation {quat}")
         if not all(map(math.isfinite, xyz)):
@@ -76,7 +76,7 @@ class TfBuffer:
             edge = self._edges[child] = _Edge(parent, static)  # tf2: a frame has one parent, the latest wins
         if static:  # a static transform replaces the one before it
             edge.times, edge.log_times, edge.orders, edge.xyz, edge.quat = [], [], [], [], []
-        edge.times.append(tf.header.stamp.sec + tf.header.stamp.nanosec * 1e-9)
+        edge.times.append(tf.sec + tf.nanosec * 1e-9)
         edge.log_times.append(log_time)
         edge.orders.append(order)
         edge.xyz.append(xyz)

@@ -1,0 +1,138 @@
+"""Fixed-layout reads of the two message types a bag holds most of: the ground truth's
+geometry_msgs/msg/PoseStamped (100 Hz in a twin bag) and /tf's tf2_msgs/msg/TFMessage.
+
+Both are decoded straight into flat tuples (`StampedPose`, `Transform`), the values
+`harness.trace.source` takes from them, without the nested message objects a general CDR
+deserializer makes (rosbags builds six per PoseStamped; making them, not unpacking the
+bytes, is what decoding costs: docs/amcl_speed.md). The layouts are those of ROS 2's CDR
+(XCDR1, little endian), offsets counted after the 4-byte encapsulation header, each
+primitive aligned to its size:
+
+    PoseStamped: int32 sec, uint32 nanosec, string frame_id (uint32 length n counting the
+                 NUL, n bytes), pad to 8, float64 position x y z, orientation x y z w
+    TFMessage:   uint32 count, then count x TransformStamped: pad to 4, int32 sec,
+                 uint32 nanosec, string frame_id, pad to 4, string child_frame_id, pad to 8,
+                 float64 translation x y z, rotation x y z w
+
+A message these reads do not cover (big-endian encapsulation, a length that does not
+match the layout: more than 3 bytes left over or too few) is handed to the general
+deserializer given (rosbags'), which decodes it or raises as before; its result is turned
+into the same tuples. tests/test_fixed_layout.py holds both reads equal to rosbags'.
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import NamedTuple
+
+POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+_LE = b"\x00\x01"  # CDR_LE encapsulation
+_HEAD = struct.Struct("<iII")  # sec, nanosec, string length
+_U32 = struct.Struct("<I")
+_POSE = struct.Struct("<7d")
+
+
+class StampedPose(NamedTuple):
+    """A PoseStamped's values: header stamp and frame, position, orientation (x, y, z, w)."""
+
+    sec: int
+    nanosec: int
+    frame_id: str
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]
+
+
+class Transform(NamedTuple):
+    """A TransformStamped's values: header stamp, parent and child frame, translation, rotation."""
+
+    sec: int
+    nanosec: int
+    frame_id: str
+    child_frame_id: str
+    translation: tuple[float, float, float]
+    rotation: tuple[float, float, float, float]
+
+
+class _Mismatch(Exception):
+    """The bytes do not follow the layout: the general deserializer decides."""
+
+
+def _string(data, pos: int) -> tuple[str, int]:
+    (n,) = _U32.unpack_from(data, pos)
+    pos += 4
+    if n == 0 or pos + n > len(data) or data[pos + n - 1] != 0:
+        raise _Mismatch
+    return bytes(data[pos:pos + n - 1]).decode(), pos + n
+
+
+def _end(data, pos: int) -> None:
+    if not len(data) - 3 <= pos <= len(data):  # rosbags allows up to 3 bytes of padding after the message
+        raise _Mismatch
+
+
+def _pose_stamped(data) -> StampedPose:
+    body = memoryview(data)[4:]
+    sec, nanosec, n = _HEAD.unpack_from(body, 0)
+    if n == 0 or 12 + n > len(body) or body[12 + n - 1] != 0:
+        raise _Mismatch
+    frame = bytes(body[12:12 + n - 1]).decode()
+    pos = (12 + n + 7) & ~7
+    v = _POSE.unpack_from(body, pos)
+    _end(body, pos + 56)
+    return StampedPose(sec, nanosec, frame, v[:3], v[3:])
+
+
+def _tf_message(data) -> list[Transform]:
+    body = memoryview(data)[4:]
+    (count,) = _U32.unpack_from(body, 0)
+    if count > len(body) // 40:  # each transform takes at least 40 bytes: a garbage count
+        raise _Mismatch
+    pos, out = 4, []
+    for _ in range(count):
+        pos = (pos + 3) & ~3
+        sec, nanosec = struct.unpack_from("<iI", body, pos)
+        parent, pos = _string(body, pos + 8)
+        child, pos = _string(body, (pos + 3) & ~3)
+        pos = (pos + 7) & ~7
+        v = _POSE.unpack_from(body, pos)
+        pos += 56
+        out.append(Transform(sec, nanosec, parent, child, v[:3], v[3:]))
+    _end(body, pos)
+    return out
+
+
+def from_pose_stamped(msg) -> StampedPose:
+    """A decoded geometry_msgs/msg/PoseStamped (any deserializer's) as a StampedPose."""
+    p, q = msg.pose.position, msg.pose.orientation
+    return StampedPose(int(msg.header.stamp.sec), int(msg.header.stamp.nanosec), msg.header.frame_id,
+                       (float(p.x), float(p.y), float(p.z)), (float(q.x), float(q.y), float(q.z), float(q.w)))
+
+
+def from_tf_message(msg) -> list[Transform]:
+    """A decoded tf2_msgs/msg/TFMessage (any deserializer's) as Transforms."""
+    out = []
+    for tf in msg.transforms:
+        t, r = tf.transform.translation, tf.transform.rotation
+        out.append(Transform(int(tf.header.stamp.sec), int(tf.header.stamp.nanosec), tf.header.frame_id,
+                             tf.child_frame_id, (float(t.x), float(t.y), float(t.z)),
+                             (float(r.x), float(r.y), float(r.z), float(r.w))))
+    return out
+
+
+FAST = {POSE_STAMPED: (_pose_stamped, from_pose_stamped), TF_MESSAGE: (_tf_message, from_tf_message)}
+
+
+def decode(data, kind: str, deserialize):
+    """Message `data` of type `kind`: StampedPose / list[Transform] for the two types above
+    (read by their layout, else through `deserialize(data, kind)` and converted), otherwise
+    `deserialize(data, kind)` itself."""
+    reads = FAST.get(kind)
+    if reads is None:
+        return deserialize(data, kind)
+    if bytes(data[:2]) == _LE and len(data) >= 8:
+        try:
+            return reads[0](data)
+        except (_Mismatch, struct.error, UnicodeDecodeError):
+            pass
+    return reads[1](deserialize(data, kind))

@@ -1,0 +1,85 @@
+"""harness.trace.fixed_layout reads PoseStamped and TFMessage as rosbags' CDR deserializer
+does (docs/amcl_speed.md): the same values for every message of a recorded twin bag and
+for messages made to stress the layout (frame names of every length mod 8, several
+transforms, padding after the message), and what it does not cover (big-endian, bytes
+that do not fit) goes through rosbags, which decodes or refuses it as before."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from mcap.reader import make_reader
+from rosbags.serde import SerdeError
+from rosbags.typesys import Stores, get_typestore
+
+from harness.trace import fixed_layout as fl
+
+TS = get_typestore(Stores.ROS2_HUMBLE)
+T = TS.types
+
+
+def _header(sec, nanosec, frame):
+    return T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec), frame_id=frame)
+
+
+def _pose_stamped(frame: str, k: int):
+    return T[fl.POSE_STAMPED](
+        header=_header(-3 + k, 999_999_999 - k, frame),
+        pose=T["geometry_msgs/msg/Pose"](position=T["geometry_msgs/msg/Point"](x=1.5 + k, y=-2e-300, z=math.pi),
+                                         orientation=T["geometry_msgs/msg/Quaternion"](x=0.1, y=-0.2, z=0.3, w=0.9)))
+
+
+def _tf_message(frames: list[tuple[str, str]]):
+    return T[fl.TF_MESSAGE](transforms=[T["geometry_msgs/msg/TransformStamped"](
+        header=_header(k, 17 * k, parent), child_frame_id=child,
+        transform=T["geometry_msgs/msg/Transform"](
+            translation=T["geometry_msgs/msg/Vector3"](x=k + 0.25, y=-1.0, z=1e-9),
+            rotation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(k), w=math.cos(k))))
+        for k, (parent, child) in enumerate(frames)])
+
+
+def _expected(data, kind):
+    msg = TS.deserialize_cdr(data, kind)
+    return fl.from_pose_stamped(msg) if kind == fl.POSE_STAMPED else fl.from_tf_message(msg)
+
+
+FRAMES = ["", "m", "map", "map_0", "odom_12", "base_link", "laser_frame_x", "ünïcode"]
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_pose_stamped_is_read_as_rosbags_reads_it(frame):
+    data = bytes(TS.serialize_cdr(_pose_stamped(frame, len(frame)), fl.POSE_STAMPED))
+    got = fl.decode(data, fl.POSE_STAMPED, TS.deserialize_cdr)
+    assert got == _expected(data, fl.POSE_STAMPED) and got.frame_id == frame
+    for pad in (b"\0", b"\0\0\0"):  # rosbags allows up to 3 bytes after the message
+        assert fl.decode(data + pad, fl.POSE_STAMPED, TS.deserialize_cdr) == got
+
+
+@pytest.mark.parametrize("count", [0, 1, 3])
+def test_tf_message_is_read_as_rosbags_reads_it(count):
+    frames = [(FRAMES[(k + 2) % len(FRAMES)], FRAMES[(3 * k + 5) % len(FRAMES)]) for k in range(count)]
+    data = bytes(TS.serialize_cdr(_tf_message(frames), fl.TF_MESSAGE))
+    got = fl.decode(data, fl.TF_MESSAGE, TS.deserialize_cdr)
+    assert got == _expected(data, fl.TF_MESSAGE) and len(got) == count
+
+
+@pytest.mark.parametrize("kind", [fl.POSE_STAMPED, fl.TF_MESSAGE])
+def test_what_the_layout_does_not_cover_goes_through_rosbags(kind):
+    msg = _pose_stamped("map", 1) if kind == fl.POSE_STAMPED else _tf_message([("odom", "base_footprint")])
+    big = bytes(TS.serialize_cdr(msg, kind, little_endian=False))
+    assert fl.decode(big, kind, TS.deserialize_cdr) == _expected(big, kind)
+    data = bytes(TS.serialize_cdr(msg, kind))
+    for bad in (data[:-8], data + b"\0" * 4, data[:4] + b"\xff" * (len(data) - 4)):
+        with pytest.raises(SerdeError):  # rosbags' refusal, as before
+            fl.decode(bad, kind, TS.deserialize_cdr)
+
+
+def test_every_pose_stamped_and_tf_message_of_a_recorded_bag(recorded_drive):
+    seen = {fl.POSE_STAMPED: 0, fl.TF_MESSAGE: 0}
+    with open(recorded_drive.trace, "rb") as f:
+        for schema, _, message in make_reader(f).iter_messages():
+            if schema.name in seen:
+                seen[schema.name] += 1
+                assert fl.decode(message.data, schema.name, TS.deserialize_cdr) == _expected(message.data, schema.name)
+    assert seen[fl.POSE_STAMPED] > 100 and seen[fl.TF_MESSAGE] > 10
