@@ -91,12 +91,21 @@ def bin_components(keys: np.ndarray) -> np.ndarray:
     return (np.cumsum(root) - 1)[parent]
 
 
+def _one_box(keys: np.ndarray) -> bool:
+    """Every bin of `keys` (M, 3) within one 2 x 2 x 2 box, the heading wrapping around (bins
+    0 and YAW_BINS - 1 are neighbours, as in bin_components: a cloud heading west)."""
+    span = np.ptp(keys, axis=0)
+    if span[0] > 1 or span[1] > 1:
+        return False
+    return bool(span[2] <= 1 or ((keys[:, 2] == 0) | (keys[:, 2] == YAW_BINS - 1)).all())
+
+
 def cluster(particles: np.ndarray, weights: np.ndarray, bins: Bins | None = None) -> Clusters:
     """nav2's clusters of a weighted particle set, heaviest first. `bins`: the set's
     histogram bins when already known (bins that no particle occupies are ignored)."""
     if bins is None:
         bins = binned(particles)
-    if len(bins.keys) and (np.ptp(bins.keys, axis=0) <= 1).all():
+    if len(bins.keys) and _one_box(bins.keys):
         # every bin within one 2 x 2 x 2 box, all neighbours of each other: one cluster (a
         # tracking cloud, most updates), the components not searched for
         label = np.zeros(len(bins.label), dtype=np.int64)

@@ -38,6 +38,8 @@ def wrap_angle(a):
 def wrap_angle_mod(a):
     """`a` wrapped to [-pi, pi) as (a + pi) mod 2 pi - pi (see the module docstring for
     where it is used instead of `wrap_angle`): a float for a scalar, else an array."""
+    if isinstance(a, (float, int)):  # Python's float % is numpy's (fmod, then the divisor's sign): the same bits
+        return (a + math.pi) % (2.0 * math.pi) - math.pi
     out = (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
     return out if _is_array(a) else float(out)
 
