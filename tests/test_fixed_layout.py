@@ -1,19 +1,22 @@
-"""harness.trace.fixed_layout reads PoseStamped and TFMessage as rosbags' CDR deserializer
-does (docs/amcl_speed.md): the same values for every message of a recorded twin bag and
-for messages made to stress the layout (frame names of every length mod 8, several
-transforms, padding after the message), and what it does not cover (big-endian, bytes
-that do not fit) goes through rosbags, which decodes or refuses it as before."""
+"""harness.trace.fixed_layout reads PoseStamped, TFMessage and Odometry as rosbags' CDR
+deserializer does (Odometry: as reader.to_odometry makes it of rosbags' message;
+docs/amcl_speed.md): the same values for every message of a recorded twin bag and for
+messages made to stress the layout (frame names of every length mod 8, several transforms,
+padding after the message), and what it does not cover (big-endian, bytes that do not fit)
+goes through rosbags, which decodes or refuses it as before."""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
 from harness.trace import fixed_layout as fl
+from stack.msgs import Odometry
 
 TS = get_typestore(Stores.ROS2_HUMBLE)
 T = TS.types
@@ -39,9 +42,30 @@ def _tf_message(frames: list[tuple[str, str]]):
         for k, (parent, child) in enumerate(frames)])
 
 
+def _odometry(frame: str, child: str, k: int):
+    cov = np.arange(36, dtype=np.float64) * (0.5 + k) - 3.0
+    return T[fl.ODOMETRY](
+        header=_header(k, 123 + k, frame), child_frame_id=child,
+        pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=_pose_stamped("", k).pose, covariance=cov),
+        twist=T["geometry_msgs/msg/TwistWithCovariance"](
+            twist=T["geometry_msgs/msg/Twist"](linear=T["geometry_msgs/msg/Vector3"](x=0.5, y=-1e-12, z=k),
+                                               angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=2.0, z=-0.25)),
+            covariance=-cov[::-1].copy()))
+
+
 def _expected(data, kind):
     msg = TS.deserialize_cdr(data, kind)
-    return fl.from_pose_stamped(msg) if kind == fl.POSE_STAMPED else fl.from_tf_message(msg)
+    return {fl.POSE_STAMPED: fl.from_pose_stamped, fl.TF_MESSAGE: fl.from_tf_message,
+            fl.ODOMETRY: fl.from_odometry}[kind](msg)
+
+
+def _same(a, b) -> bool:
+    if not isinstance(a, Odometry):
+        return a == b
+    return (isinstance(b, Odometry) and (a.header, a.child_frame_id, a.pose.pose, a.twist.twist)
+            == (b.header, b.child_frame_id, b.pose.pose, b.twist.twist)
+            and all(x.dtype == y.dtype and x.shape == (36,) and np.array_equal(x, y)
+                    for x, y in ((a.pose.covariance, b.pose.covariance), (a.twist.covariance, b.twist.covariance))))
 
 
 FRAMES = ["", "m", "map", "map_0", "odom_12", "base_link", "laser_frame_x", "ünïcode"]
@@ -64,11 +88,21 @@ def test_tf_message_is_read_as_rosbags_reads_it(count):
     assert got == _expected(data, fl.TF_MESSAGE) and len(got) == count
 
 
-@pytest.mark.parametrize("kind", [fl.POSE_STAMPED, fl.TF_MESSAGE])
+@pytest.mark.parametrize("frame", FRAMES)
+def test_odometry_is_read_as_rosbags_and_to_odometry_make_it(frame):
+    for child in ("", "base_footprint", frame + "_x"):
+        data = bytes(TS.serialize_cdr(_odometry(frame, child, len(child)), fl.ODOMETRY))
+        got = fl.decode(data, fl.ODOMETRY, TS.deserialize_cdr)
+        assert _same(got, _expected(data, fl.ODOMETRY)) and got.child_frame_id == child
+        assert _same(fl.decode(data + b"\0\0\0", fl.ODOMETRY, TS.deserialize_cdr), got)
+
+
+@pytest.mark.parametrize("kind", [fl.POSE_STAMPED, fl.TF_MESSAGE, fl.ODOMETRY])
 def test_what_the_layout_does_not_cover_goes_through_rosbags(kind):
-    msg = _pose_stamped("map", 1) if kind == fl.POSE_STAMPED else _tf_message([("odom", "base_footprint")])
+    msg = {fl.POSE_STAMPED: _pose_stamped("map", 1), fl.TF_MESSAGE: _tf_message([("odom", "base_footprint")]),
+           fl.ODOMETRY: _odometry("odom", "base_link", 2)}[kind]
     big = bytes(TS.serialize_cdr(msg, kind, little_endian=False))
-    assert fl.decode(big, kind, TS.deserialize_cdr) == _expected(big, kind)
+    assert _same(fl.decode(big, kind, TS.deserialize_cdr), _expected(big, kind))
     data = bytes(TS.serialize_cdr(msg, kind))
     for bad in (data[:-8], data + b"\0" * 4, data[:4] + b"\xff" * (len(data) - 4)):
         with pytest.raises(SerdeError):  # rosbags' refusal, as before
@@ -76,10 +110,11 @@ def test_what_the_layout_does_not_cover_goes_through_rosbags(kind):
 
 
 def test_every_pose_stamped_and_tf_message_of_a_recorded_bag(recorded_drive):
-    seen = {fl.POSE_STAMPED: 0, fl.TF_MESSAGE: 0}
+    seen = dict.fromkeys(fl.FAST, 0)
     with open(recorded_drive.trace, "rb") as f:
         for schema, _, message in make_reader(f).iter_messages():
             if schema.name in seen:
                 seen[schema.name] += 1
-                assert fl.decode(message.data, schema.name, TS.deserialize_cdr) == _expected(message.data, schema.name)
-    assert seen[fl.POSE_STAMPED] > 100 and seen[fl.TF_MESSAGE] > 10
+                got = fl.decode(message.data, schema.name, TS.deserialize_cdr)
+                assert _same(got, _expected(message.data, schema.name))
+    assert seen[fl.POSE_STAMPED] > 100 and seen[fl.TF_MESSAGE] > 10 and seen[fl.ODOMETRY] > 10

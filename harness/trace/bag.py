@@ -161,7 +161,7 @@ def _read_mcap_files(path: Path, files: list[Path], wanted=None) -> BagContents:
                 types.setdefault(topic, kind)
                 counts[topic] = counts.get(topic, 0) + n
         chosen = _selection(path, wanted, types, counts)
-    for f, listing in zip(files, listings):
+    for f, listing in zip(files, listings, strict=True):
         skipped = None if listing is None else {t: kn for t, kn in listing.items() if kn[0] not in USED_TYPES}
         unread = {} if listing is None or chosen is None else {
             t: kn for t, kn in listing.items() if kn[0] in USED_TYPES and t not in chosen}

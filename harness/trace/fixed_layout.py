@@ -1,10 +1,13 @@
-"""Fixed-layout reads of the two message types a bag holds most of: the ground truth's
-geometry_msgs/msg/PoseStamped (100 Hz in a twin bag) and /tf's tf2_msgs/msg/TFMessage.
+"""Fixed-layout reads of the three message types a bag holds most of: the ground truth's
+geometry_msgs/msg/PoseStamped (100 Hz in a twin bag), /tf's tf2_msgs/msg/TFMessage and
+/odom's nav_msgs/msg/Odometry.
 
-Both are decoded straight into flat tuples (`StampedPose`, `Transform`), the values
-`harness.trace.source` takes from them, without the nested message objects a general CDR
-deserializer makes (rosbags builds six per PoseStamped; making them, not unpacking the
-bytes, is what decoding costs: docs/amcl_speed.md). The layouts are those of ROS 2's CDR
+The first two are decoded straight into flat tuples (`StampedPose`, `Transform`), the values
+`harness.trace.source` takes from them, Odometry straight into the stack's
+`stack.msgs.Odometry` (what `reader.to_odometry` makes of rosbags' message), without the
+nested message objects a general CDR deserializer makes (rosbags builds six per
+PoseStamped; making them, not unpacking the bytes, is what decoding costs:
+docs/amcl_speed.md). The layouts are those of ROS 2's CDR
 (XCDR1, little endian), offsets counted after the 4-byte encapsulation header, each
 primitive aligned to its size:
 
@@ -13,6 +16,9 @@ primitive aligned to its size:
     TFMessage:   uint32 count, then count x TransformStamped: pad to 4, int32 sec,
                  uint32 nanosec, string frame_id, pad to 4, string child_frame_id, pad to 8,
                  float64 translation x y z, rotation x y z w
+    Odometry:    int32 sec, uint32 nanosec, string frame_id, pad to 4, string
+                 child_frame_id, pad to 8, float64 pose (7), pose covariance (36), twist
+                 linear x y z, angular x y z, twist covariance (36)
 
 A message these reads do not cover (big-endian encapsulation, a length that does not
 match the layout: more than 3 bytes left over or too few) is handed to the general
@@ -25,12 +31,19 @@ from __future__ import annotations
 import struct
 from typing import NamedTuple
 
+import numpy as np
+
+from stack.msgs import (Header, Odometry, Point, Pose, PoseWithCovariance, Quaternion, Time, Twist,
+                        TwistWithCovariance, Vector3)
+
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+ODOMETRY = "nav_msgs/msg/Odometry"
 _LE = b"\x00\x01"  # CDR_LE encapsulation
 _HEAD = struct.Struct("<iII")  # sec, nanosec, string length
 _U32 = struct.Struct("<I")
 _POSE = struct.Struct("<7d")
+_TWIST = struct.Struct("<6d")
 
 
 class StampedPose(NamedTuple):
@@ -102,6 +115,28 @@ def _tf_message(data) -> list[Transform]:
     return out
 
 
+def _odometry(data) -> Odometry:
+    body = memoryview(data)[4:]
+    sec, nanosec = struct.unpack_from("<iI", body, 0)
+    frame, pos = _string(body, 8)
+    child, pos = _string(body, (pos + 3) & ~3)
+    pos = (pos + 7) & ~7
+    p = _POSE.unpack_from(body, pos)
+    t = _TWIST.unpack_from(body, pos + 344)
+    _end(body, pos + 680)
+    covariances = np.frombuffer(body, dtype="<f8", count=85, offset=pos)  # read-only, as rosbags' arrays
+    return Odometry(header=Header(stamp=Time(sec=sec, nanosec=nanosec), frame_id=frame), child_frame_id=child,
+                    pose=PoseWithCovariance(Pose(Point(*p[:3]), Quaternion(*p[3:])), covariances[7:43]),
+                    twist=TwistWithCovariance(Twist(Vector3(*t[:3]), Vector3(*t[3:])), covariances[49:85]))
+
+
+def from_odometry(msg) -> Odometry:
+    """A decoded nav_msgs/msg/Odometry (any deserializer's) as stack.msgs.Odometry."""
+    from .reader import to_odometry  # here: reader imports this module
+
+    return to_odometry(msg)
+
+
 def from_pose_stamped(msg) -> StampedPose:
     """A decoded geometry_msgs/msg/PoseStamped (any deserializer's) as a StampedPose."""
     p, q = msg.pose.position, msg.pose.orientation
@@ -120,13 +155,14 @@ def from_tf_message(msg) -> list[Transform]:
     return out
 
 
-FAST = {POSE_STAMPED: (_pose_stamped, from_pose_stamped), TF_MESSAGE: (_tf_message, from_tf_message)}
+FAST = {POSE_STAMPED: (_pose_stamped, from_pose_stamped), TF_MESSAGE: (_tf_message, from_tf_message),
+        ODOMETRY: (_odometry, from_odometry)}
 
 
 def decode(data, kind: str, deserialize):
-    """Message `data` of type `kind`: StampedPose / list[Transform] for the two types above
-    (read by their layout, else through `deserialize(data, kind)` and converted), otherwise
-    `deserialize(data, kind)` itself."""
+    """Message `data` of type `kind`: a StampedPose, list[Transform] or stack.msgs.Odometry for
+    the three types above (read by their layout, else through `deserialize(data, kind)` and
+    converted), otherwise `deserialize(data, kind)` itself."""
     reads = FAST.get(kind)
     if reads is None:
         return deserialize(data, kind)

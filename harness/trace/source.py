@@ -37,7 +37,7 @@ from stack.msgs import (Header, Odometry, Point, Pose, PoseWithCovariance, Quate
 
 from .bag import BagContents, read_bag
 from .inputs import ODOMETRY, POSE_STAMPED, ROLES, BagInputs, choose_topics, tf_topics
-from .reader import TraceError, to_camera_info, to_image, to_laser_scan, to_odometry, to_pose, to_pose_with_covariance
+from .reader import TraceError, to_camera_info, to_image, to_laser_scan, to_pose, to_pose_with_covariance
 from .recorder import RUN_METADATA
 from .tf_buffer import TfBuffer, TfError, quaternion_tilt, tilt_of
 
@@ -294,7 +294,7 @@ def _stamp_ns(t) -> int:
 
 def _delivery(t: float, role: str, msg, info, kind: str) -> Delivery | None:
     if role == "odom":
-        return Delivery(t, ODOM, to_odometry(msg))
+        return Delivery(t, ODOM, msg)  # read as stack.msgs.Odometry (fixed_layout)
     if role == "scan":
         return Delivery(t, SCAN, to_laser_scan(msg))
     if role == "image":
