@@ -7,6 +7,7 @@ distance travelled included.
 
 from __future__ import annotations
 
+import bisect
 import collections
 import math
 
@@ -48,6 +49,8 @@ class Scorer:
         self.path = PathLength()
         self.record = RunRecord()
         self._recent: collections.deque = collections.deque(maxlen=TRUTH_HISTORY)
+        self._stamps: collections.deque = collections.deque(maxlen=TRUTH_HISTORY)  # of _recent
+        self._disorder = 0  # appends until the last stamp out of order (or not finite) has left _recent
 
     def on_message(self, d: Delivery) -> None:
         if d.topic == GROUND_TRUTH:
@@ -60,7 +63,13 @@ class Scorer:
     def _truth(self, pose: TruePose) -> None:
         self.path.add(pose)
         self.record.distance_travelled = self.path.metres
+        stamp = pose.stamp
+        if not math.isfinite(stamp) or (self._stamps and not stamp >= self._stamps[-1]):
+            self._disorder = TRUTH_HISTORY
+        elif self._disorder:
+            self._disorder -= 1
         self._recent.append(pose)
+        self._stamps.append(stamp)
         self.record.truth_path.append((pose.stamp, pose.x, pose.y))
 
     def _event(self, time: float, event: Event) -> None:
@@ -71,6 +80,9 @@ class Scorer:
     def truth_at(self, t: float) -> TruePose | None:
         """The first true pose at or after t (never interpolated across a kidnap); the
         latest one when none is that late."""
+        if not self._disorder:  # stamps in order (as a run publishes them): the same pose, by bisection
+            i = bisect.bisect_left(self._stamps, t - 1e-9)
+            return self._recent[i] if i < len(self._recent) else (self._recent[-1] if self._recent else None)
         for pose in self._recent:
             if pose.stamp >= t - 1e-9:
                 return pose

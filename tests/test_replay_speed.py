@@ -145,3 +145,32 @@ print(sorted(m for m in sys.modules if m.split(".")[0] in ("scipy", "pybullet")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == "[]"
+
+
+def _truth_at_by_scan(recent, t):
+    """Scorer.truth_at as it was: the first pose in order at or after t, else the latest."""
+    for pose in recent:
+        if pose.stamp >= t - 1e-9:
+            return pose
+    return recent[-1] if recent else None
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_scorer_truth_at_by_bisection_is_the_scan(seed):
+    from harness.scorer import TRUTH_HISTORY, Scorer
+    from harness.stream import TruePose
+    from stack.msgs import Pose
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 3 * TRUTH_HISTORY))
+    stamps = np.round(np.cumsum(rng.choice([0.0, 0.01, 0.01, 0.02], n)), 2)  # in order, some repeated
+    if seed % 3 == 1:  # a stamp out of order, or not finite, somewhere
+        stamps[rng.integers(0, n)] = rng.choice([stamps[0] - 1.0, math.nan, math.inf])
+    scorer = Scorer()
+    recent = []
+    for k, s in enumerate(stamps):
+        scorer._truth(TruePose(float(s), Pose.from_xyyaw(float(k), 0.0, 0.0)))
+        recent = (recent + [scorer._recent[-1]])[-TRUTH_HISTORY:]
+        if k % 7 == 0 or k == n - 1:
+            for t in (float(s), float(s) - 0.015, float(s) + 1.0, float(stamps[max(0, k - 50)]), -1e9):
+                assert scorer.truth_at(t) is _truth_at_by_scan(recent, t)
