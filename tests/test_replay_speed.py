@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import gc
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -96,10 +95,9 @@ def test_a_replay_leaves_nothing_frozen(tmp_path):
 
 
 def _transform(q, t=(0.0, 0.0, 0.0)):
-    stamp = SimpleNamespace(sec=1, nanosec=0)
-    return SimpleNamespace(header=SimpleNamespace(frame_id="odom", stamp=stamp), child_frame_id="base",
-                           transform=SimpleNamespace(translation=SimpleNamespace(x=t[0], y=t[1], z=t[2]),
-                                                     rotation=SimpleNamespace(x=q[0], y=q[1], z=q[2], w=q[3])))
+    from harness.trace.fixed_layout import Transform
+
+    return Transform(1, 0, "odom", "base", tuple(map(float, t)), tuple(map(float, q)))
 
 
 @pytest.mark.parametrize("q, t", [((0, 0, 0, 0), (0, 0, 0)), ((0, 0, math.nan, 1), (0, 0, 0)),
@@ -114,3 +112,65 @@ def test_tf_buffer_takes_a_valid_transform():
     tf = TfBuffer()
     tf.add(_transform((0, 0, 0.3826834, 0.9238795), (1.0, 2.0, 0.0)), False, 0.0)
     assert tf.has("base") and tf.parent("base") == "odom"
+
+
+def test_quaternion_tilt_is_scipys_tilt():
+    from scipy.spatial.transform import Rotation
+
+    from harness.trace.tf_buffer import quaternion_tilt, tilt_of
+
+    rng = np.random.default_rng(3)
+    quats = rng.normal(size=(200, 4)) * rng.uniform(0.1, 10.0, (200, 1))  # any norm, as a bag may hold
+    quats[:3] = [(0, 0, 0, 1), (1, 0, 0, 0), (0, 0, 0.3826834, 0.9238795)]  # level, upside down, yawed
+    expected = tilt_of(Rotation.from_quat(quats))
+    got = np.array([quaternion_tilt(q) for q in quats])
+    assert np.allclose(got, expected, rtol=0, atol=1e-9)
+
+
+def test_a_twin_bag_replays_without_scipy_pybullet_or_the_scenario_loader(recorded_drive):
+    """`twin replay` on a twin bag (an odometry topic, the laser on one /tf_static transform)
+    imports neither scipy (0.3 s of CPU), PyBullet, nor the scenario loader and the twin's
+    robot modules behind it (docs/amcl_speed.md)."""
+    import subprocess
+    import sys
+
+    code = f"""
+import sys
+from harness.replay import replay
+r = replay({str(recorded_drive.trace)!r}, method="amcl")
+assert r.scans > 0 and r.scored
+print(sorted(m for m in sys.modules if m.split(".")[0] in ("scipy", "pybullet")
+             or m in ("harness.scenario.loader", "twin.robots", "twin.presets", "twin.bullet")))
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == "[]"
+
+
+def _truth_at_by_scan(recent, t):
+    """Scorer.truth_at as it was: the first pose in order at or after t, else the latest."""
+    for pose in recent:
+        if pose.stamp >= t - 1e-9:
+            return pose
+    return recent[-1] if recent else None
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_scorer_truth_at_by_bisection_is_the_scan(seed):
+    from harness.scorer import TRUTH_HISTORY, Scorer
+    from harness.stream import TruePose
+    from stack.msgs import Pose
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 3 * TRUTH_HISTORY))
+    stamps = np.round(np.cumsum(rng.choice([0.0, 0.01, 0.01, 0.02], n)), 2)  # in order, some repeated
+    if seed % 3 == 1:  # a stamp out of order, or not finite, somewhere
+        stamps[rng.integers(0, n)] = rng.choice([stamps[0] - 1.0, math.nan, math.inf])
+    scorer = Scorer()
+    recent = []
+    for k, s in enumerate(stamps):
+        scorer._truth(TruePose(float(s), Pose.from_xyyaw(float(k), 0.0, 0.0)))
+        recent = (recent + [scorer._recent[-1]])[-TRUTH_HISTORY:]
+        if k % 7 == 0 or k == n - 1:
+            for t in (float(s), float(s) - 0.015, float(s) + 1.0, float(stamps[max(0, k - 50)]), -1e9):
+                assert scorer.truth_at(t) is _truth_at_by_scan(recent, t)

@@ -22,6 +22,7 @@ that is not in the bag, a frame TF cannot resolve, or a message that is not its 
 from __future__ import annotations
 
 import json
+import math
 import re
 from pathlib import Path
 
@@ -36,9 +37,9 @@ from stack.msgs import (Header, Odometry, Point, Pose, PoseWithCovariance, Quate
 
 from .bag import BagContents, read_bag
 from .inputs import ODOMETRY, POSE_STAMPED, ROLES, BagInputs, choose_topics, tf_topics
-from .reader import TraceError, to_camera_info, to_image, to_laser_scan, to_odometry, to_pose, to_pose_with_covariance
+from .reader import TraceError, to_camera_info, to_image, to_laser_scan, to_pose, to_pose_with_covariance
 from .recorder import RUN_METADATA
-from .tf_buffer import TfBuffer, TfError, tilt_of
+from .tf_buffer import TfBuffer, TfError, quaternion_tilt, tilt_of
 
 _FLOOR_FRAME = re.compile(r"map_(-?\d+)$")
 BASE_FRAMES = ("base_footprint", "base_link")  # what a robot's base frame is called when nothing says
@@ -54,8 +55,8 @@ class TraceSource:
     def __init__(self, path, inputs: BagInputs | None = None) -> None:
         self.path = Path(path)
         inputs = inputs or BagInputs()
-        bag = read_bag(self.path)
-        if not bag.messages:
+        bag = read_bag(self.path, lambda listing: _wanted(listing, inputs))
+        if not bag.messages and not bag.unread:
             raise TraceError(_no_messages(self.path, bag))
         self.bag = bag
         self.topics = choose_topics(bag, inputs)
@@ -224,18 +225,30 @@ class TraceSource:
                 mounts.append(SensorMount(base, frame, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)))
                 continue
             down_base, down_frame = self.tf.chain(base, frame)
-            xyz, rot, _ = self.tf.lookup(base, frame, [stamp], clamp=True)
-            tilt = float(np.degrees(tilt_of(rot)[0]))
+            if not down_base and down_frame == [frame] and self.tf.is_static(frame):
+                mount = self.tf.raw(frame)  # one /tf_static transform: as the bag stored it, bit for bit
+                tilt = math.degrees(quaternion_tilt(mount.quaternion))  # (no scipy import for it)
+            else:
+                xyz, rot, _ = self.tf.lookup(base, frame, [stamp], clamp=True)
+                tilt = float(np.degrees(tilt_of(rot)[0]))
+                mount = SensorMount(base, frame, tuple(float(v) for v in xyz[0]),
+                                    tuple(float(v) for v in rot[0].as_quat()))
             if frame in scan_frames and tilt > MAX_TILT_DEG:  # a camera's optical frame looks sideways: fine
                 raise TfError(f"frame '{frame}' is tilted {tilt:.0f} deg from level on '{base}' (more than "
                               f"{MAX_TILT_DEG:g} deg, e.g. mounted upside down): its scan is not a horizontal fan "
                               "the stack can use")
-            if not down_base and down_frame == [frame] and self.tf.is_static(frame):
-                mounts.append(self.tf.raw(frame))  # one /tf_static transform: as the bag stored it, bit for bit
-            else:
-                mounts.append(SensorMount(base, frame, tuple(float(v) for v in xyz[0]),
-                                          tuple(float(v) for v in rot[0].as_quat())))
+            mounts.append(mount)
         return tuple(mounts)
+
+
+def _wanted(listing: BagContents, inputs: BagInputs) -> set[str] | None:
+    """The topics a replay decodes: its inputs' (harness.trace.inputs) and TF's; None (all)
+    when the choice fails, so that its error is raised after the bag is read, as before."""
+    try:
+        topics = choose_topics(listing, inputs)
+    except TraceError:
+        return None
+    return {t for t in topics.values() if t} | {t for t, _ in tf_topics(listing)}
 
 
 def _tf_buffer(bag: BagContents) -> TfBuffer:
@@ -243,7 +256,7 @@ def _tf_buffer(bag: BagContents) -> TfBuffer:
     static = dict(tf_topics(bag))
     for k, m in enumerate(bag.messages):
         if m.topic in static:
-            for transform in m.ros_msg.transforms:
+            for transform in m.ros_msg:  # a list of fixed_layout.Transform
                 tf.add(transform, static[m.topic], m.log_time_s, k)
     return tf
 
@@ -281,7 +294,7 @@ def _stamp_ns(t) -> int:
 
 def _delivery(t: float, role: str, msg, info, kind: str) -> Delivery | None:
     if role == "odom":
-        return Delivery(t, ODOM, to_odometry(msg))
+        return Delivery(t, ODOM, msg)  # read as stack.msgs.Odometry (fixed_layout)
     if role == "scan":
         return Delivery(t, SCAN, to_laser_scan(msg))
     if role == "image":
@@ -299,9 +312,14 @@ def _delivery(t: float, role: str, msg, info, kind: str) -> Delivery | None:
 
 
 def _true_pose(msg, kind: str) -> TruePose:
-    """PoseStamped, Odometry or PoseWithCovarianceStamped -> TruePose at the header's stamp."""
+    """PoseStamped (read as a fixed_layout.StampedPose), Odometry or PoseWithCovarianceStamped
+    -> TruePose at the header's stamp."""
+    if kind == POSE_STAMPED:
+        floor = _FLOOR_FRAME.match(msg.frame_id)
+        return TruePose(msg.sec + msg.nanosec * 1e-9, Pose(Point(*msg.position), Quaternion(*msg.orientation)),
+                        int(floor.group(1)) if floor else None)
     s = msg.header.stamp
-    pose = msg.pose if kind == POSE_STAMPED else msg.pose.pose
+    pose = msg.pose.pose
     floor = _FLOOR_FRAME.match(msg.header.frame_id)
     return TruePose(s.sec + s.nanosec * 1e-9, to_pose(pose), int(floor.group(1)) if floor else None)
 
