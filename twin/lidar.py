@@ -52,6 +52,9 @@ class SimulatedLidar:
         self.moving_world = False  # True: cast beams step by step (things move; see advance)
         self._true = np.full(n, np.inf)  # true ranges cast so far in this scan (moving_world)
         self._cast_upto = 0  # beams of this scan cast so far (moving_world)
+        # sensor_msgs/LaserScan's scalars are float32: what a recorded scan carries (the same every scan)
+        self._scalars = {name: _float32(getattr(spec, name)) for name in (
+            "angle_min", "angle_max", "angle_increment", "time_increment", "scan_time", "range_min", "range_max")}
 
     def beam_time(self, i) -> np.ndarray:
         return self._scan_start + np.asarray(i) * self.spec.time_increment
@@ -129,13 +132,8 @@ class SimulatedLidar:
         ranges = np.where(ranges > s.range_max, np.inf, ranges)
         ranges = np.where(ranges < s.range_min, -np.inf, ranges)
         intensities = np.where(np.isfinite(ranges), s.intensity, 0.0).astype(np.float32)
-        f32 = _float32  # sensor_msgs/LaserScan's scalars are float32: what a recorded scan carries
-        return LaserScan(
-            header=Header(stamp=Time.from_seconds(self._scan_start), frame_id=s.frame_id),
-            angle_min=f32(s.angle_min), angle_max=f32(s.angle_max), angle_increment=f32(s.angle_increment),
-            time_increment=f32(s.time_increment), scan_time=f32(s.scan_time),
-            range_min=f32(s.range_min), range_max=f32(s.range_max),
-            ranges=ranges.astype(np.float32), intensities=intensities)
+        return LaserScan(header=Header(stamp=Time.from_seconds(self._scan_start), frame_id=s.frame_id),
+                         ranges=ranges.astype(np.float32), intensities=intensities, **self._scalars)
 
 
 def ranges_from_hits(hits: list, length: float) -> np.ndarray:

@@ -61,15 +61,25 @@ class WheelEncoder:
 class YawGyro:
     """Integrated z-rate gyro: true rate + residual bias + white noise."""
 
+    NOISE_BLOCK = 1024  # noise values drawn at a time (one sample per physics step)
+
     def __init__(self, spec: OdometrySpec, rng: np.random.Generator, sample_hz: float):
         self.rng = rng
         self.bias = rng.normal(0.0, spec.gyro_bias_sigma) if spec.gyro_bias_sigma > 0 else 0.0
         self.noise_sigma = spec.gyro_noise_density * math.sqrt(sample_hz)
         self.heading = 0.0
+        self._noise: list[float] = []  # the stream's next values, last first
 
     def sample(self, true_rate: float, dt: float) -> None:
-        measured = true_rate + self.bias + (self.rng.normal(0.0, self.noise_sigma) if self.noise_sigma > 0 else 0.0)
+        measured = true_rate + self.bias + (self._next_noise() if self.noise_sigma > 0 else 0.0)
         self.heading += measured * dt
+
+    def _next_noise(self) -> float:
+        """rng.normal(0, noise_sigma) of the next sample: drawn in blocks, the same values in the
+        same order (the stream is the gyro's own; tests/test_twin_step_speed.py)."""
+        if not self._noise:
+            self._noise = (self.rng.normal(0.0, self.noise_sigma, self.NOISE_BLOCK)[::-1]).tolist()
+        return self._noise.pop()
 
 
 class DiffDriveOdometry:

@@ -68,6 +68,7 @@ class SimRobot:
         for w in self.wheels:
             p.setJointMotorControl2(self.body, w, p.VELOCITY_CONTROL, targetVelocity=0.0,
                                     force=profile.drive.wheel_max_torque, physicsClientId=client)
+        self._wheel_targets = (0.0, 0.0)  # what the wheel motors were last told
 
     def moved(self) -> None:
         """The body's pose may have changed (a physics step, a teleport): forget the poses read."""
@@ -90,6 +91,11 @@ class SimRobot:
         return pose
 
     def set_wheel_speeds(self, left: float, right: float) -> None:
+        # a velocity motor keeps its target between steps: a repeated command changes nothing
+        # (tests/test_twin_step_speed.py checks the run against sending it every step)
+        if (left, right) == self._wheel_targets:
+            return
+        self._wheel_targets = (left, right)
         p.setJointMotorControlArray(self.body, self.wheels, p.VELOCITY_CONTROL, targetVelocities=[left, right],
                                     forces=[self.profile.drive.wheel_max_torque] * 2, physicsClientId=self.client)
 
