@@ -1,0 +1,79 @@
+"""The twin's step trims (issue 14 part 1) give the old computation's numbers exactly: each
+is checked against the code it replaced (kept here as the oracle)."""
+
+import math
+
+import numpy as np
+import pybullet as p
+
+from twin.odometry import YawGyro
+from twin.presets import preset
+from twin.robot import SimRobot
+from twin.robots import robot_profile
+from twin.sim import Simulation
+
+
+def _old_set_wheel_speeds(robot, left, right):
+    p.setJointMotorControlArray(robot.body, robot.wheels, p.VELOCITY_CONTROL, targetVelocities=[left, right],
+                                forces=[robot.profile.drive.wheel_max_torque] * 2, physicsClientId=robot.client)
+
+
+def _commands(i):
+    if i < 120:
+        return 0.5, 0.0  # ramps up, then cruises: the same wheel targets step after step
+    if i < 180:
+        return 0.0, 1.2  # stops and turns
+    if i < 260:
+        return 0.4, -0.3
+    return 0.0, 0.0
+
+
+def _run(old_motors: bool, monkeypatch=None):
+    out = []
+    with Simulation(preset("paper001_corridor"), robot_profile("kobuki"), (3.0, 0.925, 0.0), seed=3,
+                    with_plates=False) as sim:
+        if old_motors:
+            monkeypatch.setattr(SimRobot, "set_wheel_speeds", _old_set_wheel_speeds)
+        for i in range(320):
+            if i == 200:
+                sim.kidnap(9.0, 0.925, 0.5)
+            o = sim.step(*_commands(i))
+            out.append((sim.true_pose(), sim.robot.wheel_angles(), [s.ranges.tobytes() for s in o.scans],
+                        [repr(m) for m in o.odometry]))
+        if old_motors:
+            monkeypatch.undo()
+    return out
+
+
+def test_wheel_motors_told_only_on_a_change_step_as_when_told_every_step(monkeypatch):
+    new = _run(False)
+    old = _run(True, monkeypatch)
+    assert new == old
+    assert sum(1 for _, _, scans, _ in new if scans) >= 30  # scans were compared, not only poses
+
+
+def test_gyro_noise_in_blocks_is_the_scalar_draws():
+    spec = robot_profile("kobuki").odometry
+    assert spec.gyro_noise_density > 0
+    gyro = YawGyro(spec, np.random.default_rng(11), 100.0)
+    rng = np.random.default_rng(11)
+    bias = rng.normal(0.0, spec.gyro_bias_sigma) if spec.gyro_bias_sigma > 0 else 0.0
+    assert gyro.bias == bias
+    heading = 0.0
+    for i in range(2 * YawGyro.NOISE_BLOCK + 5):  # across block boundaries
+        rate = 0.3 * math.sin(i / 40)
+        gyro.sample(rate, 0.01)
+        heading += (rate + bias + rng.normal(0.0, gyro.noise_sigma)) * 0.01  # the old sample()
+        assert gyro.heading == heading
+
+
+def test_scan_scalars_are_the_specs_in_float32():
+    profile = robot_profile("kobuki")
+    with Simulation(preset("paper001_corridor"), profile, (3.0, 0.925, 0.0), seed=1, with_plates=False) as sim:
+        scans = [s for _ in range(40) for s in sim.step(0.3, 0.0).scans]
+    spec = profile.lidar
+    assert scans
+    for scan in scans:
+        for name in ("angle_min", "angle_max", "angle_increment", "time_increment", "scan_time",
+                     "range_min", "range_max"):
+            assert getattr(scan, name) == float(np.float32(getattr(spec, name)))
