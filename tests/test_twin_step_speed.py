@@ -77,3 +77,23 @@ def test_scan_scalars_are_the_specs_in_float32():
         for name in ("angle_min", "angle_max", "angle_increment", "time_increment", "scan_time",
                      "range_min", "range_max"):
             assert getattr(scan, name) == float(np.float32(getattr(spec, name)))
+
+
+def test_static_rays_cast_in_the_ray_client_as_in_the_world():
+    profile = robot_profile("kobuki")
+    with Simulation(preset("paper001_corridor"), profile, (3.0, 0.925, 0.2), seed=2, with_plates=False) as sim:
+        lidar = sim.lidar
+        assert lidar.static_client == sim.world.ray_client != sim.client
+        compared = 0
+        for i in range(300):
+            sim.step(0.5, 0.6 if 100 < i < 160 else 0.0)
+            if i % 37 == 0:
+                got = lidar._cast_scan()
+                lidar.static_client = sim.client  # the old computation: every body in the rays' broadphase
+                old = lidar._cast_scan()
+                lidar.static_client = sim.world.ray_client
+                assert got.tobytes() == old.tobytes()
+                assert np.isfinite(got).sum() > 100
+                compared += 1
+        assert compared >= 8
+    assert not p.isConnected(sim.world.ray_client)  # closed with the world

@@ -79,7 +79,10 @@ class Simulation:
             self._key = key
             self._setup(world, robot, start, calibration, people, swinging_doors)
         except Exception:
-            p.disconnect(self.client)
+            if kept is not None:
+                kept[0].disconnect()
+            else:
+                p.disconnect(self.client)
             raise
         self.step_count = 0
 
@@ -102,7 +105,8 @@ class Simulation:
         self.gyro = YawGyro(robot.odometry, stream(self.seed, "gyro"), self.physics_hz) \
             if robot.odometry.use_gyro_heading else None
         # each lidar its own noise stream; the first keeps the name a one-lidar robot always had
-        self.lidars = [SimulatedLidar(c, spec, stream(self.seed, "lidar" if i == 0 else f"lidar {spec.topic}"))
+        self.lidars = [SimulatedLidar(c, spec, stream(self.seed, "lidar" if i == 0 else f"lidar {spec.topic}"),
+                                      static_client=self.world.ray_client)
                        for i, spec in enumerate(robot.lidars)]
         self.lidar = self.lidars[0]
         # each camera its own noise stream; the first keeps the name a one-camera robot always had
@@ -250,7 +254,7 @@ class Simulation:
             if self._worlds is not None:
                 self._worlds.keep(self._key, self.world, self._static)
             else:
-                p.disconnect(self.client)
+                self.world.disconnect()
         self.client = None
 
     def __enter__(self) -> Simulation:
@@ -286,12 +290,11 @@ class WorldCache:
                 p.removeBody(body, physicsClientId=built.client)
         self._kept.append((key, built, static))
         while len(self._kept) > self.size:
-            p.disconnect(self._kept.pop(0)[1].client)
+            self._kept.pop(0)[1].disconnect()
 
     def close(self) -> None:
         for _, built, _ in self._kept:
-            if p.isConnected(built.client):
-                p.disconnect(built.client)
+            built.disconnect()
         self._kept = []
 
     def __enter__(self) -> WorldCache:

@@ -4,7 +4,11 @@ Each floor becomes a handful of static bodies, not one per box, because Bullet p
 every body on every step (measured in the corridor: 73 us per step with a body per box,
 6 us with these):
 - compounds of boxes that the robot collides with (no visual);
-- one triangle mesh that only the lidar's rays hit (see twin/collision.py);
+- one triangle mesh that only the lidar's rays hit (see twin/collision.py), built twice: in
+  the world's client, and in a second client of its own (`BuiltWorld.ray_client`) that holds
+  nothing else, where the lidar casts while nothing moves: the same mesh gives the same
+  hits, bit for bit, without the world's other bodies in the rays' broadphase (6-8 % of a
+  corridor step; docs/timing.md);
 - one visual-only mesh per colour (walls, doors, elevator, furniture, each kind of clutter, slabs) for
   the camera;
 - one visual-only quad per doorplate (twin/doorplate.py).
@@ -50,6 +54,13 @@ class BuiltWorld:
     floors: dict[int, FloorGeometry]
     body_ids: list[int]
     plate_ids: dict[tuple[int, str], int]  # (floor, text) -> body
+    ray_client: int | None = None  # a client holding only the floors' ray meshes (None: not built)
+
+    def disconnect(self) -> None:
+        """Disconnect the world's client and its ray client."""
+        for client in (self.client, self.ray_client):
+            if client is not None and p.isConnected(client):
+                p.disconnect(client)
 
     def texts(self) -> list[tuple[TextRegion, float]]:
         """Every text region with its floor's z offset."""
@@ -65,6 +76,17 @@ def build_world(client: int, spec: WorldSpec, *, with_plates: bool = True,
     plates: dict[tuple[int, str], int] = {}
     floors = {}
     cache = asset_cache or default_asset_cache()
+    ray_client = p.connect(p.DIRECT)
+    try:
+        _build_floors(client, ray_client, spec, with_plates, cache, swinging, bodies, plates, floors)
+    except Exception:
+        p.disconnect(ray_client)
+        raise
+    return BuiltWorld(spec=spec, client=client, floors=floors, body_ids=bodies, plate_ids=plates,
+                      ray_client=ray_client)
+
+
+def _build_floors(client, ray_client, spec, with_plates, cache, swinging, bodies, plates, floors) -> None:
     for floor in spec.floors:
         geom = floor_geometry(spec, floor)
         floors[floor] = geom
@@ -76,7 +98,9 @@ def build_world(client: int, spec: WorldSpec, *, with_plates: bool = True,
         by_x = sorted(static, key=lambda b: (b.centre[0], b.centre[1], b.centre[2]))
         for i in range(0, len(by_x), COMPOUND_MAX_SHAPES):
             bodies.append(_add_collision_compound(client, by_x[i:i + COMPOUND_MAX_SHAPES], z0))
-        bodies.append(_add_ray_mesh(client, [b for b in static if b.kind != "slab"], z0))
+        ray_boxes = [b for b in static if b.kind != "slab"]
+        bodies.append(_add_ray_mesh(client, ray_boxes, z0))
+        _add_ray_mesh(ray_client, ray_boxes, z0)
         for rgba in sorted({b.rgba for b in static}):
             bodies.append(_add_visual_mesh(client, [b for b in static if b.rgba == rgba], z0, rgba))
         if with_plates:
@@ -85,7 +109,6 @@ def build_world(client: int, spec: WorldSpec, *, with_plates: bool = True,
                 plates[(floor, text.text)] = add_plate(
                     client, text.text, center_xyz=(cx, cy, cz + z0), facing_yaw=text.facing_yaw,
                     size_wh=text.size, cache_dir=cache, big=text.big)
-    return BuiltWorld(spec=spec, client=client, floors=floors, body_ids=bodies, plate_ids=plates)
 
 
 def _box_triangles(boxes: list[Box], z0: float) -> tuple[list, list]:
