@@ -45,6 +45,11 @@ REFERENCE_BUDGET = 0.10  # the reference's share of the updates' time, at most (
 # (2 %: its CPU time barely moves, so few runs suffice; twin figures and the Table 3 sweep's
 # cost measured at 10 % and 2 %: docs/timing.md)
 TWIN_REFERENCE_BUDGET = 0.02
+# ... but never fewer than TWIN_REFERENCE_RUNS_MIN reference runs, one every
+# TWIN_REFERENCE_SPACING timed calls until there are: at 2 % a corridor drive timed 4-5
+# runs, and one slow run among them raised the normalised factor from ~40 to 55-76, a
+# false pass of the 50 x gate in 4 of 32 runs (docs/timing.md, "Few reference runs").
+TWIN_REFERENCE_RUNS_MIN, TWIN_REFERENCE_SPACING = 12, 50
 # The CPU time of one run of ReferenceWork on twin_reference_grid() on the nominal machine:
 # the CI kind, a 2-core AMD EPYC VM (this project's machine), one thread per numeric
 # library. Measured 2026-12-23 14:04 UTC at load average 2.6-3.3 with `python -m
@@ -142,7 +147,11 @@ class TwinStepTimer:
     swung from 36 to 76 with a neighbour burning a core (docs/timing.md, "Design"). CPU
     time leaves preemption out of both sides; what a load still does to the CPU (shared
     caches, a busy sibling core, the clock) the reference timed at the same moments shares.
-    The reference runs while its CPU time is within TWIN_REFERENCE_BUDGET of the twin's."""
+    The reference runs while its CPU time is within TWIN_REFERENCE_BUDGET of the twin's, and
+    every TWIN_REFERENCE_SPACING calls while fewer than TWIN_REFERENCE_RUNS_MIN have run;
+    each call is divided by the median of the last REFERENCE_WINDOW runs (a median: one slow
+    run must not move the figure), and `speed` gives no figure from fewer than
+    TWIN_REFERENCE_RUNS_MIN runs."""
 
     def __init__(self) -> None:
         self.work = ReferenceWork(twin_reference_grid())
@@ -151,7 +160,9 @@ class TwinStepTimer:
         self.wall_seconds = self.cpu_seconds = 0.0  # of the twin's calls
         self.reference_cpu_seconds = 0.0  # of every reference run
         self.reference_units = 0.0  # the twin's CPU time in reference runs
-        self._mean = float("nan")
+        self.reference_runs = 0
+        self._since = 0  # timed calls since the last reference run
+        self._median = float("nan")
 
     def timed(self, fn, *args):
         c0, t0 = wallclock.process_time(), wallclock.perf_counter()
@@ -159,18 +170,26 @@ class TwinStepTimer:
         self.wall_seconds += wallclock.perf_counter() - t0
         cpu = wallclock.process_time() - c0
         self.cpu_seconds += cpu
-        if not self.recent or self.reference_cpu_seconds <= TWIN_REFERENCE_BUDGET * self.cpu_seconds:
+        self._since += 1
+        if (not self.recent or self.reference_cpu_seconds <= TWIN_REFERENCE_BUDGET * self.cpu_seconds
+                or (self.reference_runs < TWIN_REFERENCE_RUNS_MIN and self._since >= TWIN_REFERENCE_SPACING)):
             c0 = wallclock.process_time()
             self.work.seconds()
             spent = wallclock.process_time() - c0
             self.reference_cpu_seconds += spent
+            self.reference_runs += 1
+            self._since = 0
             self.recent.append(spent)
-            self._mean = float(np.mean(self.recent))
-        if self._mean > 0:  # a reference run shorter than the CPU clock's tick (none measured) adds nothing
-            self.reference_units += cpu / self._mean
+            self._median = float(np.median(self.recent))
+        if self._median > 0:  # a reference run shorter than the CPU clock's tick (none measured) adds nothing
+            self.reference_units += cpu / self._median
         return out
 
     def speed(self, sim_seconds: float) -> dict[str, float]:
+        """twin_speed of what was timed; empty when fewer than TWIN_REFERENCE_RUNS_MIN
+        reference runs were timed (a run too short for a figure that holds)."""
+        if self.reference_runs < TWIN_REFERENCE_RUNS_MIN:
+            return {}
         return twin_speed(sim_seconds, self.wall_seconds, self.reference_units)
 
 

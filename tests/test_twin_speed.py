@@ -15,8 +15,9 @@ from harness.scenario.loader import load_scenario
 from harness.scenario.metrics import TIMING_METRICS
 from harness.scenario.model import BETTER, RUN_METRICS
 from harness.scenario.runner import evaluate, run_scenario, unmeasured
-from harness.timing import (NOMINAL_REFERENCE_SECONDS, TWIN_REFERENCE_BUDGET, TwinStepTimer, twin_reference_grid,
-                            twin_speed)
+import harness.timing
+from harness.timing import (NOMINAL_REFERENCE_SECONDS, TWIN_REFERENCE_RUNS_MIN, TWIN_REFERENCE_SPACING,
+                            TwinStepTimer, twin_reference_grid, twin_speed)
 
 TWIN = ("twin_real_time_factor", "twin_step_time_ratio", "twin_real_time_factor_normalised")
 
@@ -27,7 +28,7 @@ robot: {name: kobuki, lidar: {range_max: 8.0}}
 stack: {method: dead_reckoning}
 start: {pose: {x: 1.0, y: 0.925, yaw_deg: 0}, initial_pose_known: true}
 script:
-  - drive: {distance: 1.5, speed: 0.5}
+  - drive: {distance: 3.5, speed: 0.5}   # > 600 steps: the twin's figure needs 12 reference runs
 expect:
   run:
     - {metric: twin_real_time_factor_normalised, ">=": 0.001, source: "test: measured at all"}
@@ -61,12 +62,15 @@ def test_nothing_stepped_is_no_figure(args):
 def test_the_timer_divides_each_step_by_the_reference_next_to_it():
     timer = TwinStepTimer()
     assert timer.speed(1.0) == {}
-    for _ in range(200):
-        timer.timed(time.sleep, 0.0005)
-    assert timer.wall_seconds >= 200 * 0.0005
-    # sleeping costs next to no CPU time: the reference ran once or twice (the first call
-    # always does), and the twin's figure is its CPU time in reference runs
-    assert 1 <= len(timer.recent) <= 2
+    calls = TWIN_REFERENCE_RUNS_MIN * TWIN_REFERENCE_SPACING + 10
+    for i in range(calls):
+        timer.timed(time.sleep, 0.0002)
+        if i == TWIN_REFERENCE_SPACING:
+            assert timer.speed(1.0) == {}  # too few reference runs for a figure yet
+    assert timer.wall_seconds >= calls * 0.0002
+    # sleeping costs next to no CPU time, so the budget never calls for the reference: it ran
+    # at the first call and then every TWIN_REFERENCE_SPACING calls up to the minimum count
+    assert timer.reference_runs == TWIN_REFERENCE_RUNS_MIN
     assert timer.cpu_seconds < 0.5 * timer.wall_seconds
     assert timer.reference_units <= 1.01 * timer.cpu_seconds / min(timer.recent)
     m = timer.speed(2.0)
@@ -75,17 +79,44 @@ def test_the_timer_divides_each_step_by_the_reference_next_to_it():
                         1.0 / (m["twin_step_time_ratio"] * NOMINAL_REFERENCE_SECONDS))
 
 
-def test_the_reference_costs_at_most_its_budget_of_the_twins_cpu_time():
+def test_the_reference_costs_at_most_its_budget_of_the_twins_cpu_time(monkeypatch):
+    monkeypatch.setattr(harness.timing, "TWIN_REFERENCE_BUDGET", 0.5)  # a large share: the budget rules soon
     timer = TwinStepTimer()
     busy = lambda: sum(range(20_000))  # noqa: E731  (CPU-bound, a few hundred us)
-    timer.timed(busy)  # the first call always runs the reference: it sets the pace below
+    while timer.reference_runs < TWIN_REFERENCE_RUNS_MIN:
+        timer.timed(busy)
     # enough stepping for the budget to allow about three more reference runs
-    target = 3.5 * timer.reference_cpu_seconds / TWIN_REFERENCE_BUDGET
+    target = (timer.reference_cpu_seconds + 3.5 * max(timer.recent)) / 0.5
     while timer.cpu_seconds < target:
         timer.timed(busy)
-    assert len(timer.recent) > 1
+    assert timer.reference_runs > TWIN_REFERENCE_RUNS_MIN
     # within the budget, give or take the one run that crossed it
-    assert timer.reference_cpu_seconds <= TWIN_REFERENCE_BUDGET * timer.cpu_seconds + max(timer.recent)
+    assert timer.reference_cpu_seconds <= 0.5 * timer.cpu_seconds + max(timer.recent)
+
+
+class _SpinWork:
+    """Reference work of a set CPU cost: `slow` runs (by index) spin three times as long."""
+
+    def __init__(self, slow: set[int]) -> None:
+        self.runs, self.slow = 0, slow
+
+    def seconds(self) -> float:
+        sum(range(60_000 if self.runs in self.slow else 20_000))
+        self.runs += 1
+        return 0.0
+
+
+def test_one_slow_reference_run_does_not_move_the_figure():
+    # 4 of 32 corridor runs read 55-76 x against ~40 when one of their 4-5 reference runs
+    # was slow and the figure divided by a mean: the median of the window is not moved by one
+    fast, one_slow = TwinStepTimer(), TwinStepTimer()
+    fast.work, one_slow.work = _SpinWork(set()), _SpinWork({3})
+    for timer in (fast, one_slow):
+        for _ in range(TWIN_REFERENCE_RUNS_MIN * TWIN_REFERENCE_SPACING):
+            timer.timed(time.sleep, 0.0001)
+    assert max(one_slow.recent) > 2.0 * sorted(one_slow.recent)[len(one_slow.recent) // 2]  # the slow run is in the window
+    assert one_slow.speed(1.0) and one_slow._median <= max(sorted(one_slow.recent)[:-1])
+    assert one_slow._median == pytest.approx(fast._median, rel=0.5)
 
 
 def test_the_reference_map_is_fixed():
