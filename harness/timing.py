@@ -17,8 +17,8 @@ seeded so every run of a map times the same work; it lasts about as long as an A
 (a few ms), which matters: a much shorter reference (0.4 ms of array reads) is rarely
 preempted by a neighbour while the update is, and its ratio moved 35 % under a burning
 process where this one moved under 10 %. A tick is skipped while the reference's total time
-is above REFERENCE_BUDGET of the updates' total (the first update always ticks), so timing
-costs the stack at most that fraction.
+is above REFERENCE_BUDGET of the updates' total (the first REFERENCE_RUNS_MIN updates always
+tick), so timing costs the stack at most that fraction beyond those few runs.
 
 The twin's speed is timed against the same kind of reference work (`TwinStepTimer`): each
 physics step and camera capture in CPU time, divided by the reference's CPU time measured
@@ -40,6 +40,10 @@ from stack.maps import FREE, OCCUPIED, OccupancyGrid, cast_rays
 REFERENCE_POSES, REFERENCE_BEAMS, REFERENCE_RANGE = 10, 36, 8.0
 REFERENCE_WINDOW = 9  # reference timings an update is divided by the median of (its neighbours in time)
 REFERENCE_BUDGET = 0.10  # the reference's share of the updates' time, at most (CPU time barely moves: few suffice)
+# ... except the first REFERENCE_RUNS_MIN updates, each followed by a reference run whatever
+# the budget: the ratio of an early update is over the median of the runs so far, and one
+# slow run must not be a third or half of it (a fast method's 10 % buys a run every ~30 updates)
+REFERENCE_RUNS_MIN = 5
 # The twin's steps: a smaller share than the updates' (a live run spends much of its time
 # stepping the twin): a 5 ms reference runs about every 10 simulated s at 27 ms a simulated s
 # (2 %: its CPU time barely moves, so few runs suffice; twin figures and the Table 3 sweep's
@@ -93,7 +97,7 @@ class InterleavedReference:
 
     def tick(self, update_seconds: float) -> float:
         self.update_total += update_seconds
-        if not self.recent or self.reference_total <= REFERENCE_BUDGET * self.update_total:
+        if len(self.recent) < REFERENCE_RUNS_MIN or self.reference_total <= REFERENCE_BUDGET * self.update_total:
             c0 = wallclock.process_time()
             self.work.seconds()
             spent = wallclock.process_time() - c0

@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from harness.scenario.metrics import Sample, update_time_ratios
-from harness.timing import REFERENCE_BUDGET, REFERENCE_WINDOW, InterleavedReference, ReferenceWork
+from harness.timing import REFERENCE_BUDGET, REFERENCE_RUNS_MIN, REFERENCE_WINDOW, InterleavedReference, ReferenceWork
 from stack.maps import OccupancyGrid
 
 
@@ -47,8 +47,19 @@ def test_the_reference_costs_at_most_its_budget_of_the_updates():
     update = 0.0001  # far cheaper than the reference: it ticks only when its share allows
     for _ in range(2000):
         ref.tick(update)
-    assert ref.reference_total <= REFERENCE_BUDGET * ref.update_total + max(ref.recent)
-    assert len(ref.recent) >= 1
+    # within the budget beyond the first updates' runs, give or take the one run that crossed it
+    assert ref.reference_total <= REFERENCE_BUDGET * ref.update_total + REFERENCE_RUNS_MIN * max(ref.recent)
+    assert REFERENCE_RUNS_MIN <= len(ref.recent)
+
+
+def test_the_first_updates_always_have_a_reference_run_each():
+    # an early update's ratio is over the median of the runs so far: with one or two, a single
+    # slow run would be half of it, so the first few updates tick whatever the budget
+    ref = InterleavedReference(_grid())
+    medians = [ref.tick(1e-6) for _ in range(REFERENCE_RUNS_MIN)]
+    assert len(ref.recent) == REFERENCE_RUNS_MIN and all(m > 0 for m in medians)
+    ref.tick(1e-6)  # now far over the budget: no more
+    assert len(ref.recent) == REFERENCE_RUNS_MIN
 
 
 def test_the_reference_work_is_the_same_for_every_run_of_a_map():
