@@ -717,6 +717,7 @@ def _print_replay(args, result) -> None:
         print(json.dumps({"schema": REPLAY_SCHEMA,
                           "trace": str(result.trace), "method": result.method, "seed": result.seed,
                           "messages": result.messages, "inputs": result.inputs, "start": result.start,
+                          "from_metadata": list(result.from_metadata), "file_copies": list(result.file_copies),
                           "skipped_scans": result.skipped_scans,
                           "truncated": result.truncated, "scored": result.scored,
                           "interrupted": result.interrupted or None, "scans": result.scans,
@@ -733,6 +734,8 @@ def _print_replay(args, result) -> None:
           + (f" ({result.skipped_scans} scans before the start pose skipped)" if result.skipped_scans else "")
           + (f" ({', '.join(result.from_metadata)} from the recorded run)" if result.from_metadata else "")
           + (" (trace truncated: replayed up to the damage)" if result.truncated else ""))
+    for note in result.file_copies:
+        print(f"  {note}")
     if result.interrupted:
         print(f"  CUT SHORT by {result.interrupted}: {result.scans} of {result.scans_total} scans replayed")
     print(f"  speed: {result.scans} scans in {result.wall_seconds:.2f} s wall, {result.scans_per_second:.1f} scans/s "

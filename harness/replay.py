@@ -31,6 +31,7 @@ import dataclasses
 import contextlib
 import json
 import sys
+import tempfile
 import time as wallclock
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -92,6 +93,7 @@ class ReplayResult:
     truncated: bool = False
     messages: int = 0
     from_metadata: tuple[str, ...] = ()  # what was taken from the trace's run metadata
+    file_copies: tuple[str, ...] = ()  # the parameter files read from the trace's copies, and why
     estimates_off_map: float = 0.0  # fraction of the estimates outside the map or in occupied/unknown cells
     failures: list[str] = field(default_factory=list)  # why the replay is not a success, beyond the metrics
     unscored: str = ""  # why the estimates were not scored, when they were not
@@ -222,12 +224,15 @@ def replay(trace: Path, grid: OccupancyGrid | None = None, method: str | None = 
     topic defaults to the recorded run's `stack.scan_topic`, the lidar it localized on, and the
     camera (`inputs.camera_topic`, a namespace) to its `stack.camera_topic`; a camera asked
     for in `inputs` that gives no image is a TraceError."""
-    with gc_pause.released():  # what the bag's reading froze (harness.gc_pause), unfrozen at the end
-        return _replay(trace, grid, method, params, seed, inputs, options)
+    # the folder: the trace's copies of the files its parameters name (harness.trace.param_files)
+    with gc_pause.released(), tempfile.TemporaryDirectory(prefix="twin-replay-") as folder:
+        return _replay(trace, grid, method, params, seed, inputs, options, Path(folder))
 
 
 def _replay(trace: Path, grid: OccupancyGrid | None, method: str | None, params: dict | None, seed: int | None,
-            inputs: BagInputs | None, options: ReplayOptions) -> ReplayResult:
+            inputs: BagInputs | None, options: ReplayOptions, folder: Path) -> ReplayResult:
+    from harness.trace.param_files import absolute_files, local_params, stored_files
+
     meta = run_metadata(trace)
     inputs = inputs or BagInputs()
     taken = tuple(k for k, given in (("method", method), ("params", params), ("seed", seed),
@@ -238,10 +243,15 @@ def _replay(trace: Path, grid: OccupancyGrid | None, method: str | None, params:
         inputs = dataclasses.replace(inputs, scan_topic=meta["scan_topic"])  # the lidar the recorded run localized on
     if inputs.camera_topic is None and meta.get("camera_topic", FIRST_CAMERA) != FIRST_CAMERA:
         inputs = dataclasses.replace(inputs, camera_topic=meta["camera_topic"])  # the camera the run's stack read
+    copied: list[str] = []
+    if method is None and params is None and "params" in meta:  # the recorded run's, its files from the trace
+        recorded = meta["params"]
+        params, copied, texts = local_params(recorded, meta, trace, folder)
+    else:
+        recorded = absolute_files(params)
+        texts = stored_files(recorded)
     if method is None:
         method = meta.get("method", DEFAULT_METHOD)
-        if params is None:
-            params = meta.get("params")
     seed = int(meta.get("seed", 0)) if seed is None else seed
     with gc_pause.paused():  # the bag's objects hold no cycles (harness.gc_pause)
         source = TraceSource(trace, inputs)
@@ -260,12 +270,12 @@ def _replay(trace: Path, grid: OccupancyGrid | None, method: str | None, params:
     estimates = _Estimates()
     scan_times = [d.time for d in deliveries if d.topic == SCAN]
     result = ReplayResult(trace=Path(trace), method=method, seed=seed, truncated=source.truncated,
-                          messages=source.messages, from_metadata=taken, start=start, skipped_scans=skipped,
+                          messages=source.messages, from_metadata=taken, file_copies=tuple(copied), start=start, skipped_scans=skipped,
                           scans_total=len(scan_times), grid=grid,
                           bag_seconds=scan_times[-1] - scan_times[0] if scan_times else 0.0)
     wall0 = wallclock.perf_counter()
     result.interrupted = _pump_replay(deliveries, localizer, [scorer, estimates], options, result, meta,
-                                      params, scorer, any(d.topic == MAP for d in deliveries))
+                                      (recorded, texts), scorer, any(d.topic == MAP for d in deliveries))
     result.wall_seconds = wallclock.perf_counter() - wall0
     result.scans = estimates.scans
     result.estimates, result.record = estimates.rows, scorer.record
@@ -292,10 +302,11 @@ def _replay(trace: Path, grid: OccupancyGrid | None, method: str | None, params:
 
 
 def _pump_replay(deliveries, localizer, subscribers, options: ReplayOptions, result: ReplayResult, meta: dict,
-                 params, scorer: Scorer, has_map: bool) -> str:
+                 params: tuple[object, dict[str, str]], scorer: Scorer, has_map: bool) -> str:
     """Pump the stream with the options' pace, progress line and trace; SIGINT and SIGTERM
     end it after the message in hand (the trace finished up to there). Returns the
-    signal's name, or ""."""
+    signal's name, or "". `params`: the parameters as the replay's trace stores them and the
+    texts of the files they name (replay_metadata)."""
     from harness.trace import TraceWriter, install_signal_handlers
     from harness.trace.recorder import RUN_METADATA, TraceRecorder
 
@@ -308,7 +319,7 @@ def _pump_replay(deliveries, localizer, subscribers, options: ReplayOptions, res
         try:
             with TraceWriter(options.record) if options.record else contextlib.nullcontext() as trace:
                 if trace is not None:
-                    trace.metadata(RUN_METADATA, replay_metadata(result, meta, params))
+                    trace.metadata(RUN_METADATA, replay_metadata(result, meta, *params))
                     recorder = TraceRecorder(trace, lambda: scorer.path.metres)
                     subscribers.append(recorder)
                     if not has_map:  # the map given with --map: the trace carries it like a run's
@@ -321,10 +332,15 @@ def _pump_replay(deliveries, localizer, subscribers, options: ReplayOptions, res
     return SIGNALS.get(stop.signal, "")
 
 
-def replay_metadata(result: ReplayResult, meta: dict, params) -> dict[str, str]:
-    """The run metadata of a replay's trace, so that replaying it reproduces this replay."""
+def replay_metadata(result: ReplayResult, meta: dict, params, files: dict[str, str]) -> dict[str, str]:
+    """The run metadata of a replay's trace, so that replaying it reproduces this replay:
+    `params` with the files they name as absolute paths, and `files` the texts the replay
+    read them as (self-contained as a run's trace: harness.trace.param_files)."""
+    from harness.trace.param_files import PARAM_FILES
+
     doc = {k: v for k, v in meta.items() if k in ("floor", "success", "door_spacing", "scenario_name", "label")}
     doc.update(method=result.method, params=params, seed=result.seed, replay_of=str(result.trace), start=result.start)
+    doc[PARAM_FILES] = files
     return {k: json.dumps(v, default=str) for k, v in doc.items()}
 
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import os
 import sys
 import time as wallclock
 from dataclasses import asdict, dataclass, field, replace
@@ -288,25 +287,17 @@ def score(record: RunRecord, success, spacing: float | None) -> dict[str, float]
 
 def run_metadata(scenario: Scenario, seed: int, start: str, floor: int, world) -> dict[str, str]:
     """What a trace stores about its run, so replay reproduces it: JSON values by key."""
+    from harness.trace.param_files import PARAM_FILES, absolute_files, stored_files
+
     text = Path(scenario.path).read_text() if scenario.path and Path(scenario.path).is_file() else ""
+    params = absolute_files(scenario.stack.params)
     meta = {"scenario": str(scenario.path), "scenario_name": scenario.name, "label": scenario.label,
             "seed": seed, "start": start, "floor": floor, "method": scenario.stack.method,
-            "params": absolute_files(scenario.stack.params), "scan_topic": scenario.stack.scan_topic,
+            "params": params, "scan_topic": scenario.stack.scan_topic,
             "camera_topic": scenario.stack.camera_topic, "success": asdict(scenario.success),
-            "door_spacing": door_spacing(world), "scenario_text": text}
+            "door_spacing": door_spacing(world), "scenario_text": text,
+            PARAM_FILES: stored_files(params)}  # the trace replays where the files are not (param_files.py)
     return {k: json.dumps(v, default=str) for k, v in meta.items()}
-
-
-def absolute_files(params):
-    """`params` with the files they name (FILE_PARAMS) as absolute paths, so a trace's
-    stored parameters load from any working directory."""
-    from harness.scenario.loader import FILE_PARAMS
-
-    if not isinstance(params, dict):
-        return params
-    return {k: absolute_files(v) if isinstance(v, dict)
-            else os.path.abspath(v) if k in FILE_PARAMS and isinstance(v, str) and v else v
-            for k, v in params.items()}
 
 
 class ProgressLine:
