@@ -12,12 +12,14 @@ from mcap.writer import Writer
 
 def copy_trace(src: Path, dst: Path, *, drop=(), keep: Callable[[str, int], bool] | None = None,
                rename: dict[str, str] | None = None, delay: dict[str, float] | None = None,
-               double: dict[str, str] | None = None) -> Path:
+               double: dict[str, str] | None = None,
+               metadata: Callable[[str, dict[str, str]], dict[str, str]] | None = None) -> Path:
     """The trace at `src` written to `dst`, metadata records included: without the topics in
     `drop` (not even their channels), with only the messages for which keep(topic, index on its
     topic) holds, topics renamed by `rename`, the messages of the topics in `delay` logged that
     many seconds later, and those of each topic in `double` also on a second channel of the
-    name it maps to (the same messages on two topics). Topics are named as in `src`."""
+    name it maps to (the same messages on two topics). Topics are named as in `src`.
+    `metadata(name, record)` gives each metadata record's new key -> string pairs."""
     rename, delay, double = rename or {}, delay or {}, double or {}
     with open(src, "rb") as f, open(dst, "wb") as out:
         reader, writer = make_reader(f), Writer(out)
@@ -28,7 +30,8 @@ def copy_trace(src: Path, dst: Path, *, drop=(), keep: Callable[[str, int], bool
                           for name in (rename.get(c.topic, c.topic), double.get(c.topic)) if name]
                     for cid, c in summary.channels.items() if c.topic not in drop}
         for record in reader.iter_metadata():
-            writer.add_metadata(record.name, record.metadata)
+            writer.add_metadata(record.name, metadata(record.name, dict(record.metadata)) if metadata
+                                else record.metadata)
         seen: dict[str, int] = {}
         for _, channel, m in reader.iter_messages(log_time_order=False):
             index = seen[channel.topic] = seen.get(channel.topic, -1) + 1
