@@ -235,7 +235,7 @@ def _replay(trace: Path, grid: OccupancyGrid | None, method: str | None, params:
 
     meta = run_metadata(trace)
     inputs = inputs or BagInputs()
-    taken = tuple(k for k, given in (("method", method), ("params", params), ("seed", seed),
+    taken = tuple(k for k, given in (("method", method), ("params", params if method is None else {}), ("seed", seed),
                                      ("scan_topic", inputs.scan_topic), ("camera_topic", inputs.camera_topic))
                   if given is None and k in meta)
     camera_asked = inputs.camera_topic
@@ -270,7 +270,8 @@ def _replay(trace: Path, grid: OccupancyGrid | None, method: str | None, params:
     estimates = _Estimates()
     scan_times = [d.time for d in deliveries if d.topic == SCAN]
     result = ReplayResult(trace=Path(trace), method=method, seed=seed, truncated=source.truncated,
-                          messages=source.messages, from_metadata=taken, file_copies=tuple(copied), start=start, skipped_scans=skipped,
+                          messages=source.messages, from_metadata=taken, file_copies=tuple(copied), start=start,
+                          skipped_scans=skipped,
                           scans_total=len(scan_times), grid=grid,
                           bag_seconds=scan_times[-1] - scan_times[0] if scan_times else 0.0)
     wall0 = wallclock.perf_counter()

@@ -83,6 +83,10 @@ def test_explicit_params_win_over_the_trace(recorded, tmp_path, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["file_copies"] == [] and "params" not in doc["from_metadata"]
     assert [(e["t"], (e["x"], e["y"], e["yaw"]), e["hypotheses"]) for e in doc["estimates"]] == estimates
+    # --method alone: the method's defaults, not the recorded parameters (nor their files)
+    assert main(["replay", str(trace), "--method", "amcl", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["file_copies"] == [] and doc["from_metadata"] == ["seed", "scan_topic", "camera_topic"]
 
 
 def test_an_older_trace_without_the_copy_is_a_clear_error(recorded, tmp_path, capsys):
