@@ -171,6 +171,7 @@ def test_one_wrong_capture_of_three_is_outvoted_on_real_images(grid):
     assert abs(x - door_503) < 0.10
 
 
+@pytest.mark.xdist_group("scenarios/text_mcl_bad_plate_not_in_map.yaml")  # with that item, before it (conftest.py)
 def test_a_plate_not_in_the_map_is_ignored_and_logged_in_a_run(run_scenario):
     """The bad-input scenario's run: the 555 plate is refused (and said so in the run's
     events and trace), the next plates re-seed on the right floor. The run is shared with the
