@@ -2,10 +2,9 @@
 (scenario files as tests, docs/pytest.md), which also sets the harness's thread policy (one
 thread per numeric library pool, harness/threads.py).
 
-Under pytest-xdist (`-n 2`, the README's test line; `--dist loadgroup` is in addopts) the
-workers share the controller's table cache folder, and each file's items run on one worker
-(its module and session fixtures built once) unless an item names its group
-(`@pytest.mark.xdist_group(...)`)."""
+Under pytest-xdist (`-n 2 --dist loadgroup`, the README's test line) the workers share the
+controller's table cache folder, and each file's items run on one worker (its module and
+session fixtures built once) unless an item names its group (`@pytest.mark.xdist_group(...)`)."""
 
 import os
 import shutil
@@ -19,6 +18,7 @@ pytest_plugins = ["harness.pytest_plugin"]
 
 _CACHE_ENV = "LOC_TWIN_CACHE_DIR"  # stack.maps.disk_cache.CACHE_ENV
 _WORKER_CACHE = "loc_twin_cache_dir"  # the controller's folder, handed to each xdist worker
+_WORKER_GROUPS = "loc_twin_loadgroup"  # the controller's --dist is loadgroup (a worker's own is reset)
 _session_cache: str | None = None
 
 
@@ -40,8 +40,9 @@ def pytest_configure(config):
 
 @pytest.hookimpl(optionalhook=True)
 def pytest_configure_node(node):
-    """xdist: each worker gets the controller's cache folder."""
+    """xdist: each worker gets the controller's cache folder and whether it groups items."""
     node.workerinput[_WORKER_CACHE] = _session_cache
+    node.workerinput[_WORKER_GROUPS] = node.config.getoption("dist", "no") == "loadgroup"
 
 
 @pytest.hookimpl(tryfirst=True)
@@ -50,8 +51,8 @@ def pytest_collection_modifyitems(config, items):
     a file runs on one worker, as `--dist loadfile` does, while a test that shares a run
     with a scenario item (the plugin's run_scenario(share=True)) names that scenario file's
     group, e.g. xdist_group("scenarios/NAME.yaml"), and runs before it on its worker."""
-    if getattr(config.option, "dist", "no") != "loadgroup":
-        return
+    if not getattr(config, "workerinput", {}).get(_WORKER_GROUPS):
+        return  # only an xdist worker collects for the scheduler
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))

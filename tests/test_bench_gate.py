@@ -62,7 +62,8 @@ def test_work(benchmark, record):
 
 
 def _pytest(where: Path, *args) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    # not an xdist worker's variables: pytest-benchmark disables itself when it sees them
+    env = {**{k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}, "PYTHONPATH": str(ROOT)}
     return subprocess.run([sys.executable, "-m", "pytest", str(where), "-q", "-p", "no:cacheprovider",
                            "--rootdir", str(where), "--benchmark-only", "--benchmark-max-time=0.02",
                            "--benchmark-min-rounds=20", *map(str, args)],

@@ -82,11 +82,11 @@ def test_unknown_compared_stack_is_bad_input(capsys, command):
     assert "paper001_kidnap.yaml" in line and "'AMLC'" in line and "AMCL, Text-MCL" in line, line
 
 
-def test_run_of_one_stack_writes_the_trace_it_was_given(tmp_path, capsys):
-    from pathlib import Path
-    path = Path(__file__).resolve().parents[1] / "scenarios" / "text_mcl_bad_camera_off.yaml"
+def test_run_of_one_stack_writes_the_trace_it_was_given(tmp_path, capsys, drive_scenario):
+    path = tmp_path / "drive.yaml"  # one stack, a 3 m drive (tests/conftest.py): the trace's name, not the run, is tested
+    path.write_text(drive_scenario())
     assert main(["run", str(path), "--record", str(tmp_path / "t.mcap")]) == 0
-    assert (tmp_path / "t.mcap").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["drive.yaml", "t.mcap"]  # that name, no per-stack suffix
 
 
 @pytest.mark.parametrize("argv, fragment", [
