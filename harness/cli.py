@@ -413,7 +413,7 @@ def _refuse_inputs(outputs: list[tuple[str, Path]], inputs: list[tuple[str, Path
 
 def _scenario_inputs(scenario, rows) -> list[tuple[str, Path]]:
     """The files a run reads: the scenario and the files its stacks' parameters name."""
-    from harness.scenario.loader import FILE_PARAMS
+    from harness.trace.param_files import FILE_PARAMS
 
     inputs = [("the scenario file", Path(scenario.path))]
 

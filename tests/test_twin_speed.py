@@ -5,7 +5,6 @@ replay, and an expectation on a metric a run did not measure fails with the reas
 from __future__ import annotations
 
 import math
-import time
 
 import pytest
 
@@ -59,22 +58,30 @@ def test_nothing_stepped_is_no_figure(args):
     assert twin_speed(*args) == {}
 
 
-def test_the_timer_divides_each_step_by_the_reference_next_to_it():
+def test_the_timer_divides_each_step_by_the_reference_next_to_it(monkeypatch):
+    clock = _Clock()
+    monkeypatch.setattr(harness.timing, "wallclock", clock)
     timer = TwinStepTimer()
+    timer.work = _Work(clock, set())
     assert timer.speed(1.0) == {}
+
+    def step():  # 0.2 ms of wall time, 1 us of it CPU time: the budget never calls for the reference
+        clock.now += 1e-6
+        clock.wall_extra += 0.0002 - 1e-6
+
     calls = TWIN_REFERENCE_RUNS_MIN * TWIN_REFERENCE_SPACING + 10
     for i in range(calls):
-        timer.timed(time.sleep, 0.0002)
+        timer.timed(step)
         if i == TWIN_REFERENCE_SPACING:
             assert timer.speed(1.0) == {}  # too few reference runs for a figure yet
-    assert timer.wall_seconds >= calls * 0.0002
-    # sleeping costs next to no CPU time, so the budget never calls for the reference: it ran
-    # at the first call and then every TWIN_REFERENCE_SPACING calls up to the minimum count
+    # the reference ran at the first call and then every TWIN_REFERENCE_SPACING calls up to the minimum
     assert timer.reference_runs == TWIN_REFERENCE_RUNS_MIN
-    assert timer.cpu_seconds < 0.5 * timer.wall_seconds
-    assert timer.reference_units <= 1.01 * timer.cpu_seconds / min(timer.recent)
+    assert timer.wall_seconds == pytest.approx(calls * 0.0002)
+    assert timer.cpu_seconds == pytest.approx(calls * 1e-6)
+    assert timer.reference_units == pytest.approx(timer.cpu_seconds / 0.005)
     m = timer.speed(2.0)
     assert m["twin_step_time_ratio"] == pytest.approx(timer.reference_units / 2.0)
+    assert m["twin_real_time_factor"] == pytest.approx(2.0 / timer.wall_seconds)
     assert math.isclose(m["twin_real_time_factor_normalised"],
                         1.0 / (m["twin_step_time_ratio"] * NOMINAL_REFERENCE_SECONDS))
 
@@ -94,29 +101,49 @@ def test_the_reference_costs_at_most_its_budget_of_the_twins_cpu_time(monkeypatc
     assert timer.reference_cpu_seconds <= 0.5 * timer.cpu_seconds + max(timer.recent)
 
 
-class _SpinWork:
-    """Reference work of a set CPU cost: `slow` runs (by index) spin three times as long."""
+class _Clock:
+    """timing.wallclock's two clocks, advanced by the test: `now` CPU time, `wall` wall time
+    (the CPU's seconds pass on both)."""
 
-    def __init__(self, slow: set[int]) -> None:
-        self.runs, self.slow = 0, slow
+    def __init__(self) -> None:
+        self.now = self.wall_extra = 0.0
+
+    def process_time(self) -> float:
+        return self.now
+
+    def perf_counter(self) -> float:
+        return self.now + self.wall_extra
+
+
+class _Work:
+    """Reference work of a set CPU cost on `clock`: the runs numbered in `slow` cost three times."""
+
+    def __init__(self, clock: _Clock, slow: set[int]) -> None:
+        self.clock, self.runs, self.slow = clock, 0, slow
 
     def seconds(self) -> float:
-        sum(range(60_000 if self.runs in self.slow else 20_000))
+        self.clock.now += 0.015 if self.runs in self.slow else 0.005
         self.runs += 1
         return 0.0
 
 
-def test_one_slow_reference_run_does_not_move_the_figure():
-    # 4 of 32 corridor runs read 55-76 x against ~40 when one of their 4-5 reference runs
-    # was slow and the figure divided by a mean: the median of the window is not moved by one
-    fast, one_slow = TwinStepTimer(), TwinStepTimer()
-    fast.work, one_slow.work = _SpinWork(set()), _SpinWork({3})
-    for timer in (fast, one_slow):
-        for _ in range(TWIN_REFERENCE_RUNS_MIN * TWIN_REFERENCE_SPACING):
-            timer.timed(time.sleep, 0.0001)
-    assert max(one_slow.recent) > 2.0 * sorted(one_slow.recent)[len(one_slow.recent) // 2]  # the slow run is in the window
-    assert one_slow.speed(1.0) and one_slow._median <= max(sorted(one_slow.recent)[:-1])
-    assert one_slow._median == pytest.approx(fast._median, rel=0.5)
+def test_one_slow_reference_run_does_not_move_the_figure(monkeypatch):
+    # 4 of 32 corridor runs read 55-76 x against ~40 when one of their 4-5 reference runs was
+    # slow and the figure divided by a mean: the median of 12 is not moved by one slow run
+    clock = _Clock()
+    monkeypatch.setattr(harness.timing, "wallclock", clock)
+    figures = []
+    for slow in (set(), {3}, {3, 20}):
+        timer = TwinStepTimer()
+        timer.work = _Work(clock, slow)
+        step = lambda: setattr(clock, "now", clock.now + 0.0003)  # noqa: E731  (a 0.3 ms step)
+        for _ in range(4000):
+            timer.timed(step)
+        assert timer.reference_runs >= TWIN_REFERENCE_RUNS_MIN
+        figures.append(timer.speed(40.0)["twin_real_time_factor_normalised"])
+    assert figures[1] == pytest.approx(figures[0], rel=1e-9) and figures[2] == pytest.approx(figures[0], rel=1e-9)
+    assert figures[0] == pytest.approx(  # 1.2 s of steps over 5 ms runs: 40 / (240 x 5.2 ms)
+        40.0 / (4000 * 0.0003 / 0.005 * NOMINAL_REFERENCE_SECONDS))
 
 
 def test_the_reference_map_is_fixed():

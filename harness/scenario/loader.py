@@ -29,6 +29,7 @@ from harness.scenario.people import check_people, parse_people
 from harness.scenario.changes import CHANGE_KINDS, NOT_YET, check_changes
 from harness.scenario.placement import check_placements
 from harness.scenario.stack_map import check_stack_maps, load_stack_map
+from harness.trace.param_files import FILE_PARAMS
 from harness.scenario.model import (
     MAX_COMPARED_STACKS, MAX_RUNS, MAX_SEEDS, MAX_START_LOCATIONS,
     DEFAULT_DURATION_LIMIT, DEFAULT_INITIAL_STD, DEFAULT_METHOD, DEFAULT_SEEDS, EVENT_KINDS, OPERATORS, RUN_METRICS,
@@ -90,7 +91,6 @@ def load_scenario(path: str | Path) -> Scenario:
 
 
 # --- nodes with their lines -----------------------------------------------------------------------
-FILE_PARAMS = ("params_file", "landmarks")  # stack parameters that name a file
 
 
 # --- the scenario, section by section ---------------------------------------------------------------

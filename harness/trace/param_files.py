@@ -1,7 +1,7 @@
 """The files a run's stack parameters name, kept in its trace so the trace replays anywhere.
 
 A twin trace's run metadata (`loc_twin.run`) holds the stack's parameters with their file
-parameters (harness.scenario.loader.FILE_PARAMS at any depth: `params_file`, `landmarks`,
+parameters (FILE_PARAMS at any depth: `params_file`, `landmarks`,
 text_mcl's `amcl.params_file`) as absolute paths on the recording machine, and under
 PARAM_FILES each such path's text as the run read it. Replay (`local_params`) loads a
 path from the trace's copy, written to a temporary folder under the file's own name, when
@@ -21,13 +21,13 @@ from pathlib import Path
 from .reader import TraceError
 from .recorder import RUN_METADATA
 
+FILE_PARAMS = ("params_file", "landmarks")  # stack parameters that name a file (the loader resolves them too)
+
 PARAM_FILES = "param_files"  # run metadata key: {absolute path: text} of the files the parameters name
 
 
 def file_params(params, prefix: str = "") -> Iterator[tuple[str, str]]:
     """(dotted name, path) of each file parameter in `params`, at any depth ('amcl.params_file')."""
-    from harness.scenario.loader import FILE_PARAMS
-
     if not isinstance(params, dict):
         return
     for key, value in params.items():
@@ -40,8 +40,6 @@ def file_params(params, prefix: str = "") -> Iterator[tuple[str, str]]:
 def absolute_files(params):
     """`params` with the files they name (FILE_PARAMS) as absolute paths, so a trace's
     stored parameters load from any working directory."""
-    from harness.scenario.loader import FILE_PARAMS
-
     if not isinstance(params, dict):
         return params
     return {k: absolute_files(v) if isinstance(v, dict)
@@ -115,8 +113,6 @@ def _text(path: str) -> str | None:
 
 
 def _replaced(params, moved: dict[str, str]):
-    from harness.scenario.loader import FILE_PARAMS
-
     if not moved or not isinstance(params, dict):
         return params
     return {k: _replaced(v, moved) if isinstance(v, dict)
