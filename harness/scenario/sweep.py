@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import itertools
 import math
 import multiprocessing
 import os
@@ -175,8 +176,10 @@ def run_comparison(scenario, *, seeds: int | None = None, jobs: int = 2, on_done
     check_stacks(scenario, rows)
     by_label = {row.label: row for row in rows}
     groups = share_groups(rows) if share else [(row.label,) for row in rows]
-    # a job: the runs of a group's stacks at one start and seed
-    work = [(labels, start, seed) for labels in groups for start, seed in plan(by_label[labels[0]], seeds)]
+    # a job: the runs of a group's stacks at one start and seed; the groups' jobs taken in turn,
+    # so cheap and dear stacks mix (the progress line's ETA assumes runs of one cost)
+    per_group = [[(labels, start, seed) for start, seed in plan(by_label[labels[0]], seeds)] for labels in groups]
+    work = [job for turn in itertools.zip_longest(*per_group) for job in turn if job is not None]
     total = sum(len(labels) for labels, _, _ in work)
     runs: dict[str, list[SweepRun]] = {row.label: [] for row in rows}
     done = 0
