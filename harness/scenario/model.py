@@ -101,7 +101,8 @@ RUN_METRICS: dict[str, Metric] = _metrics(
            "1 m to a pose more than 1 m from the truth (e.g. re-seeded at a plate that moved after mapping)"),
     Metric("mean_update_time_ratio", "", "mean over the updates of each update's CPU time divided by reference "
                                          "work timed next to it (ray casting on the run's map, median of the last 9 "
-                                         "timings, at most a tenth of the updates' time; harness/timing.py)"),
+                                         "timings, at most a tenth of the updates' time beyond a run after each of "
+                                         "the first 5 updates; harness/timing.py)"),
     Metric("median_update_time_ratio", "", "median over the updates of the same ratio"),
     Metric("p90_update_time_ratio", "", "90th percentile over the updates of the same ratio: the spread a timing "
                                         "gate allows for"),
