@@ -5,7 +5,9 @@ import math
 
 import numpy as np
 import pybullet as p
+import pytest
 
+from twin.collision import RAY_MASK
 from twin.odometry import YawGyro
 from twin.presets import preset
 from twin.robot import SimRobot
@@ -79,21 +81,63 @@ def test_scan_scalars_are_the_specs_in_float32():
             assert getattr(scan, name) == float(np.float32(getattr(spec, name)))
 
 
-def test_static_rays_cast_in_the_ray_client_as_in_the_world():
+def test_static_rays_cast_in_the_ray_world_as_pybullet_casts_them_in_the_world():
+    """The ray world (twin/bullet_rays.py: its own server, PyBullet's C API) against the old
+    computation: pybullet.rayTestBatch in the world's client, every body in the rays' broadphase."""
     profile = robot_profile("kobuki")
     with Simulation(preset("paper001_corridor"), profile, (3.0, 0.925, 0.2), seed=2, with_plates=False) as sim:
         lidar = sim.lidar
-        assert lidar.static_client == sim.world.ray_client != sim.client
+        assert lidar.static_rays is sim.world.ray_world is not None
         compared = 0
         for i in range(300):
             sim.step(0.5, 0.6 if 100 < i < 160 else 0.0)
             if i % 37 == 0:
                 got = lidar._cast_scan()
-                lidar.static_client = sim.client  # the old computation: every body in the rays' broadphase
+                lidar.static_rays = None  # the old computation
                 old = lidar._cast_scan()
-                lidar.static_client = sim.world.ray_client
+                lidar.static_rays = sim.world.ray_world
                 assert got.tobytes() == old.tobytes()
                 assert np.isfinite(got).sum() > 100
                 compared += 1
         assert compared >= 8
-    assert not p.isConnected(sim.world.ray_client)  # closed with the world
+    assert not sim.world.ray_world.connected  # closed with the world
+
+
+def test_ray_world_hits_are_rayTestBatch_s_on_random_rays():
+    """Every field pybullet reports (hit or not, fraction, position, normal), on rays from
+    anywhere in the corridor in any direction, some tilted, some past every wall."""
+    with Simulation(preset("paper001_corridor"), robot_profile("kobuki"), (3.0, 0.925, 0.0), seed=0,
+                    with_plates=False) as sim:
+        rng = np.random.default_rng(5)
+        n = 3000
+        origins = np.column_stack([rng.uniform(-2, 56, n), rng.uniform(-3, 5, n), rng.uniform(0.02, 2.8, n)])
+        dirs = rng.normal(size=(n, 3))
+        dirs[: n // 2, 2] *= 0.02
+        ends = origins + dirs / np.linalg.norm(dirs, axis=1)[:, None] * rng.uniform(0.1, 30.0, (n, 1))
+        theirs = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=RAY_MASK,
+                                physicsClientId=sim.client)
+        ours = sim.world.ray_world.hits(origins, ends, RAY_MASK)
+        assert len(ours) == n
+        hit = np.array([t[0] >= 0 for t in theirs])
+        assert 0.2 * n < hit.sum() < 0.9 * n  # both kinds compared
+        assert np.array_equal(ours["uid"] >= 0, hit)
+        assert ours["fraction"].tolist() == [t[2] for t in theirs]
+        assert ours["position"][hit].tolist() == [list(t[3]) for t in theirs if t[0] >= 0]
+        assert ours["normal"][hit].tolist() == [list(t[4]) for t in theirs if t[0] >= 0]
+
+
+def test_a_ray_world_that_casts_differently_fails_the_build(monkeypatch):
+    """world_builder checks the ray world against pybullet's cast: a C API that casts wrongly
+    (here: every fraction nudged) stops the build with the reason, never a silently wrong lidar."""
+    from twin import bullet_rays
+
+    real = bullet_rays.RayWorld.hits
+
+    def nudged(self, origins, ends, mask):
+        out = real(self, origins, ends, mask).copy()
+        out["fraction"] = np.nextafter(out["fraction"], 2.0)
+        return out
+
+    monkeypatch.setattr(bullet_rays.RayWorld, "hits", nudged)
+    with pytest.raises(bullet_rays.RayWorldError, match="differ from pybullet.rayTestBatch"):
+        Simulation(preset("paper000_lab"), robot_profile("kobuki"), (1.0, 1.0, 0.0), with_plates=False)

@@ -18,6 +18,7 @@ import numpy as np
 from twin.bullet import pybullet as p
 
 from stack.msgs import Header, LaserScan, Time
+from twin.bullet_rays import RayWorld
 from twin.collision import RAY_MASK
 from twin.robots import LidarSpec
 
@@ -37,11 +38,11 @@ def _rotation_matrices(q: np.ndarray) -> np.ndarray:
 
 class SimulatedLidar:
     def __init__(self, client: int, spec: LidarSpec, rng: np.random.Generator, first_scan_at: float = 0.0,
-                 static_client: int | None = None):
-        """`static_client`: a client holding only the world's static ray meshes, where beams are
-        cast while nothing moves (twin/world_builder.py; None: `client`)."""
+                 static_rays: RayWorld | None = None):
+        """`static_rays`: the world's static ray meshes in a server of their own, where beams are
+        cast while nothing moves (twin/world_builder.py, twin/bullet_rays.py; None: in `client`)."""
         self.client = client
-        self.static_client = client if static_client is None else static_client
+        self.static_rays = static_rays
         self.spec = spec
         self.rng = rng
         n = spec.beam_count
@@ -120,9 +121,10 @@ class SimulatedLidar:
         c, s = np.cos(back), np.sin(back)
         dirs[:, 0], dirs[:, 1] = c * dirs[:, 0] - s * dirs[:, 1], s * dirs[:, 0] + c * dirs[:, 1]
         length = self.spec.range_max + RAY_EXTRA
-        client = self.client if self.moving_world else self.static_client  # what moves is only in the world's
-        hits = p.rayTestBatch(origins, origins + dirs * length, numThreads=1,
-                              collisionFilterMask=RAY_MASK, physicsClientId=client)
+        ends = origins + dirs * length
+        if self.static_rays is not None and not self.moving_world:  # what moves is only in the world's client
+            return self.static_rays.ranges(origins, ends, length, RAY_MASK)
+        hits = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=RAY_MASK, physicsClientId=self.client)
         return ranges_from_hits(hits, length)
 
     def _finish_scan(self, true: np.ndarray) -> LaserScan:

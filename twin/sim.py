@@ -106,7 +106,7 @@ class Simulation:
             if robot.odometry.use_gyro_heading else None
         # each lidar its own noise stream; the first keeps the name a one-lidar robot always had
         self.lidars = [SimulatedLidar(c, spec, stream(self.seed, "lidar" if i == 0 else f"lidar {spec.topic}"),
-                                      static_client=self.world.ray_client)
+                                      static_rays=self.world.ray_world)
                        for i, spec in enumerate(robot.lidars)]
         self.lidar = self.lidars[0]
         # each camera its own noise stream; the first keeps the name a one-camera robot always had

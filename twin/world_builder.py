@@ -5,10 +5,11 @@ every body on every step (measured in the corridor: 73 us per step with a body p
 6 us with these):
 - compounds of boxes that the robot collides with (no visual);
 - one triangle mesh that only the lidar's rays hit (see twin/collision.py), built twice: in
-  the world's client, and in a second client of its own (`BuiltWorld.ray_client`) that holds
-  nothing else, where the lidar casts while nothing moves: the same mesh gives the same
-  hits, bit for bit, without the world's other bodies in the rays' broadphase (6-8 % of a
-  corridor step; docs/timing.md);
+  the world's client, and in a physics server of its own (`BuiltWorld.ray_world`, a
+  twin/bullet_rays.py RayWorld driven through PyBullet's C API) that holds nothing else,
+  where the lidar casts while nothing moves: the same mesh gives the same hits, bit for
+  bit (checked on every build, `_check_ray_world`), without the world's other bodies in the
+  rays' broadphase and without a Python tuple per ray (docs/timing.md);
 - one visual-only mesh per colour (walls, doors, elevator, furniture, each kind of clutter, slabs) for
   the camera;
 - one visual-only quad per doorplate (twin/doorplate.py).
@@ -24,7 +25,9 @@ from pathlib import Path
 import numpy as np
 from twin.bullet import pybullet as p
 
-from twin.collision import RAY_TARGET_GROUP, RAY_TARGET_MASK, SOLID_GROUP, SOLID_MASK
+from twin.bullet_rays import RayWorld
+
+from twin.collision import RAY_MASK, RAY_TARGET_GROUP, RAY_TARGET_MASK, SOLID_GROUP, SOLID_MASK
 from twin.doorplate import add_plate
 from twin.geometry import Box, FloorGeometry, TextRegion, floor_geometry, wall_rgba
 from twin.world_spec import WorldSpec
@@ -54,13 +57,14 @@ class BuiltWorld:
     floors: dict[int, FloorGeometry]
     body_ids: list[int]
     plate_ids: dict[tuple[int, str], int]  # (floor, text) -> body
-    ray_client: int | None = None  # a client holding only the floors' ray meshes (None: not built)
+    ray_world: RayWorld | None = None  # a server holding only the floors' ray meshes (None: not built)
 
     def disconnect(self) -> None:
-        """Disconnect the world's client and its ray client."""
-        for client in (self.client, self.ray_client):
-            if client is not None and p.isConnected(client):
-                p.disconnect(client)
+        """Disconnect the world's client and its ray world."""
+        if p.isConnected(self.client):
+            p.disconnect(self.client)
+        if self.ray_world is not None:
+            self.ray_world.disconnect()
 
     def texts(self) -> list[tuple[TextRegion, float]]:
         """Every text region with its floor's z offset."""
@@ -76,17 +80,18 @@ def build_world(client: int, spec: WorldSpec, *, with_plates: bool = True,
     plates: dict[tuple[int, str], int] = {}
     floors = {}
     cache = asset_cache or default_asset_cache()
-    ray_client = p.connect(p.DIRECT)
+    ray_world = RayWorld()
     try:
-        _build_floors(client, ray_client, spec, with_plates, cache, swinging, bodies, plates, floors)
+        _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies, plates, floors)
+        _check_ray_world(ray_world, client, spec)
     except Exception:
-        p.disconnect(ray_client)
+        ray_world.disconnect()
         raise
     return BuiltWorld(spec=spec, client=client, floors=floors, body_ids=bodies, plate_ids=plates,
-                      ray_client=ray_client)
+                      ray_world=ray_world)
 
 
-def _build_floors(client, ray_client, spec, with_plates, cache, swinging, bodies, plates, floors) -> None:
+def _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies, plates, floors) -> None:
     for floor in spec.floors:
         geom = floor_geometry(spec, floor)
         floors[floor] = geom
@@ -100,7 +105,7 @@ def _build_floors(client, ray_client, spec, with_plates, cache, swinging, bodies
             bodies.append(_add_collision_compound(client, by_x[i:i + COMPOUND_MAX_SHAPES], z0))
         ray_boxes = [b for b in static if b.kind != "slab"]
         bodies.append(_add_ray_mesh(client, ray_boxes, z0))
-        _add_ray_mesh(ray_client, ray_boxes, z0)
+        ray_world.add_mesh(*_box_triangles(ray_boxes, z0), RAY_TARGET_GROUP, RAY_TARGET_MASK)
         for rgba in sorted({b.rgba for b in static}):
             bodies.append(_add_visual_mesh(client, [b for b in static if b.rgba == rgba], z0, rgba))
         if with_plates:
@@ -109,6 +114,26 @@ def _build_floors(client, ray_client, spec, with_plates, cache, swinging, bodies
                 plates[(floor, text.text)] = add_plate(
                     client, text.text, center_xyz=(cx, cy, cz + z0), facing_yaw=text.facing_yaw,
                     size_wh=text.size, cache_dir=cache, big=text.big)
+
+
+def _check_ray_world(ray_world: RayWorld, client: int, spec: WorldSpec) -> None:
+    """Rays fanned out from five places on each floor, 0.3 m up and slightly tilted, must hit
+    the ray world exactly as pybullet casts them in the world's client (RayWorldError if not)."""
+    directions = np.array([(np.cos(a), np.sin(a), tilt) for a in np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
+                           for tilt in (0.0, -0.02, 0.03)])
+    origins, ends = [], []
+    for floor in spec.floors:
+        corners = np.array([c for b in floor_geometry(spec, floor).boxes for c in b.corners_xy()])
+        if not len(corners):
+            continue
+        lo, hi = corners.min(axis=0), corners.max(axis=0)
+        z = spec.floor_z(floor) + 0.3
+        for fx, fy in ((0.5, 0.5), (0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)):
+            o = np.array([lo[0] + fx * (hi[0] - lo[0]), lo[1] + fy * (hi[1] - lo[1]), z])
+            origins.append(np.repeat(o[None], len(directions), axis=0))
+            ends.append(o + directions * 10.0)
+    if origins:
+        ray_world.check_against(client, RAY_MASK, np.concatenate(origins), np.concatenate(ends))
 
 
 def _box_triangles(boxes: list[Box], z0: float) -> tuple[list, list]:
