@@ -141,3 +141,82 @@ def test_a_ray_world_that_casts_differently_fails_the_build(monkeypatch):
     monkeypatch.setattr(bullet_rays.RayWorld, "hits", nudged)
     with pytest.raises(bullet_rays.RayWorldError, match="differ from pybullet.rayTestBatch"):
         Simulation(preset("paper000_lab"), robot_profile("kobuki"), (1.0, 1.0, 0.0), with_plates=False)
+
+
+def _old_rotation_matrices(q):
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    m = np.empty((len(q), 3, 3))
+    m[:, 0, 0], m[:, 0, 1], m[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    m[:, 1, 0], m[:, 1, 1], m[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    m[:, 2, 0], m[:, 2, 1], m[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    return m
+
+
+def _old_cast_beams(lidar, beams, track=None):
+    """SimulatedLidar._cast_beams before the trims (clip, einsum, unwrap, per-entry matrices)."""
+    from twin.lidar import RAY_EXTRA
+    track = lidar._track if track is None else track
+    times = np.array([t for t, _ in track])
+    positions = np.array([pose[0] for _, pose in track])
+    rotations = _old_rotation_matrices(np.array([pose[1] for _, pose in track]))
+    yaws = np.unwrap(np.arctan2(rotations[:, 1, 0], rotations[:, 0, 0]))
+    beam_t = lidar.beam_time(beams)
+    origins = np.stack([np.interp(beam_t, times, positions[:, k]) for k in range(3)], axis=1)
+    nearest = np.clip(np.searchsorted(times, beam_t), 0, len(times) - 1)
+    dirs = np.einsum("bij,bj->bi", rotations[nearest], lidar._local_dirs[beams])
+    back = np.interp(beam_t, times, yaws) - yaws[nearest]
+    c, s = np.cos(back), np.sin(back)
+    dirs[:, 0], dirs[:, 1] = c * dirs[:, 0] - s * dirs[:, 1], s * dirs[:, 0] + c * dirs[:, 1]
+    length = lidar.spec.range_max + RAY_EXTRA
+    return origins, origins + dirs * length
+
+
+def test_beam_rays_are_the_old_computation_s(monkeypatch):
+    """Every scan's ray origins and ends of a drive with turns, a spin past +-pi and a kidnap,
+    bit for bit against the code before the trims."""
+    from twin import lidar as lidar_module
+
+    cast = []
+    real = lidar_module.RayWorld.ranges
+
+    def spy(self, origins, ends, length, mask):
+        cast.append((origins.tobytes(), ends.tobytes()))
+        return real(self, origins, ends, length, mask)
+
+    monkeypatch.setattr(lidar_module.RayWorld, "ranges", spy)
+    old = []
+    with Simulation(preset("paper001_corridor"), robot_profile("kobuki"), (3.0, 0.925, 3.1), seed=4,
+                    with_plates=False) as sim:
+        real_cast = sim.lidar._cast_beams
+
+        def both(beams, track=None):
+            o, e = _old_cast_beams(sim.lidar, np.arange(sim.lidar.spec.beam_count) if beams is None else beams, track)
+            old.append((o.tobytes(), e.tobytes()))
+            return real_cast(beams, track)
+
+        sim.lidar._cast_beams = both
+        for i in range(700):
+            if i == 400:
+                sim.kidnap(12.0, 0.925, -3.1)
+            sim.step(*((0.0, 2.5) if i < 150 else _commands(i - 150)))
+    assert len(cast) >= 60 and cast == old
+
+
+def test_trimmed_array_helpers_are_numpy_s_bit_for_bit():
+    from twin.lidar import _rotate, _rotation_matrices, _unwrap
+
+    rng = np.random.default_rng(8)
+    q = rng.normal(size=(5000, 4))
+    q /= np.linalg.norm(q, axis=1)[:, None]
+    q[:50, :2] = 0.0  # yaw-only quaternions, as on a flat floor
+    q[50:100, :2] = -0.0
+    assert _rotation_matrices(q).tobytes() == _old_rotation_matrices(q).tobytes()
+    r = _old_rotation_matrices(q)
+    v = np.column_stack([rng.normal(size=(5000, 2)), np.zeros(5000)])
+    v[:20] = [0.0, -0.0, 0.0]
+    v[20:40, 2] = -0.0
+    assert _rotate(r, v).tobytes() == np.einsum("bij,bj->bi", r, v).tobytes()
+    for spread in (0.01, 1.0, 4.0):  # 4.0: steps past pi, np.unwrap's own path
+        a = np.concatenate([[-0.0], np.cumsum(rng.normal(0, spread, 30))])
+        a[5] = -0.0
+        assert _unwrap(a).tobytes() == np.unwrap(a).tobytes()

@@ -26,14 +26,45 @@ _UID, _FRACTION = operator.itemgetter(0), operator.itemgetter(2)  # of a rayTest
 RAY_EXTRA = 0.05  # cast a little past range_max so noise can push a return past it
 
 
+# A rotation matrix's entries from the quaternion's pairwise products: m[k] = 2 * (a +- b) for
+# products a, b (indices into the flattened 4 x 4 outer product of (x, y, z, w)); the diagonal
+# is 1 - m[k]. Each entry is the same floating-point expression as written out per entry.
+_X, _Y, _Z, _W = (4 * i for i in range(4))
+_FIRST = np.array([_Y + 1, _X + 1, _X + 2, _X + 1, _X + 0, _Y + 2, _X + 2, _Y + 2, _X + 0])
+_SECOND = np.array([_Z + 2, _Z + 3, _Y + 3, _Z + 3, _Z + 2, _X + 3, _Y + 3, _X + 3, _Y + 1])
+_PLUS = np.array([True, False, True, True, True, False, False, True, True])
+_DIAG = np.array([0, 4, 8])
+
+
 def _rotation_matrices(q: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) rotation matrices from (N, 4) unit quaternions in PyBullet's (x, y, z, w) order."""
-    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    m = np.empty((len(q), 3, 3))
-    m[:, 0, 0], m[:, 0, 1], m[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
-    m[:, 1, 0], m[:, 1, 1], m[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
-    m[:, 2, 0], m[:, 2, 1], m[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
-    return m
+    """(N, 3, 3) rotation matrices from (N, 4) unit quaternions in PyBullet's (x, y, z, w) order:
+    m00 = 1 - 2 (yy + zz), m01 = 2 (xy - zw), m02 = 2 (xz + yw), m10 = 2 (xy + zw), m11 = 1 - 2 (xx + zz),
+    m12 = 2 (yz - xw), m20 = 2 (xz - yw), m21 = 2 (yz + xw), m22 = 1 - 2 (xx + yy)."""
+    products = (q[:, :, None] * q[:, None, :]).reshape(len(q), 16)
+    a, b = products[:, _FIRST], products[:, _SECOND]
+    m = 2 * np.where(_PLUS, a + b, a - b)
+    m[:, _DIAG] = 1 - m[:, _DIAG]
+    return m.reshape(len(q), 3, 3)
+
+
+def _unwrap(angles: np.ndarray) -> np.ndarray:
+    """np.unwrap(angles) of a 1-D array, without its dozen array operations when no step
+    jumps by pi or more (a scan's yaws, 0.1 s apart): then it is angles[0], angles[1:] + 0.0."""
+    if not (np.abs(np.diff(angles)) < np.pi).all():
+        return np.unwrap(angles)
+    out = angles.copy()
+    out[1:] += 0.0
+    return out
+
+
+def _rotate(rotations: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """np.einsum("bij,bj->bi", rotations, vectors): each row's sum taken as einsum takes it,
+    0 + r0 v0 + r1 v1 + r2 v2 from left to right."""
+    products = rotations * vectors[:, None, :]
+    out = 0.0 + products[:, :, 0]
+    out += products[:, :, 1]
+    out += products[:, :, 2]
+    return out
 
 
 class SimulatedLidar:
@@ -53,6 +84,7 @@ class SimulatedLidar:
         self.noise_scale = 1.0  # >1 during a scripted noise burst
         self._scan_start = first_scan_at
         self._last_beam_offset = (n - 1) * spec.time_increment
+        self._beam_offsets = np.arange(n) * spec.time_increment  # beam_time(all beams) - scan start
         self._track: list[tuple[float, tuple]] = []  # (time, laser pose) of the steps of this scan
         self.moving_world = False  # True: cast beams step by step (things move; see advance)
         self._true = np.full(n, np.inf)  # true ranges cast so far in this scan (moving_world)
@@ -80,7 +112,7 @@ class SimulatedLidar:
         scans = []
         while True:
             if self.moving_world:
-                due = int(np.searchsorted(self.beam_time(np.arange(self.spec.beam_count)), t1, side="right"))
+                due = int(np.searchsorted(self._scan_start + self._beam_offsets, t1, side="right"))
                 if due > self._cast_upto:
                     beams = np.arange(self._cast_upto, due)
                     self._true[beams] = self._cast_beams(beams, self._track[-2:])  # they fell in this step
@@ -101,22 +133,25 @@ class SimulatedLidar:
         self._track = [(t, pose)]
 
     def _cast_scan(self) -> np.ndarray:
-        return self._cast_beams(np.arange(self.spec.beam_count))
+        return self._cast_beams(None)
 
-    def _cast_beams(self, beams: np.ndarray, track: list | None = None) -> np.ndarray:
-        """True ranges of the given beams of the current scan, each cast from its own moment
-        interpolated on `track` (default: the scan's whole track)."""
+    def _cast_beams(self, beams: np.ndarray | None, track: list | None = None) -> np.ndarray:
+        """True ranges of the given beams of the current scan (None: all), each cast from its
+        own moment interpolated on `track` (default: the scan's whole track)."""
         track = self._track if track is None else track
         times = np.array([t for t, _ in track])
         positions = np.array([pose[0] for _, pose in track])
         rotations = _rotation_matrices(np.array([pose[1] for _, pose in track]))
-        yaws = np.unwrap(np.arctan2(rotations[:, 1, 0], rotations[:, 0, 0]))
-        beam_t = self.beam_time(beams)
+        yaws = _unwrap(np.arctan2(rotations[:, 1, 0], rotations[:, 0, 0]))
+        if beams is None:
+            beam_t, local = self._scan_start + self._beam_offsets, self._local_dirs
+        else:
+            beam_t, local = self.beam_time(beams), self._local_dirs[beams]
         origins = np.stack([np.interp(beam_t, times, positions[:, k]) for k in range(3)], axis=1)
         # Roll and pitch (the robot rocking on its casters) from the step nearest each beam,
         # the yaw interpolated to the beam's moment.
-        nearest = np.clip(np.searchsorted(times, beam_t), 0, len(times) - 1)
-        dirs = np.einsum("bij,bj->bi", rotations[nearest], self._local_dirs[beams])
+        nearest = np.minimum(np.searchsorted(times, beam_t), len(times) - 1)
+        dirs = _rotate(rotations[nearest], local)
         back = np.interp(beam_t, times, yaws) - yaws[nearest]
         c, s = np.cos(back), np.sin(back)
         dirs[:, 0], dirs[:, 1] = c * dirs[:, 0] - s * dirs[:, 1], s * dirs[:, 0] + c * dirs[:, 1]
