@@ -103,27 +103,43 @@ def test_static_rays_cast_in_the_ray_world_as_pybullet_casts_them_in_the_world()
     assert not sim.world.ray_world.connected  # closed with the world
 
 
+def _compare_with_pybullet(sim, origins, ends):
+    theirs = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=RAY_MASK, physicsClientId=sim.client)
+    ours = sim.world.ray_world.hits(origins, ends, RAY_MASK)
+    assert len(ours) == len(origins)
+    hit = np.array([t[0] >= 0 for t in theirs])
+    assert 0.2 * len(hit) < hit.sum() < 0.95 * len(hit)  # both kinds compared
+    assert np.array_equal(ours["uid"] >= 0, hit)
+    assert ours["fraction"].tolist() == [t[2] for t in theirs]
+    assert ours["position"][hit].tolist() == [list(t[3]) for t in theirs if t[0] >= 0]
+    assert ours["normal"][hit].tolist() == [list(t[4]) for t in theirs if t[0] >= 0]
+
+
 def test_ray_world_hits_are_rayTestBatch_s_on_random_rays():
     """Every field pybullet reports (hit or not, fraction, position, normal), on rays from
-    anywhere in the corridor in any direction, some tilted, some past every wall."""
+    anywhere in the corridor in any direction, some tilted, some past every wall (the full
+    mesh), and on rays that keep between the floor and the lintels (the walls-only mesh)."""
     with Simulation(preset("paper001_corridor"), robot_profile("kobuki"), (3.0, 0.925, 0.0), seed=0,
                     with_plates=False) as sim:
+        rays = sim.world.ray_world
+        z0 = sim.world_spec.floor_z(sim.floor)
         rng = np.random.default_rng(5)
         n = 3000
-        origins = np.column_stack([rng.uniform(-2, 56, n), rng.uniform(-3, 5, n), rng.uniform(0.02, 2.8, n)])
+        origins = np.column_stack([rng.uniform(-2, 56, n), rng.uniform(-3, 5, n), z0 + rng.uniform(0.02, 2.8, n)])
         dirs = rng.normal(size=(n, 3))
         dirs[: n // 2, 2] *= 0.02
         ends = origins + dirs / np.linalg.norm(dirs, axis=1)[:, None] * rng.uniform(0.1, 30.0, (n, 1))
-        theirs = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=RAY_MASK,
-                                physicsClientId=sim.client)
-        ours = sim.world.ray_world.hits(origins, ends, RAY_MASK)
-        assert len(ours) == n
-        hit = np.array([t[0] >= 0 for t in theirs])
-        assert 0.2 * n < hit.sum() < 0.9 * n  # both kinds compared
-        assert np.array_equal(ours["uid"] >= 0, hit)
-        assert ours["fraction"].tolist() == [t[2] for t in theirs]
-        assert ours["position"][hit].tolist() == [list(t[3]) for t in theirs if t[0] >= 0]
-        assert ours["normal"][hit].tolist() == [list(t[4]) for t in theirs if t[0] >= 0]
+        assert rays.world_for(origins, ends) is rays.full
+        _compare_with_pybullet(sim, origins, ends)
+        lintel = np.array([[5.0, 0.9, z0 + 2.0]]), np.array([[6.0, 0.9, z0 + 2.07]])  # the lintels' bottoms: z0 + 2.05
+        assert rays.world_for(*lintel) is rays.full
+        origins[:, 2] = z0 + rng.uniform(0.05, 1.95, n)
+        ends = origins + np.column_stack([dirs[:, :2] / np.linalg.norm(dirs[:, :2], axis=1)[:, None] * 9.0,
+                                          rng.uniform(-0.004, 0.004, (n, 1))])
+        assert rays.world_for(origins, ends) is rays.sides
+        _compare_with_pybullet(sim, origins, ends)
+        ends[7, 2] = z0 - 1e-9  # one ray reaches below the floor, where the walls' bottoms are
+        assert rays.world_for(origins, ends) is rays.full
 
 
 def test_a_ray_world_that_casts_differently_fails_the_build(monkeypatch):

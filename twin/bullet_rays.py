@@ -170,3 +170,69 @@ class RayWorld:
         if got != kind:
             raise RayWorldError(f"{what} through PyBullet's C API: status {got}, expected {kind}")
         return status
+
+
+class BoxRays:
+    """The ray meshes of upright boxes, twice: `full` with every triangle, `sides` without the
+    horizontal ones (the boxes' tops and bottoms, in the planes z = h, h in `planes`).
+
+    A batch none of whose rays reaches from one side of such a plane to the other (or onto it)
+    hits `sides` exactly as `full`: Bullet's btTriangleRaycastCallback::processTriangle
+    returns before any hit test when the ray's two ends have signed distances of one sign to
+    the triangle's plane (dist_a * dist_b >= 0; for a horizontal triangle they are
+    z_end * n_z - h * n_z, whose sign rounding keeps), and the hit it reports is the least
+    fraction over the triangles it hits, whatever order the BVH visits them in. A lidar's
+    beams stay between the floor and the door lintels, so the corridor's scans cast against
+    a third fewer triangles (about 15 % of the cast); any other batch is cast in `full`."""
+
+    def __init__(self) -> None:
+        self.full = RayWorld()
+        try:
+            self.sides = RayWorld()
+        except Exception:
+            self.full.disconnect()
+            raise
+        self.planes = np.zeros(0)
+
+    @property
+    def connected(self) -> bool:
+        return self.full.connected
+
+    def add_boxes(self, vertices, indices, horizontal, group: int, mask: int) -> None:
+        """One static mesh of triangles (`indices`, three a triangle) in both worlds, the
+        triangles flagged `horizontal` left out of `sides` (their heights join `planes`)."""
+        vertices = np.asarray(vertices, dtype=np.float64)
+        triangles = np.asarray(indices, dtype=np.intc).reshape(-1, 3)
+        horizontal = np.asarray(horizontal, dtype=bool)
+        flat_z = vertices[triangles[horizontal]][:, :, 2]
+        if not (flat_z == flat_z[:, :1]).all():
+            raise ValueError("a triangle flagged horizontal has vertices at different heights")
+        self.full.add_mesh(vertices, triangles.ravel(), group, mask)
+        self.sides.add_mesh(vertices, triangles[~horizontal].ravel(), group, mask)
+        self.planes = np.unique(np.concatenate([self.planes, flat_z[:, 0]]))
+
+    def world_for(self, origins: np.ndarray, ends: np.ndarray) -> RayWorld:
+        """`sides` when no ray spans one of the left-out planes, else `full`."""
+        if not len(origins):
+            return self.full
+        lo = min(origins[:, 2].min(), ends[:, 2].min())
+        hi = max(origins[:, 2].max(), ends[:, 2].max())
+        k = int(np.searchsorted(self.planes, lo))
+        return self.full if k < len(self.planes) and self.planes[k] <= hi else self.sides
+
+    def hits(self, origins: np.ndarray, ends: np.ndarray, mask: int) -> np.ndarray:
+        return self.world_for(origins, ends).hits(origins, ends, mask)
+
+    def ranges(self, origins: np.ndarray, ends: np.ndarray, length: float, mask: int) -> np.ndarray:
+        return self.world_for(origins, ends).ranges(origins, ends, length, mask)
+
+    def check_against(self, client: int, mask: int, origins: np.ndarray, ends: np.ndarray) -> None:
+        """RayWorldError unless `full`, and `sides` if the rays keep between the planes, cast
+        these rays as pybullet does in `client`."""
+        self.full.check_against(client, mask, origins, ends)
+        if self.world_for(origins, ends) is self.sides:
+            self.sides.check_against(client, mask, origins, ends)
+
+    def disconnect(self) -> None:
+        self.full.disconnect()
+        self.sides.disconnect()

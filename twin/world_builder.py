@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from twin.bullet import pybullet as p
 
-from twin.bullet_rays import RayWorld
+from twin.bullet_rays import BoxRays
 
 from twin.collision import RAY_MASK, RAY_TARGET_GROUP, RAY_TARGET_MASK, SOLID_GROUP, SOLID_MASK
 from twin.doorplate import add_plate
@@ -40,6 +40,7 @@ HIDDEN_VISUAL_RADIUS = 1e-4  # rubber wheels on a hard floor; walls share it (on
 # wound so that each face's normal points out of the box.
 _BOX_FACES = ((0, 2, 1), (0, 3, 2), (4, 5, 6), (4, 6, 7), (0, 1, 5), (0, 5, 4),
               (1, 2, 6), (1, 6, 5), (2, 3, 7), (2, 7, 6), (3, 0, 4), (3, 4, 7))
+_HORIZONTAL = np.array([True] * 4 + [False] * 8)  # of _BOX_FACES: the bottom's and the top's triangles
 
 
 def default_asset_cache() -> Path:
@@ -57,7 +58,7 @@ class BuiltWorld:
     floors: dict[int, FloorGeometry]
     body_ids: list[int]
     plate_ids: dict[tuple[int, str], int]  # (floor, text) -> body
-    ray_world: RayWorld | None = None  # a server holding only the floors' ray meshes (None: not built)
+    ray_world: BoxRays | None = None  # servers holding only the floors' ray meshes (None: not built)
 
     def disconnect(self) -> None:
         """Disconnect the world's client and its ray world."""
@@ -80,7 +81,7 @@ def build_world(client: int, spec: WorldSpec, *, with_plates: bool = True,
     plates: dict[tuple[int, str], int] = {}
     floors = {}
     cache = asset_cache or default_asset_cache()
-    ray_world = RayWorld()
+    ray_world = BoxRays()
     try:
         _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies, plates, floors)
         _check_ray_world(ray_world, client, spec)
@@ -105,7 +106,9 @@ def _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies,
             bodies.append(_add_collision_compound(client, by_x[i:i + COMPOUND_MAX_SHAPES], z0))
         ray_boxes = [b for b in static if b.kind != "slab"]
         bodies.append(_add_ray_mesh(client, ray_boxes, z0))
-        ray_world.add_mesh(*_box_triangles(ray_boxes, z0), RAY_TARGET_GROUP, RAY_TARGET_MASK)
+        vertices, indices = _box_triangles(ray_boxes, z0)
+        ray_world.add_boxes(vertices, indices, np.tile(_HORIZONTAL, len(ray_boxes)), RAY_TARGET_GROUP,
+                            RAY_TARGET_MASK)
         for rgba in sorted({b.rgba for b in static}):
             bodies.append(_add_visual_mesh(client, [b for b in static if b.rgba == rgba], z0, rgba))
         if with_plates:
@@ -116,24 +119,23 @@ def _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies,
                     size_wh=text.size, cache_dir=cache, big=text.big)
 
 
-def _check_ray_world(ray_world: RayWorld, client: int, spec: WorldSpec) -> None:
-    """Rays fanned out from five places on each floor, 0.3 m up and slightly tilted, must hit
-    the ray world exactly as pybullet casts them in the world's client (RayWorldError if not)."""
-    directions = np.array([(np.cos(a), np.sin(a), tilt) for a in np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
-                           for tilt in (0.0, -0.02, 0.03)])
-    origins, ends = [], []
+def _check_ray_world(ray_world: BoxRays, client: int, spec: WorldSpec) -> None:
+    """Rays fanned out from five places on each floor, 0.3 m up, level (the walls-only mesh)
+    and slightly tilted, must hit the ray world exactly as pybullet casts them in the world's
+    client (RayWorldError if not)."""
+    angles = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
     for floor in spec.floors:
         corners = np.array([c for b in floor_geometry(spec, floor).boxes for c in b.corners_xy()])
         if not len(corners):
             continue
         lo, hi = corners.min(axis=0), corners.max(axis=0)
         z = spec.floor_z(floor) + 0.3
-        for fx, fy in ((0.5, 0.5), (0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)):
-            o = np.array([lo[0] + fx * (hi[0] - lo[0]), lo[1] + fy * (hi[1] - lo[1]), z])
-            origins.append(np.repeat(o[None], len(directions), axis=0))
-            ends.append(o + directions * 10.0)
-    if origins:
-        ray_world.check_against(client, RAY_MASK, np.concatenate(origins), np.concatenate(ends))
+        places = np.array([(lo[0] + fx * (hi[0] - lo[0]), lo[1] + fy * (hi[1] - lo[1]), z)
+                           for fx, fy in ((0.5, 0.5), (0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75))])
+        for tilts in ((0.0,), (-0.02, 0.03)):
+            directions = np.array([(np.cos(a), np.sin(a), t) for a in angles for t in tilts])
+            origins = np.repeat(places, len(directions), axis=0)
+            ray_world.check_against(client, RAY_MASK, origins, origins + np.tile(directions, (len(places), 1)) * 10.0)
 
 
 def _box_triangles(boxes: list[Box], z0: float) -> tuple[list, list]:
