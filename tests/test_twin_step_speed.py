@@ -219,14 +219,15 @@ def test_beam_rays_are_the_old_computation_s(monkeypatch):
 
 
 def test_trimmed_array_helpers_are_numpy_s_bit_for_bit():
-    from twin.lidar import _rotate, _rotation_matrices, _unwrap
+    from twin.lidar import _rotate, _rotation_matrix, _unwrap
 
     rng = np.random.default_rng(8)
     q = rng.normal(size=(5000, 4))
     q /= np.linalg.norm(q, axis=1)[:, None]
     q[:50, :2] = 0.0  # yaw-only quaternions, as on a flat floor
     q[50:100, :2] = -0.0
-    assert _rotation_matrices(q).tobytes() == _old_rotation_matrices(q).tobytes()
+    assert np.array([_rotation_matrix(tuple(row)) for row in q.tolist()]).reshape(-1, 3, 3).tobytes() == \
+        _old_rotation_matrices(q).tobytes()
     r = _old_rotation_matrices(q)
     v = np.column_stack([rng.normal(size=(5000, 2)), np.zeros(5000)])
     v[:20] = [0.0, -0.0, 0.0]

@@ -15,6 +15,7 @@ whole drives, so a pybullet whose C API differs fails loudly instead of casting 
 
 from __future__ import annotations
 
+import bisect
 import ctypes
 
 import numpy as np
@@ -193,6 +194,7 @@ class BoxRays:
             self.full.disconnect()
             raise
         self.planes = np.zeros(0)
+        self._planes: list[float] = []  # the same, for bisect
 
     @property
     def connected(self) -> bool:
@@ -210,15 +212,16 @@ class BoxRays:
         self.full.add_mesh(vertices, triangles.ravel(), group, mask)
         self.sides.add_mesh(vertices, triangles[~horizontal].ravel(), group, mask)
         self.planes = np.unique(np.concatenate([self.planes, flat_z[:, 0]]))
+        self._planes = self.planes.tolist()
 
     def world_for(self, origins: np.ndarray, ends: np.ndarray) -> RayWorld:
         """`sides` when no ray spans one of the left-out planes, else `full`."""
         if not len(origins):
             return self.full
-        lo = min(origins[:, 2].min(), ends[:, 2].min())
-        hi = max(origins[:, 2].max(), ends[:, 2].max())
-        k = int(np.searchsorted(self.planes, lo))
-        return self.full if k < len(self.planes) and self.planes[k] <= hi else self.sides
+        z = np.concatenate((origins[:, 2], ends[:, 2]))
+        lo, hi = float(z.min()), float(z.max())
+        k = bisect.bisect_left(self._planes, lo)
+        return self.full if k < len(self._planes) and self._planes[k] <= hi else self.sides
 
     def hits(self, origins: np.ndarray, ends: np.ndarray, mask: int) -> np.ndarray:
         return self.world_for(origins, ends).hits(origins, ends, mask)

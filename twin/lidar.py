@@ -12,6 +12,7 @@ The pose between physics steps is interpolated linearly (position and yaw).
 
 from __future__ import annotations
 
+import math
 import operator
 
 import numpy as np
@@ -26,35 +27,22 @@ _UID, _FRACTION = operator.itemgetter(0), operator.itemgetter(2)  # of a rayTest
 RAY_EXTRA = 0.05  # cast a little past range_max so noise can push a return past it
 
 
-# A rotation matrix's entries from the quaternion's pairwise products: m[k] = 2 * (a +- b) for
-# products a, b (indices into the flattened 4 x 4 outer product of (x, y, z, w)); the diagonal
-# is 1 - m[k]. Each entry is the same floating-point expression as written out per entry.
-_X, _Y, _Z, _W = (4 * i for i in range(4))
-_FIRST = np.array([_Y + 1, _X + 1, _X + 2, _X + 1, _X + 0, _Y + 2, _X + 2, _Y + 2, _X + 0])
-_SECOND = np.array([_Z + 2, _Z + 3, _Y + 3, _Z + 3, _Z + 2, _X + 3, _Y + 3, _X + 3, _Y + 1])
-_PLUS = np.array([True, False, True, True, True, False, False, True, True])
-_DIAG = np.array([0, 4, 8])
-
-
-def _rotation_matrices(q: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) rotation matrices from (N, 4) unit quaternions in PyBullet's (x, y, z, w) order:
-    m00 = 1 - 2 (yy + zz), m01 = 2 (xy - zw), m02 = 2 (xz + yw), m10 = 2 (xy + zw), m11 = 1 - 2 (xx + zz),
-    m12 = 2 (yz - xw), m20 = 2 (xz - yw), m21 = 2 (yz + xw), m22 = 1 - 2 (xx + yy)."""
-    products = (q[:, :, None] * q[:, None, :]).reshape(len(q), 16)
-    a, b = products[:, _FIRST], products[:, _SECOND]
-    m = 2 * np.where(_PLUS, a + b, a - b)
-    m[:, _DIAG] = 1 - m[:, _DIAG]
-    return m.reshape(len(q), 3, 3)
+def _rotation_matrix(q) -> tuple[float, ...]:
+    """The 3 x 3 rotation matrix, row by row, of a unit quaternion in PyBullet's (x, y, z, w)
+    order, in Python floats (a scan's dozen poses: numpy's per-call cost would be most of it)."""
+    x, y, z, w = q
+    return (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
+            2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
+            2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y))
 
 
 def _unwrap(angles: np.ndarray) -> np.ndarray:
     """np.unwrap(angles) of a 1-D array, without its dozen array operations when no step
     jumps by pi or more (a scan's yaws, 0.1 s apart): then it is angles[0], angles[1:] + 0.0."""
-    if not (np.abs(np.diff(angles)) < np.pi).all():
-        return np.unwrap(angles)
-    out = angles.copy()
-    out[1:] += 0.0
-    return out
+    a = angles.tolist()
+    if all(abs(later - earlier) < math.pi for earlier, later in zip(a, a[1:])):
+        return np.array(a[:1] + [later + 0.0 for later in a[1:]])
+    return np.unwrap(angles)
 
 
 def _rotate(rotations: np.ndarray, vectors: np.ndarray) -> np.ndarray:
@@ -141,13 +129,15 @@ class SimulatedLidar:
         track = self._track if track is None else track
         times = np.array([t for t, _ in track])
         positions = np.array([pose[0] for _, pose in track])
-        rotations = _rotation_matrices(np.array([pose[1] for _, pose in track]))
+        rotations = np.array([_rotation_matrix(pose[1]) for _, pose in track]).reshape(-1, 3, 3)
         yaws = _unwrap(np.arctan2(rotations[:, 1, 0], rotations[:, 0, 0]))
         if beams is None:
             beam_t, local = self._scan_start + self._beam_offsets, self._local_dirs
         else:
             beam_t, local = self.beam_time(beams), self._local_dirs[beams]
-        origins = np.stack([np.interp(beam_t, times, positions[:, k]) for k in range(3)], axis=1)
+        origins = np.empty((len(beam_t), 3))
+        for k in range(3):
+            origins[:, k] = np.interp(beam_t, times, positions[:, k])
         # Roll and pitch (the robot rocking on its casters) from the step nearest each beam,
         # the yaw interpolated to the beam's moment.
         nearest = np.minimum(np.searchsorted(times, beam_t), len(times) - 1)
