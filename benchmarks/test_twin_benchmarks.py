@@ -206,7 +206,7 @@ def _bare_ray_baseline(benchmark, record, c, spec, label):
     lidar = SimulatedLidar(c, spec, np.random.default_rng(0))  # only for its beam directions
     length = spec.range_max + RAY_EXTRA
     origins = np.tile((0.0, 0.0, BASELINE_RAY_Z), (spec.beam_count, 1))
-    ends = origins + lidar._local_dirs * length
+    ends = origins + lidar._local_dirs.T * length  # _local_dirs: rows x, y, z
     hits = benchmark(p.rayTestBatch, origins, ends, numThreads=1, physicsClientId=c)
     n_hit = sum(h[0] >= 0 for h in hits)
     assert len(hits) == spec.beam_count and n_hit > 0, "baseline rays hit nothing"

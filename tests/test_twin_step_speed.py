@@ -179,7 +179,7 @@ def _old_cast_beams(lidar, beams, track=None):
     beam_t = lidar.beam_time(beams)
     origins = np.stack([np.interp(beam_t, times, positions[:, k]) for k in range(3)], axis=1)
     nearest = np.clip(np.searchsorted(times, beam_t), 0, len(times) - 1)
-    dirs = np.einsum("bij,bj->bi", rotations[nearest], lidar._local_dirs[beams])
+    dirs = np.einsum("bij,bj->bi", rotations[nearest], lidar._local_dirs.T[beams])
     back = np.interp(beam_t, times, yaws) - yaws[nearest]
     c, s = np.cos(back), np.sin(back)
     dirs[:, 0], dirs[:, 1] = c * dirs[:, 0] - s * dirs[:, 1], s * dirs[:, 0] + c * dirs[:, 1]
@@ -232,7 +232,8 @@ def test_trimmed_array_helpers_are_numpy_s_bit_for_bit():
     v = np.column_stack([rng.normal(size=(5000, 2)), np.zeros(5000)])
     v[:20] = [0.0, -0.0, 0.0]
     v[20:40, 2] = -0.0
-    assert _rotate(r, v).tobytes() == np.einsum("bij,bj->bi", r, v).tobytes()
+    which = rng.integers(0, len(r), 3000)
+    assert _rotate(r, which, v[:3000].T.copy()).T.tobytes() == np.einsum("bij,bj->bi", r[which], v[:3000]).tobytes()
     for spread in (0.01, 1.0, 4.0):  # 4.0: steps past pi, np.unwrap's own path
         a = np.concatenate([[-0.0], np.cumsum(rng.normal(0, spread, 30))])
         a[5] = -0.0

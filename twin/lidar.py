@@ -45,13 +45,14 @@ def _unwrap(angles: np.ndarray) -> np.ndarray:
     return np.unwrap(angles)
 
 
-def _rotate(rotations: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """np.einsum("bij,bj->bi", rotations, vectors): each row's sum taken as einsum takes it,
-    0 + r0 v0 + r1 v1 + r2 v2 from left to right."""
-    products = rotations * vectors[:, None, :]
-    out = 0.0 + products[:, :, 0]
-    out += products[:, :, 1]
-    out += products[:, :, 2]
+def _rotate(rotations: np.ndarray, which: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """np.einsum("bij,bj->bi", rotations[which], vectors.T).T for (k, 3, 3) rotations and
+    vectors given as their x, y and z rows (3, n), out as rows too: each sum taken as einsum
+    takes it, 0 + r0 v0 + r1 v1 + r2 v2 from left to right (rows: contiguous operands)."""
+    chosen = np.take(rotations.reshape(len(rotations), 9).T, which, axis=1).reshape(3, 3, -1)  # (i, j, beam)
+    out = 0.0 + chosen[:, 0] * vectors[0]
+    out += chosen[:, 1] * vectors[1]
+    out += chosen[:, 2] * vectors[2]
     return out
 
 
@@ -66,7 +67,7 @@ class SimulatedLidar:
         self.rng = rng
         n = spec.beam_count
         self.angles = spec.angle_min + spec.angle_increment * np.arange(n)
-        self._local_dirs = np.stack([np.cos(self.angles), np.sin(self.angles), np.zeros(n)], axis=1)
+        self._local_dirs = np.stack([np.cos(self.angles), np.sin(self.angles), np.zeros(n)])  # rows x, y, z
         self.bias = rng.uniform(-spec.systematic_error, spec.systematic_error) if spec.systematic_error > 0 else 0.0
         self.enabled = True
         self.noise_scale = 1.0  # >1 during a scripted noise burst
@@ -134,19 +135,19 @@ class SimulatedLidar:
         if beams is None:
             beam_t, local = self._scan_start + self._beam_offsets, self._local_dirs
         else:
-            beam_t, local = self.beam_time(beams), self._local_dirs[beams]
+            beam_t, local = self.beam_time(beams), self._local_dirs[:, beams]
         origins = np.empty((len(beam_t), 3))
         for k in range(3):
             origins[:, k] = np.interp(beam_t, times, positions[:, k])
         # Roll and pitch (the robot rocking on its casters) from the step nearest each beam,
         # the yaw interpolated to the beam's moment.
         nearest = np.minimum(np.searchsorted(times, beam_t), len(times) - 1)
-        dirs = _rotate(rotations[nearest], local)
-        back = np.interp(beam_t, times, yaws) - yaws[nearest]
+        dirs = _rotate(rotations, nearest, local)  # rows x, y, z
+        back = np.interp(beam_t, times, yaws) - np.take(yaws, nearest)
         c, s = np.cos(back), np.sin(back)
-        dirs[:, 0], dirs[:, 1] = c * dirs[:, 0] - s * dirs[:, 1], s * dirs[:, 0] + c * dirs[:, 1]
+        dirs[0], dirs[1] = c * dirs[0] - s * dirs[1], s * dirs[0] + c * dirs[1]
         length = self.spec.range_max + RAY_EXTRA
-        ends = origins + dirs * length
+        ends = origins + dirs.T * length
         if self.static_rays is not None and not self.moving_world:  # what moves is only in the world's client
             return self.static_rays.ranges(origins, ends, length, RAY_MASK)
         hits = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=RAY_MASK, physicsClientId=self.client)
