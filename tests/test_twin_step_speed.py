@@ -7,6 +7,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
+from twin.bullet_rays import SIDES_GROUP
 from twin.collision import RAY_MASK
 from twin.odometry import YawGyro
 from twin.presets import preset
@@ -129,17 +130,17 @@ def test_ray_world_hits_are_rayTestBatch_s_on_random_rays():
         dirs = rng.normal(size=(n, 3))
         dirs[: n // 2, 2] *= 0.02
         ends = origins + dirs / np.linalg.norm(dirs, axis=1)[:, None] * rng.uniform(0.1, 30.0, (n, 1))
-        assert rays.world_for(origins, ends) is rays.full
+        assert rays.mask_for(origins, ends, RAY_MASK) == RAY_MASK
         _compare_with_pybullet(sim, origins, ends)
         lintel = np.array([[5.0, 0.9, z0 + 2.0]]), np.array([[6.0, 0.9, z0 + 2.07]])  # the lintels' bottoms: z0 + 2.05
-        assert rays.world_for(*lintel) is rays.full
+        assert rays.mask_for(*lintel, RAY_MASK) == RAY_MASK
         origins[:, 2] = z0 + rng.uniform(0.05, 1.95, n)
         ends = origins + np.column_stack([dirs[:, :2] / np.linalg.norm(dirs[:, :2], axis=1)[:, None] * 9.0,
                                           rng.uniform(-0.004, 0.004, (n, 1))])
-        assert rays.world_for(origins, ends) is rays.sides
+        assert rays.mask_for(origins, ends, RAY_MASK) == SIDES_GROUP
         _compare_with_pybullet(sim, origins, ends)
         ends[7, 2] = z0 - 1e-9  # one ray reaches below the floor, where the walls' bottoms are
-        assert rays.world_for(origins, ends) is rays.full
+        assert rays.mask_for(origins, ends, RAY_MASK) == RAY_MASK
 
 
 def test_a_ray_world_that_casts_differently_fails_the_build(monkeypatch):

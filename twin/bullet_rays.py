@@ -148,11 +148,12 @@ class RayWorld:
         hits = self.hits(origins, ends, mask)
         return np.where(hits["uid"] >= 0, hits["fraction"] * length, np.inf)
 
-    def check_against(self, client: int, mask: int, origins: np.ndarray, ends: np.ndarray) -> None:
-        """RayWorldError unless these rays hit here exactly as `pybullet.rayTestBatch` casts them
-        in `client` (which must hold the same meshes under `mask`)."""
+    def check_against(self, client: int, mask: int, origins: np.ndarray, ends: np.ndarray,
+                      mask_here: int | None = None) -> None:
+        """RayWorldError unless these rays hit here (under `mask_here`, default `mask`) exactly
+        as `pybullet.rayTestBatch` casts them in `client` under `mask`."""
         theirs = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=mask, physicsClientId=client)
-        ours = self.hits(origins, ends, mask)
+        ours = self.hits(origins, ends, mask if mask_here is None else mask_here)
         same = (len(theirs) == len(ours)
                 and all(t[2] == f and (t[0] >= 0) == (u >= 0)
                         for t, f, u in zip(theirs, ours["fraction"].tolist(), ours["uid"].tolist())))
@@ -173,69 +174,77 @@ class RayWorld:
         return status
 
 
+# the walls-only meshes' collision group in a BoxRays world (twin/collision.py's groups are 1-8)
+SIDES_GROUP = 1 << 20
+
+
 class BoxRays:
-    """The ray meshes of upright boxes, twice: `full` with every triangle, `sides` without the
-    horizontal ones (the boxes' tops and bottoms, in the planes z = h, h in `planes`).
+    """The ray meshes of upright boxes, twice in one RayWorld: with every triangle (in the
+    callers' collision group) and without the horizontal ones (the boxes' tops and bottoms,
+    in the planes z = h, h in `planes`; in SIDES_GROUP).
 
     A batch none of whose rays reaches from one side of such a plane to the other (or onto it)
-    hits `sides` exactly as `full`: Bullet's btTriangleRaycastCallback::processTriangle
-    returns before any hit test when the ray's two ends have signed distances of one sign to
-    the triangle's plane (dist_a * dist_b >= 0; for a horizontal triangle they are
-    z_end * n_z - h * n_z, whose sign rounding keeps), and the hit it reports is the least
-    fraction over the triangles it hits, whatever order the BVH visits them in. A lidar's
-    beams stay between the floor and the door lintels, so the corridor's scans cast against
-    a third fewer triangles (about 15 % of the cast); any other batch is cast in `full`."""
+    hits the walls-only meshes exactly as the full ones: Bullet's
+    btTriangleRaycastCallback::processTriangle returns before any hit test when the ray's two
+    ends have signed distances of one sign to the triangle's plane (dist_a * dist_b >= 0; for
+    a horizontal triangle they are z_end * n_z - h * n_z, whose sign rounding keeps), and the
+    hit it reports is the least fraction over the triangles it hits, whatever order the BVH
+    visits them in. A lidar's beams stay between the floor and the door lintels, so the
+    corridor's scans cast against a third fewer triangles (about 15 % of the cast); any other
+    batch is cast against the full meshes. A ray mask picks the meshes: a body's group must
+    be in it, so the other copy is never tested."""
 
     def __init__(self) -> None:
-        self.full = RayWorld()
-        try:
-            self.sides = RayWorld()
-        except Exception:
-            self.full.disconnect()
-            raise
+        self.world = RayWorld()
         self.planes = np.zeros(0)
         self._planes: list[float] = []  # the same, for bisect
+        self._group = 0  # the callers' group(s) of the full meshes
 
     @property
     def connected(self) -> bool:
-        return self.full.connected
+        return self.world.connected
 
     def add_boxes(self, vertices, indices, horizontal, group: int, mask: int) -> None:
-        """One static mesh of triangles (`indices`, three a triangle) in both worlds, the
-        triangles flagged `horizontal` left out of `sides` (their heights join `planes`)."""
+        """One static mesh of triangles (`indices`, three a triangle) in collision filter
+        `group` / `mask`, and its copy without the triangles flagged `horizontal` (their
+        heights join `planes`) in SIDES_GROUP / `mask`."""
+        if group & SIDES_GROUP:
+            raise ValueError(f"collision group {group:#x} overlaps BoxRays.SIDES_GROUP")
         vertices = np.asarray(vertices, dtype=np.float64)
         triangles = np.asarray(indices, dtype=np.intc).reshape(-1, 3)
         horizontal = np.asarray(horizontal, dtype=bool)
         flat_z = vertices[triangles[horizontal]][:, :, 2]
         if not (flat_z == flat_z[:, :1]).all():
             raise ValueError("a triangle flagged horizontal has vertices at different heights")
-        self.full.add_mesh(vertices, triangles.ravel(), group, mask)
-        self.sides.add_mesh(vertices, triangles[~horizontal].ravel(), group, mask)
+        self.world.add_mesh(vertices, triangles.ravel(), group, mask)
+        self.world.add_mesh(vertices, triangles[~horizontal].ravel(), SIDES_GROUP, mask)
+        self._group |= group
         self.planes = np.unique(np.concatenate([self.planes, flat_z[:, 0]]))
         self._planes = self.planes.tolist()
 
-    def world_for(self, origins: np.ndarray, ends: np.ndarray) -> RayWorld:
-        """`sides` when no ray spans one of the left-out planes, else `full`."""
-        if not len(origins):
-            return self.full
+    def mask_for(self, origins: np.ndarray, ends: np.ndarray, mask: int) -> int:
+        """SIDES_GROUP when `mask` asks for the meshes added here and no ray spans one of the
+        left-out planes, else `mask` (the full meshes)."""
+        if not len(origins) or mask & self._group != self._group:
+            return mask
         z = np.concatenate((origins[:, 2], ends[:, 2]))
         lo, hi = float(z.min()), float(z.max())
         k = bisect.bisect_left(self._planes, lo)
-        return self.full if k < len(self._planes) and self._planes[k] <= hi else self.sides
+        return mask if k < len(self._planes) and self._planes[k] <= hi else SIDES_GROUP
 
     def hits(self, origins: np.ndarray, ends: np.ndarray, mask: int) -> np.ndarray:
-        return self.world_for(origins, ends).hits(origins, ends, mask)
+        return self.world.hits(origins, ends, self.mask_for(origins, ends, mask))
 
     def ranges(self, origins: np.ndarray, ends: np.ndarray, length: float, mask: int) -> np.ndarray:
-        return self.world_for(origins, ends).ranges(origins, ends, length, mask)
+        return self.world.ranges(origins, ends, length, self.mask_for(origins, ends, mask))
 
     def check_against(self, client: int, mask: int, origins: np.ndarray, ends: np.ndarray) -> None:
-        """RayWorldError unless `full`, and `sides` if the rays keep between the planes, cast
-        these rays as pybullet does in `client`."""
-        self.full.check_against(client, mask, origins, ends)
-        if self.world_for(origins, ends) is self.sides:
-            self.sides.check_against(client, mask, origins, ends)
+        """RayWorldError unless the full meshes, and the walls-only ones if the rays keep
+        between the planes, cast these rays as pybullet does in `client`."""
+        self.world.check_against(client, mask, origins, ends)
+        chosen = self.mask_for(origins, ends, mask)
+        if chosen != mask:
+            self.world.check_against(client, mask, origins, ends, mask_here=chosen)
 
     def disconnect(self) -> None:
-        self.full.disconnect()
-        self.sides.disconnect()
+        self.world.disconnect()
