@@ -7,7 +7,6 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from twin.bullet_rays import SIDES_GROUP
 from twin.collision import RAY_MASK
 from twin.odometry import YawGyro
 from twin.presets import preset
@@ -104,43 +103,49 @@ def test_static_rays_cast_in_the_ray_world_as_pybullet_casts_them_in_the_world()
     assert not sim.world.ray_world.connected  # closed with the world
 
 
-def _compare_with_pybullet(sim, origins, ends):
-    theirs = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=RAY_MASK, physicsClientId=sim.client)
-    ours = sim.world.ray_world.hits(origins, ends, RAY_MASK)
-    assert len(ours) == len(origins)
-    hit = np.array([t[0] >= 0 for t in theirs])
-    assert 0.2 * len(hit) < hit.sum() < 0.95 * len(hit)  # both kinds compared
-    assert np.array_equal(ours["uid"] >= 0, hit)
-    assert ours["fraction"].tolist() == [t[2] for t in theirs]
-    assert ours["position"][hit].tolist() == [list(t[3]) for t in theirs if t[0] >= 0]
-    assert ours["normal"][hit].tolist() == [list(t[4]) for t in theirs if t[0] >= 0]
-
-
-def test_ray_world_hits_are_rayTestBatch_s_on_random_rays():
-    """Every field pybullet reports (hit or not, fraction, position, normal), on rays from
-    anywhere in the corridor in any direction, some tilted, some past every wall (the full
-    mesh), and on rays that keep between the floor and the lintels (the walls-only mesh)."""
+def test_ray_world_hits_are_rayTestBatch_s_on_random_rays_between_the_planes():
+    """Every field pybullet reports (hit or not, fraction, position, normal) against the whole
+    boxes in the world's client, on rays from anywhere in the corridor in any direction that
+    keep between the floor and the lintels; a batch with one ray outside is not taken."""
     with Simulation(preset("paper001_corridor"), robot_profile("kobuki"), (3.0, 0.925, 0.0), seed=0,
                     with_plates=False) as sim:
         rays = sim.world.ray_world
         z0 = sim.world_spec.floor_z(sim.floor)
+        assert sorted(set(np.round(rays.planes - z0, 9).tolist())) == [0.0, 2.05, 2.1, 2.6]  # floor, lintels, tops
         rng = np.random.default_rng(5)
         n = 3000
-        origins = np.column_stack([rng.uniform(-2, 56, n), rng.uniform(-3, 5, n), z0 + rng.uniform(0.02, 2.8, n)])
-        dirs = rng.normal(size=(n, 3))
-        dirs[: n // 2, 2] *= 0.02
-        ends = origins + dirs / np.linalg.norm(dirs, axis=1)[:, None] * rng.uniform(0.1, 30.0, (n, 1))
-        assert rays.mask_for(origins, ends, RAY_MASK) == RAY_MASK
-        _compare_with_pybullet(sim, origins, ends)
-        lintel = np.array([[5.0, 0.9, z0 + 2.0]]), np.array([[6.0, 0.9, z0 + 2.07]])  # the lintels' bottoms: z0 + 2.05
-        assert rays.mask_for(*lintel, RAY_MASK) == RAY_MASK
-        origins[:, 2] = z0 + rng.uniform(0.05, 1.95, n)
-        ends = origins + np.column_stack([dirs[:, :2] / np.linalg.norm(dirs[:, :2], axis=1)[:, None] * 9.0,
-                                          rng.uniform(-0.004, 0.004, (n, 1))])
-        assert rays.mask_for(origins, ends, RAY_MASK) == SIDES_GROUP
-        _compare_with_pybullet(sim, origins, ends)
-        ends[7, 2] = z0 - 1e-9  # one ray reaches below the floor, where the walls' bottoms are
-        assert rays.mask_for(origins, ends, RAY_MASK) == RAY_MASK
+        origins = np.column_stack([rng.uniform(-2, 56, n), rng.uniform(-3, 5, n), z0 + rng.uniform(0.05, 1.95, n)])
+        a = rng.uniform(-np.pi, np.pi, n)
+        ends = origins + np.column_stack([9.0 * np.cos(a), 9.0 * np.sin(a), rng.uniform(-0.004, 0.004, n)])
+        theirs = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=RAY_MASK, physicsClientId=sim.client)
+        ours = rays.hits(origins, ends, RAY_MASK)
+        assert len(ours) == n
+        hit = np.array([t[0] >= 0 for t in theirs])
+        assert 0.2 * n < hit.sum() < 0.95 * n  # both kinds compared
+        assert np.array_equal(ours["uid"] >= 0, hit)
+        assert ours["fraction"].tolist() == [t[2] for t in theirs]
+        assert ours["position"][hit].tolist() == [list(t[3]) for t in theirs if t[0] >= 0]
+        assert ours["normal"][hit].tolist() == [list(t[4]) for t in theirs if t[0] >= 0]
+        for i, z in ((7, z0 - 1e-9), (8, z0 + 2.05), (9, z0 + 2.3)):  # below the floor, onto a lintel, past one
+            spanning = ends.copy()
+            spanning[i, 2] = z
+            assert rays.hits(origins, spanning, RAY_MASK) is None
+            assert rays.ranges(origins, spanning, 9.0, RAY_MASK) is None
+
+
+def test_a_scan_that_spans_a_plane_is_cast_in_the_world(monkeypatch):
+    """The lidar casts a batch the ray world does not take (here: all of them) in the world's
+    client, pybullet's own cast, with the same ranges."""
+    from twin import bullet_rays
+
+    with Simulation(preset("paper001_corridor"), robot_profile("kobuki"), (3.0, 0.925, 0.2), seed=2,
+                    with_plates=False) as sim:
+        for _ in range(12):
+            sim.step(0.3, 0.2)
+        lidar = sim.lidar
+        taken = lidar._cast_scan()
+        monkeypatch.setattr(bullet_rays.BoxRays, "between", lambda self, origins, ends: False)
+        assert lidar._cast_scan().tobytes() == taken.tobytes()
 
 
 def test_a_ray_world_that_casts_differently_fails_the_build(monkeypatch):
@@ -191,16 +196,16 @@ def _old_cast_beams(lidar, beams, track=None):
 def test_beam_rays_are_the_old_computation_s(monkeypatch):
     """Every scan's ray origins and ends of a drive with turns, a spin past +-pi and a kidnap,
     bit for bit against the code before the trims."""
-    from twin import lidar as lidar_module
+    from twin import bullet_rays
 
     cast = []
-    real = lidar_module.RayWorld.ranges
+    real = bullet_rays.RayWorld.ranges
 
     def spy(self, origins, ends, length, mask):
         cast.append((origins.tobytes(), ends.tobytes()))
         return real(self, origins, ends, length, mask)
 
-    monkeypatch.setattr(lidar_module.RayWorld, "ranges", spy)
+    monkeypatch.setattr(bullet_rays.RayWorld, "ranges", spy)
     old = []
     with Simulation(preset("paper001_corridor"), robot_profile("kobuki"), (3.0, 0.925, 3.1), seed=4,
                     with_plates=False) as sim:

@@ -148,12 +148,11 @@ class RayWorld:
         hits = self.hits(origins, ends, mask)
         return np.where(hits["uid"] >= 0, hits["fraction"] * length, np.inf)
 
-    def check_against(self, client: int, mask: int, origins: np.ndarray, ends: np.ndarray,
-                      mask_here: int | None = None) -> None:
-        """RayWorldError unless these rays hit here (under `mask_here`, default `mask`) exactly
-        as `pybullet.rayTestBatch` casts them in `client` under `mask`."""
+    def check_against(self, client: int, mask: int, origins: np.ndarray, ends: np.ndarray) -> None:
+        """RayWorldError unless these rays hit here exactly as `pybullet.rayTestBatch` casts them
+        in `client` under `mask`."""
         theirs = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=mask, physicsClientId=client)
-        ours = self.hits(origins, ends, mask if mask_here is None else mask_here)
+        ours = self.hits(origins, ends, mask)
         same = (len(theirs) == len(ours)
                 and all(t[2] == f and (t[0] >= 0) == (u >= 0)
                         for t, f, u in zip(theirs, ours["fraction"].tolist(), ours["uid"].tolist())))
@@ -174,77 +173,68 @@ class RayWorld:
         return status
 
 
-# the walls-only meshes' collision group in a BoxRays world (twin/collision.py's groups are 1-8)
-SIDES_GROUP = 1 << 20
-
-
 class BoxRays:
-    """The ray meshes of upright boxes, twice in one RayWorld: with every triangle (in the
-    callers' collision group) and without the horizontal ones (the boxes' tops and bottoms,
-    in the planes z = h, h in `planes`; in SIDES_GROUP).
+    """The ray meshes of upright boxes without their horizontal triangles (the boxes' tops
+    and bottoms, in the planes z = h, h in `planes`), in a RayWorld: for ray batches that
+    keep between those planes.
 
     A batch none of whose rays reaches from one side of such a plane to the other (or onto it)
-    hits the walls-only meshes exactly as the full ones: Bullet's
+    hits these meshes exactly as the whole boxes: Bullet's
     btTriangleRaycastCallback::processTriangle returns before any hit test when the ray's two
     ends have signed distances of one sign to the triangle's plane (dist_a * dist_b >= 0; for
     a horizontal triangle they are z_end * n_z - h * n_z, whose sign rounding keeps), and the
     hit it reports is the least fraction over the triangles it hits, whatever order the BVH
     visits them in. A lidar's beams stay between the floor and the door lintels, so the
-    corridor's scans cast against a third fewer triangles (about 15 % of the cast); any other
-    batch is cast against the full meshes. A ray mask picks the meshes: a body's group must
-    be in it, so the other copy is never tested."""
+    corridor's scans cast against a third fewer triangles (about 15 % of the cast). Any other
+    batch gets None: the caller casts it against the whole boxes (the world's own ray mesh).
+    (A second server or a second body for the whole boxes costs more: a server ~20 ms to
+    start, and a body the filter leaves out is still traversed, doubling every ray's cost.)"""
 
     def __init__(self) -> None:
         self.world = RayWorld()
         self.planes = np.zeros(0)
         self._planes: list[float] = []  # the same, for bisect
-        self._group = 0  # the callers' group(s) of the full meshes
 
     @property
     def connected(self) -> bool:
         return self.world.connected
 
     def add_boxes(self, vertices, indices, horizontal, group: int, mask: int) -> None:
-        """One static mesh of triangles (`indices`, three a triangle) in collision filter
-        `group` / `mask`, and its copy without the triangles flagged `horizontal` (their
-        heights join `planes`) in SIDES_GROUP / `mask`."""
-        if group & SIDES_GROUP:
-            raise ValueError(f"collision group {group:#x} overlaps BoxRays.SIDES_GROUP")
+        """The triangles (`indices`, three a triangle) not flagged `horizontal` as one static
+        mesh in collision filter `group` / `mask`; the flagged ones' heights join `planes`."""
         vertices = np.asarray(vertices, dtype=np.float64)
         triangles = np.asarray(indices, dtype=np.intc).reshape(-1, 3)
         horizontal = np.asarray(horizontal, dtype=bool)
         flat_z = vertices[triangles[horizontal]][:, :, 2]
         if not (flat_z == flat_z[:, :1]).all():
             raise ValueError("a triangle flagged horizontal has vertices at different heights")
-        self.world.add_mesh(vertices, triangles.ravel(), group, mask)
-        self.world.add_mesh(vertices, triangles[~horizontal].ravel(), SIDES_GROUP, mask)
-        self._group |= group
+        self.world.add_mesh(vertices, triangles[~horizontal].ravel(), group, mask)
         self.planes = np.unique(np.concatenate([self.planes, flat_z[:, 0]]))
         self._planes = self.planes.tolist()
 
-    def mask_for(self, origins: np.ndarray, ends: np.ndarray, mask: int) -> int:
-        """SIDES_GROUP when `mask` asks for the meshes added here and no ray spans one of the
-        left-out planes, else `mask` (the full meshes)."""
-        if not len(origins) or mask & self._group != self._group:
-            return mask
+    def between(self, origins: np.ndarray, ends: np.ndarray) -> bool:
+        """No ray reaches from one side of a left-out plane to the other, or onto it."""
+        if not len(origins):
+            return False
         z = np.concatenate((origins[:, 2], ends[:, 2]))
         lo, hi = float(z.min()), float(z.max())
         k = bisect.bisect_left(self._planes, lo)
-        return mask if k < len(self._planes) and self._planes[k] <= hi else SIDES_GROUP
+        return not (k < len(self._planes) and self._planes[k] <= hi)
 
-    def hits(self, origins: np.ndarray, ends: np.ndarray, mask: int) -> np.ndarray:
-        return self.world.hits(origins, ends, self.mask_for(origins, ends, mask))
+    def hits(self, origins: np.ndarray, ends: np.ndarray, mask: int) -> np.ndarray | None:
+        """RayWorld.hits, or None for a batch not `between` the planes."""
+        return self.world.hits(origins, ends, mask) if self.between(origins, ends) else None
 
-    def ranges(self, origins: np.ndarray, ends: np.ndarray, length: float, mask: int) -> np.ndarray:
-        return self.world.ranges(origins, ends, length, self.mask_for(origins, ends, mask))
+    def ranges(self, origins: np.ndarray, ends: np.ndarray, length: float, mask: int) -> np.ndarray | None:
+        """RayWorld.ranges, or None for a batch not `between` the planes."""
+        return self.world.ranges(origins, ends, length, mask) if self.between(origins, ends) else None
 
     def check_against(self, client: int, mask: int, origins: np.ndarray, ends: np.ndarray) -> None:
-        """RayWorldError unless the full meshes, and the walls-only ones if the rays keep
-        between the planes, cast these rays as pybullet does in `client`."""
+        """RayWorldError unless these rays (which must keep `between` the planes) hit here as
+        pybullet casts them in `client` against the whole boxes."""
+        if not self.between(origins, ends):
+            raise RayWorldError("the ray check's rays span a box's top or bottom")
         self.world.check_against(client, mask, origins, ends)
-        chosen = self.mask_for(origins, ends, mask)
-        if chosen != mask:
-            self.world.check_against(client, mask, origins, ends, mask_here=chosen)
 
     def disconnect(self) -> None:
         self.world.disconnect()

@@ -19,7 +19,7 @@ import numpy as np
 from twin.bullet import pybullet as p
 
 from stack.msgs import Header, LaserScan, Time
-from twin.bullet_rays import RayWorld
+from twin.bullet_rays import BoxRays
 from twin.collision import RAY_MASK
 from twin.robots import LidarSpec
 
@@ -58,9 +58,10 @@ def _rotate(rotations: np.ndarray, which: np.ndarray, vectors: np.ndarray) -> np
 
 class SimulatedLidar:
     def __init__(self, client: int, spec: LidarSpec, rng: np.random.Generator, first_scan_at: float = 0.0,
-                 static_rays: RayWorld | None = None):
-        """`static_rays`: the world's static ray meshes in a server of their own, where beams are
-        cast while nothing moves (twin/world_builder.py, twin/bullet_rays.py; None: in `client`)."""
+                 static_rays: BoxRays | None = None):
+        """`static_rays`: the world's static walls for rays in a server of their own, where beams
+        are cast while nothing moves (twin/world_builder.py, twin/bullet_rays.py BoxRays; None,
+        or a batch it does not take: in `client`)."""
         self.client = client
         self.static_rays = static_rays
         self.spec = spec
@@ -149,7 +150,9 @@ class SimulatedLidar:
         length = self.spec.range_max + RAY_EXTRA
         ends = origins + dirs.T * length
         if self.static_rays is not None and not self.moving_world:  # what moves is only in the world's client
-            return self.static_rays.ranges(origins, ends, length, RAY_MASK)
+            ranges = self.static_rays.ranges(origins, ends, length, RAY_MASK)
+            if ranges is not None:  # None: a ray spans a box's top or bottom (the world's mesh has them)
+                return ranges
         hits = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=RAY_MASK, physicsClientId=self.client)
         return ranges_from_hits(hits, length)
 

@@ -4,12 +4,13 @@ Each floor becomes a handful of static bodies, not one per box, because Bullet p
 every body on every step (measured in the corridor: 73 us per step with a body per box,
 6 us with these):
 - compounds of boxes that the robot collides with (no visual);
-- one triangle mesh that only the lidar's rays hit (see twin/collision.py), built twice: in
-  the world's client, and in a physics server of its own (`BuiltWorld.ray_world`, a
-  twin/bullet_rays.py RayWorld driven through PyBullet's C API) that holds nothing else,
-  where the lidar casts while nothing moves: the same mesh gives the same hits, bit for
-  bit (checked on every build, `_check_ray_world`), without the world's other bodies in the
-  rays' broadphase and without a Python tuple per ray (docs/timing.md);
+- one triangle mesh that only the lidar's rays hit (see twin/collision.py), built in the
+  world's client, and again without the boxes' tops and bottoms in a physics server of its
+  own (`BuiltWorld.ray_world`, a twin/bullet_rays.py BoxRays driven through PyBullet's C
+  API) that holds nothing else, where the lidar casts while nothing moves and its rays keep
+  between those tops and bottoms: the same hits, bit for bit (checked on every build,
+  `_check_ray_world`), without the world's other bodies in the rays' broadphase and without
+  a Python tuple per ray (docs/timing.md);
 - one visual-only mesh per colour (walls, doors, elevator, furniture, each kind of clutter, slabs) for
   the camera;
 - one visual-only quad per doorplate (twin/doorplate.py).
@@ -58,7 +59,7 @@ class BuiltWorld:
     floors: dict[int, FloorGeometry]
     body_ids: list[int]
     plate_ids: dict[tuple[int, str], int]  # (floor, text) -> body
-    ray_world: BoxRays | None = None  # servers holding only the floors' ray meshes (None: not built)
+    ray_world: BoxRays | None = None  # a server holding only the floors' walls for rays (None: not built)
 
     def disconnect(self) -> None:
         """Disconnect the world's client and its ray world."""
@@ -120,10 +121,10 @@ def _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies,
 
 
 def _check_ray_world(ray_world: BoxRays, client: int, spec: WorldSpec) -> None:
-    """Rays fanned out from five places on each floor, 0.3 m up, level (the walls-only mesh)
-    and slightly tilted, must hit the ray world exactly as pybullet casts them in the world's
-    client (RayWorldError if not)."""
-    angles = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
+    """Rays fanned out level from five places on each floor, 0.3 m up (between the planes of
+    the boxes' tops and bottoms), must hit the ray world exactly as pybullet casts them in the
+    world's client (RayWorldError if not)."""
+    directions = np.array([(np.cos(a), np.sin(a), 0.0) for a in np.linspace(0.0, 2 * np.pi, 96, endpoint=False)])
     for floor in spec.floors:
         corners = np.array([c for b in floor_geometry(spec, floor).boxes for c in b.corners_xy()])
         if not len(corners):
@@ -132,10 +133,10 @@ def _check_ray_world(ray_world: BoxRays, client: int, spec: WorldSpec) -> None:
         z = spec.floor_z(floor) + 0.3
         places = np.array([(lo[0] + fx * (hi[0] - lo[0]), lo[1] + fy * (hi[1] - lo[1]), z)
                            for fx, fy in ((0.5, 0.5), (0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75))])
-        for tilts in ((0.0,), (-0.02, 0.03)):
-            directions = np.array([(np.cos(a), np.sin(a), t) for a in angles for t in tilts])
-            origins = np.repeat(places, len(directions), axis=0)
-            ray_world.check_against(client, RAY_MASK, origins, origins + np.tile(directions, (len(places), 1)) * 10.0)
+        origins = np.repeat(places, len(directions), axis=0)
+        ends = origins + np.tile(directions, (len(places), 1)) * 10.0
+        if ray_world.between(origins, ends):  # else (a box top or bottom at 0.3 m) no beam at that height is cast there
+            ray_world.check_against(client, RAY_MASK, origins, ends)
 
 
 def _box_triangles(boxes: list[Box], z0: float) -> tuple[list, list]:
