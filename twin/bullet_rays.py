@@ -155,7 +155,7 @@ class RayWorld:
         ours = self.hits(origins, ends, mask)
         same = (len(theirs) == len(ours)
                 and all(t[2] == f and (t[0] >= 0) == (u >= 0)
-                        for t, f, u in zip(theirs, ours["fraction"].tolist(), ours["uid"].tolist())))
+                        for t, f, u in zip(theirs, ours["fraction"].tolist(), ours["uid"].tolist(), strict=True)))
         if not same:
             raise RayWorldError(f"the ray meshes cast through PyBullet's C API ({_LIB._name}) differ from "
                                 "pybullet.rayTestBatch: this pybullet's C API is not the one twin/bullet_rays.py "
@@ -165,6 +165,12 @@ class RayWorld:
         if self._client:
             _disconnect(self._client)
             self._client = None
+
+    def __del__(self) -> None:  # a world dropped without disconnect() (pybullet's own clients live to exit)
+        try:
+            self.disconnect()
+        except Exception:
+            pass
 
     def _expect(self, status, kind: int, what: str):
         got = _status_type(status)

@@ -40,7 +40,7 @@ def _unwrap(angles: np.ndarray) -> np.ndarray:
     """np.unwrap(angles) of a 1-D array, without its dozen array operations when no step
     jumps by pi or more (a scan's yaws, 0.1 s apart): then it is angles[0], angles[1:] + 0.0."""
     a = angles.tolist()
-    if all(abs(later - earlier) < math.pi for earlier, later in zip(a, a[1:])):
+    if all(abs(later - earlier) < math.pi for earlier, later in zip(a[:-1], a[1:], strict=True)):
         return np.array(a[:1] + [later + 0.0 for later in a[1:]])
     return np.unwrap(angles)
 
