@@ -11,7 +11,7 @@ from harness.scenario.sweep import _load, _one
 from stack.text.doorplate_reader import DoorplateReader, shared_reader
 from twin.camera import SimulatedCamera
 from twin.collision import RAY_MASK
-from twin.lidar import _rotation_matrices, ranges_from_hits
+from twin.lidar import _rotation_matrix, ranges_from_hits
 from twin.presets import preset
 from twin.robots import robot_profile, with_camera_band
 from twin.sim import Simulation
@@ -67,7 +67,7 @@ def test_rotation_matrices_are_the_stacked_ones():
         np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], axis=1),
         np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], axis=1),
     ], axis=1)
-    np.testing.assert_array_equal(_rotation_matrices(q), old)
+    np.testing.assert_array_equal(np.array([_rotation_matrix(tuple(r)) for r in q.tolist()]).reshape(-1, 3, 3), old)
 
 
 @pytest.mark.parametrize("band", [(0.0, 0.5), (0.25, 0.75), None])
