@@ -5,7 +5,9 @@ import math
 
 import numpy as np
 import pybullet as p
+import pytest
 
+from twin.collision import RAY_MASK
 from twin.odometry import YawGyro
 from twin.presets import preset
 from twin.robot import SimRobot
@@ -79,21 +81,166 @@ def test_scan_scalars_are_the_specs_in_float32():
             assert getattr(scan, name) == float(np.float32(getattr(spec, name)))
 
 
-def test_static_rays_cast_in_the_ray_client_as_in_the_world():
+def test_static_rays_cast_in_the_ray_world_as_pybullet_casts_them_in_the_world():
+    """The ray world (twin/bullet_rays.py: its own server, PyBullet's C API) against the old
+    computation: pybullet.rayTestBatch in the world's client, every body in the rays' broadphase."""
     profile = robot_profile("kobuki")
     with Simulation(preset("paper001_corridor"), profile, (3.0, 0.925, 0.2), seed=2, with_plates=False) as sim:
         lidar = sim.lidar
-        assert lidar.static_client == sim.world.ray_client != sim.client
+        assert lidar.static_rays is sim.world.ray_world is not None
         compared = 0
         for i in range(300):
             sim.step(0.5, 0.6 if 100 < i < 160 else 0.0)
             if i % 37 == 0:
                 got = lidar._cast_scan()
-                lidar.static_client = sim.client  # the old computation: every body in the rays' broadphase
+                lidar.static_rays = None  # the old computation
                 old = lidar._cast_scan()
-                lidar.static_client = sim.world.ray_client
+                lidar.static_rays = sim.world.ray_world
                 assert got.tobytes() == old.tobytes()
                 assert np.isfinite(got).sum() > 100
                 compared += 1
         assert compared >= 8
-    assert not p.isConnected(sim.world.ray_client)  # closed with the world
+    assert not sim.world.ray_world.connected  # closed with the world
+
+
+def test_ray_world_hits_are_rayTestBatch_s_on_random_rays_between_the_planes():
+    """Every field pybullet reports (hit or not, fraction, position, normal) against the whole
+    boxes in the world's client, on rays from anywhere in the corridor in any direction that
+    keep between the floor and the lintels; a batch with one ray outside is not taken."""
+    with Simulation(preset("paper001_corridor"), robot_profile("kobuki"), (3.0, 0.925, 0.0), seed=0,
+                    with_plates=False) as sim:
+        rays = sim.world.ray_world
+        z0 = sim.world_spec.floor_z(sim.floor)
+        assert sorted(set(np.round(rays.planes - z0, 9).tolist())) == [0.0, 2.05, 2.1, 2.6]  # floor, lintels, tops
+        rng = np.random.default_rng(5)
+        n = 3000
+        origins = np.column_stack([rng.uniform(-2, 56, n), rng.uniform(-3, 5, n), z0 + rng.uniform(0.05, 1.95, n)])
+        a = rng.uniform(-np.pi, np.pi, n)
+        ends = origins + np.column_stack([9.0 * np.cos(a), 9.0 * np.sin(a), rng.uniform(-0.004, 0.004, n)])
+        theirs = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=RAY_MASK, physicsClientId=sim.client)
+        ours = rays.hits(origins, ends, RAY_MASK)
+        assert len(ours) == n
+        hit = np.array([t[0] >= 0 for t in theirs])
+        assert 0.2 * n < hit.sum() < 0.95 * n  # both kinds compared
+        assert np.array_equal(ours["uid"] >= 0, hit)
+        assert ours["fraction"].tolist() == [t[2] for t in theirs]
+        assert ours["position"][hit].tolist() == [list(t[3]) for t in theirs if t[0] >= 0]
+        assert ours["normal"][hit].tolist() == [list(t[4]) for t in theirs if t[0] >= 0]
+        for i, z in ((7, z0 - 1e-9), (8, z0 + 2.05), (9, z0 + 2.3)):  # below the floor, onto a lintel, past one
+            spanning = ends.copy()
+            spanning[i, 2] = z
+            assert rays.hits(origins, spanning, RAY_MASK) is None
+            assert rays.ranges(origins, spanning, 9.0, RAY_MASK) is None
+
+
+def test_a_scan_that_spans_a_plane_is_cast_in_the_world(monkeypatch):
+    """The lidar casts a batch the ray world does not take (here: all of them) in the world's
+    client, pybullet's own cast, with the same ranges."""
+    from twin import bullet_rays
+
+    with Simulation(preset("paper001_corridor"), robot_profile("kobuki"), (3.0, 0.925, 0.2), seed=2,
+                    with_plates=False) as sim:
+        for _ in range(12):
+            sim.step(0.3, 0.2)
+        lidar = sim.lidar
+        taken = lidar._cast_scan()
+        monkeypatch.setattr(bullet_rays.BoxRays, "between", lambda self, origins, ends: False)
+        assert lidar._cast_scan().tobytes() == taken.tobytes()
+
+
+def test_a_ray_world_that_casts_differently_fails_the_build(monkeypatch):
+    """world_builder checks the ray world against pybullet's cast: a C API that casts wrongly
+    (here: every fraction nudged) stops the build with the reason, never a silently wrong lidar."""
+    from twin import bullet_rays
+
+    real = bullet_rays.RayWorld.hits
+
+    def nudged(self, origins, ends, mask):
+        out = real(self, origins, ends, mask).copy()
+        out["fraction"] = np.nextafter(out["fraction"], 2.0)
+        return out
+
+    monkeypatch.setattr(bullet_rays.RayWorld, "hits", nudged)
+    with pytest.raises(bullet_rays.RayWorldError, match="differ from pybullet.rayTestBatch"):
+        Simulation(preset("paper000_lab"), robot_profile("kobuki"), (1.0, 1.0, 0.0), with_plates=False)
+
+
+def _old_rotation_matrices(q):
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    m = np.empty((len(q), 3, 3))
+    m[:, 0, 0], m[:, 0, 1], m[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    m[:, 1, 0], m[:, 1, 1], m[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    m[:, 2, 0], m[:, 2, 1], m[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    return m
+
+
+def _old_cast_beams(lidar, beams, track=None):
+    """SimulatedLidar._cast_beams before the trims (clip, einsum, unwrap, per-entry matrices)."""
+    from twin.lidar import RAY_EXTRA
+    track = lidar._track if track is None else track
+    times = np.array([t for t, _ in track])
+    positions = np.array([pose[0] for _, pose in track])
+    rotations = _old_rotation_matrices(np.array([pose[1] for _, pose in track]))
+    yaws = np.unwrap(np.arctan2(rotations[:, 1, 0], rotations[:, 0, 0]))
+    beam_t = lidar.beam_time(beams)
+    origins = np.stack([np.interp(beam_t, times, positions[:, k]) for k in range(3)], axis=1)
+    nearest = np.clip(np.searchsorted(times, beam_t), 0, len(times) - 1)
+    dirs = np.einsum("bij,bj->bi", rotations[nearest], lidar._local_dirs.T[beams])
+    back = np.interp(beam_t, times, yaws) - yaws[nearest]
+    c, s = np.cos(back), np.sin(back)
+    dirs[:, 0], dirs[:, 1] = c * dirs[:, 0] - s * dirs[:, 1], s * dirs[:, 0] + c * dirs[:, 1]
+    length = lidar.spec.range_max + RAY_EXTRA
+    return origins, origins + dirs * length
+
+
+def test_beam_rays_are_the_old_computation_s(monkeypatch):
+    """Every scan's ray origins and ends of a drive with turns, a spin past +-pi and a kidnap,
+    bit for bit against the code before the trims."""
+    from twin import bullet_rays
+
+    cast = []
+    real = bullet_rays.RayWorld.ranges
+
+    def spy(self, origins, ends, length, mask):
+        cast.append((origins.tobytes(), ends.tobytes()))
+        return real(self, origins, ends, length, mask)
+
+    monkeypatch.setattr(bullet_rays.RayWorld, "ranges", spy)
+    old = []
+    with Simulation(preset("paper001_corridor"), robot_profile("kobuki"), (3.0, 0.925, 3.1), seed=4,
+                    with_plates=False) as sim:
+        real_cast = sim.lidar._cast_beams
+
+        def both(beams, track=None):
+            o, e = _old_cast_beams(sim.lidar, np.arange(sim.lidar.spec.beam_count) if beams is None else beams, track)
+            old.append((o.tobytes(), e.tobytes()))
+            return real_cast(beams, track)
+
+        sim.lidar._cast_beams = both
+        for i in range(700):
+            if i == 400:
+                sim.kidnap(12.0, 0.925, -3.1)
+            sim.step(*((0.0, 2.5) if i < 150 else _commands(i - 150)))
+    assert len(cast) >= 60 and cast == old
+
+
+def test_trimmed_array_helpers_are_numpy_s_bit_for_bit():
+    from twin.lidar import _rotate, _rotation_matrix, _unwrap
+
+    rng = np.random.default_rng(8)
+    q = rng.normal(size=(5000, 4))
+    q /= np.linalg.norm(q, axis=1)[:, None]
+    q[:50, :2] = 0.0  # yaw-only quaternions, as on a flat floor
+    q[50:100, :2] = -0.0
+    assert np.array([_rotation_matrix(tuple(row)) for row in q.tolist()]).reshape(-1, 3, 3).tobytes() == \
+        _old_rotation_matrices(q).tobytes()
+    r = _old_rotation_matrices(q)
+    v = np.column_stack([rng.normal(size=(5000, 2)), np.zeros(5000)])
+    v[:20] = [0.0, -0.0, 0.0]
+    v[20:40, 2] = -0.0
+    which = rng.integers(0, len(r), 3000)
+    assert _rotate(r, which, v[:3000].T.copy()).T.tobytes() == np.einsum("bij,bj->bi", r[which], v[:3000]).tobytes()
+    for spread in (0.01, 1.0, 4.0):  # 4.0: steps past pi, np.unwrap's own path
+        a = np.concatenate([[-0.0], np.cumsum(rng.normal(0, spread, 30))])
+        a[5] = -0.0
+        assert _unwrap(a).tobytes() == np.unwrap(a).tobytes()

@@ -12,12 +12,14 @@ The pose between physics steps is interpolated linearly (position and yaw).
 
 from __future__ import annotations
 
+import math
 import operator
 
 import numpy as np
 from twin.bullet import pybullet as p
 
 from stack.msgs import Header, LaserScan, Time
+from twin.bullet_rays import BoxRays
 from twin.collision import RAY_MASK
 from twin.robots import LidarSpec
 
@@ -25,33 +27,54 @@ _UID, _FRACTION = operator.itemgetter(0), operator.itemgetter(2)  # of a rayTest
 RAY_EXTRA = 0.05  # cast a little past range_max so noise can push a return past it
 
 
-def _rotation_matrices(q: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) rotation matrices from (N, 4) unit quaternions in PyBullet's (x, y, z, w) order."""
-    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    m = np.empty((len(q), 3, 3))
-    m[:, 0, 0], m[:, 0, 1], m[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
-    m[:, 1, 0], m[:, 1, 1], m[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
-    m[:, 2, 0], m[:, 2, 1], m[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
-    return m
+def _rotation_matrix(q) -> tuple[float, ...]:
+    """The 3 x 3 rotation matrix, row by row, of a unit quaternion in PyBullet's (x, y, z, w)
+    order, in Python floats (a scan's dozen poses: numpy's per-call cost would be most of it)."""
+    x, y, z, w = q
+    return (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
+            2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
+            2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y))
+
+
+def _unwrap(angles: np.ndarray) -> np.ndarray:
+    """np.unwrap(angles) of a 1-D array, without its dozen array operations when no step
+    jumps by pi or more (a scan's yaws, 0.1 s apart): then it is angles[0], angles[1:] + 0.0."""
+    a = angles.tolist()
+    if all(abs(later - earlier) < math.pi for earlier, later in zip(a[:-1], a[1:], strict=True)):
+        return np.array(a[:1] + [later + 0.0 for later in a[1:]])
+    return np.unwrap(angles)
+
+
+def _rotate(rotations: np.ndarray, which: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """np.einsum("bij,bj->bi", rotations[which], vectors.T).T for (k, 3, 3) rotations and
+    vectors given as their x, y and z rows (3, n), out as rows too: each sum taken as einsum
+    takes it, 0 + r0 v0 + r1 v1 + r2 v2 from left to right (rows: contiguous operands)."""
+    chosen = np.take(rotations.reshape(len(rotations), 9).T, which, axis=1).reshape(3, 3, -1)  # (i, j, beam)
+    out = 0.0 + chosen[:, 0] * vectors[0]
+    out += chosen[:, 1] * vectors[1]
+    out += chosen[:, 2] * vectors[2]
+    return out
 
 
 class SimulatedLidar:
     def __init__(self, client: int, spec: LidarSpec, rng: np.random.Generator, first_scan_at: float = 0.0,
-                 static_client: int | None = None):
-        """`static_client`: a client holding only the world's static ray meshes, where beams are
-        cast while nothing moves (twin/world_builder.py; None: `client`)."""
+                 static_rays: BoxRays | None = None):
+        """`static_rays`: the world's static walls for rays in a server of their own, where beams
+        are cast while nothing moves (twin/world_builder.py, twin/bullet_rays.py BoxRays; None,
+        or a batch it does not take: in `client`)."""
         self.client = client
-        self.static_client = client if static_client is None else static_client
+        self.static_rays = static_rays
         self.spec = spec
         self.rng = rng
         n = spec.beam_count
         self.angles = spec.angle_min + spec.angle_increment * np.arange(n)
-        self._local_dirs = np.stack([np.cos(self.angles), np.sin(self.angles), np.zeros(n)], axis=1)
+        self._local_dirs = np.stack([np.cos(self.angles), np.sin(self.angles), np.zeros(n)])  # rows x, y, z
         self.bias = rng.uniform(-spec.systematic_error, spec.systematic_error) if spec.systematic_error > 0 else 0.0
         self.enabled = True
         self.noise_scale = 1.0  # >1 during a scripted noise burst
         self._scan_start = first_scan_at
         self._last_beam_offset = (n - 1) * spec.time_increment
+        self._beam_offsets = np.arange(n) * spec.time_increment  # beam_time(all beams) - scan start
         self._track: list[tuple[float, tuple]] = []  # (time, laser pose) of the steps of this scan
         self.moving_world = False  # True: cast beams step by step (things move; see advance)
         self._true = np.full(n, np.inf)  # true ranges cast so far in this scan (moving_world)
@@ -79,7 +102,7 @@ class SimulatedLidar:
         scans = []
         while True:
             if self.moving_world:
-                due = int(np.searchsorted(self.beam_time(np.arange(self.spec.beam_count)), t1, side="right"))
+                due = int(np.searchsorted(self._scan_start + self._beam_offsets, t1, side="right"))
                 if due > self._cast_upto:
                     beams = np.arange(self._cast_upto, due)
                     self._true[beams] = self._cast_beams(beams, self._track[-2:])  # they fell in this step
@@ -100,29 +123,37 @@ class SimulatedLidar:
         self._track = [(t, pose)]
 
     def _cast_scan(self) -> np.ndarray:
-        return self._cast_beams(np.arange(self.spec.beam_count))
+        return self._cast_beams(None)
 
-    def _cast_beams(self, beams: np.ndarray, track: list | None = None) -> np.ndarray:
-        """True ranges of the given beams of the current scan, each cast from its own moment
-        interpolated on `track` (default: the scan's whole track)."""
+    def _cast_beams(self, beams: np.ndarray | None, track: list | None = None) -> np.ndarray:
+        """True ranges of the given beams of the current scan (None: all), each cast from its
+        own moment interpolated on `track` (default: the scan's whole track)."""
         track = self._track if track is None else track
         times = np.array([t for t, _ in track])
         positions = np.array([pose[0] for _, pose in track])
-        rotations = _rotation_matrices(np.array([pose[1] for _, pose in track]))
-        yaws = np.unwrap(np.arctan2(rotations[:, 1, 0], rotations[:, 0, 0]))
-        beam_t = self.beam_time(beams)
-        origins = np.stack([np.interp(beam_t, times, positions[:, k]) for k in range(3)], axis=1)
+        rotations = np.array([_rotation_matrix(pose[1]) for _, pose in track]).reshape(-1, 3, 3)
+        yaws = _unwrap(np.arctan2(rotations[:, 1, 0], rotations[:, 0, 0]))
+        if beams is None:
+            beam_t, local = self._scan_start + self._beam_offsets, self._local_dirs
+        else:
+            beam_t, local = self.beam_time(beams), self._local_dirs[:, beams]
+        origins = np.empty((len(beam_t), 3))
+        for k in range(3):
+            origins[:, k] = np.interp(beam_t, times, positions[:, k])
         # Roll and pitch (the robot rocking on its casters) from the step nearest each beam,
         # the yaw interpolated to the beam's moment.
-        nearest = np.clip(np.searchsorted(times, beam_t), 0, len(times) - 1)
-        dirs = np.einsum("bij,bj->bi", rotations[nearest], self._local_dirs[beams])
-        back = np.interp(beam_t, times, yaws) - yaws[nearest]
+        nearest = np.minimum(np.searchsorted(times, beam_t), len(times) - 1)
+        dirs = _rotate(rotations, nearest, local)  # rows x, y, z
+        back = np.interp(beam_t, times, yaws) - np.take(yaws, nearest)
         c, s = np.cos(back), np.sin(back)
-        dirs[:, 0], dirs[:, 1] = c * dirs[:, 0] - s * dirs[:, 1], s * dirs[:, 0] + c * dirs[:, 1]
+        dirs[0], dirs[1] = c * dirs[0] - s * dirs[1], s * dirs[0] + c * dirs[1]
         length = self.spec.range_max + RAY_EXTRA
-        client = self.client if self.moving_world else self.static_client  # what moves is only in the world's
-        hits = p.rayTestBatch(origins, origins + dirs * length, numThreads=1,
-                              collisionFilterMask=RAY_MASK, physicsClientId=client)
+        ends = origins + dirs.T * length
+        if self.static_rays is not None and not self.moving_world:  # what moves is only in the world's client
+            ranges = self.static_rays.ranges(origins, ends, length, RAY_MASK)
+            if ranges is not None:  # None: a ray spans a box's top or bottom (the world's mesh has them)
+                return ranges
+        hits = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=RAY_MASK, physicsClientId=self.client)
         return ranges_from_hits(hits, length)
 
     def _finish_scan(self, true: np.ndarray) -> LaserScan:
