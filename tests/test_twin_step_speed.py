@@ -148,9 +148,35 @@ def test_a_scan_that_spans_a_plane_is_cast_in_the_world(monkeypatch):
         assert lidar._cast_scan().tobytes() == taken.tobytes()
 
 
-def test_a_ray_world_that_casts_differently_fails_the_build(monkeypatch):
+def _scan_without_ray_world(monkeypatch, breaks):
+    """A scan from a world whose ray world `breaks` (a monkeypatch), its warnings, and the same
+    scan cast with the ray world working."""
+    from twin import world_builder
+
+    def scan_after_a_drive(sim):
+        with sim:
+            for _ in range(40):
+                sim.step(0.4, 0.2)
+            return sim.world.ray_world, sim.lidar._cast_scan()
+
+    ray_world, expected = scan_after_a_drive(
+        Simulation(preset("paper000_lab"), robot_profile("kobuki"), (1.0, 1.0, 0.0), with_plates=False))
+    assert ray_world is not None
+    monkeypatch.setattr(world_builder, "_RAY_WORLD_WARNED", False)
+    with monkeypatch.context() as m:
+        breaks(m)
+        with pytest.warns(RuntimeWarning, match="rayTestBatch, not the faster ray world") as caught:
+            sim = Simulation(preset("paper000_lab"), robot_profile("kobuki"), (1.0, 1.0, 0.0), with_plates=False)
+    ray_world, scan = scan_after_a_drive(sim)
+    assert ray_world is None
+    assert np.isfinite(scan).sum() > 100
+    return scan, expected, caught
+
+
+def test_a_ray_world_that_casts_differently_is_dropped_for_pybullet_s_cast(monkeypatch):
     """world_builder checks the ray world against pybullet's cast: a C API that casts wrongly
-    (here: every fraction nudged) stops the build with the reason, never a silently wrong lidar."""
+    (here: every fraction nudged) is not used; the lidar casts through pybullet.rayTestBatch,
+    with a warning giving the reason, never a silently wrong lidar."""
     from twin import bullet_rays
 
     real = bullet_rays.RayWorld.hits
@@ -160,9 +186,21 @@ def test_a_ray_world_that_casts_differently_fails_the_build(monkeypatch):
         out["fraction"] = np.nextafter(out["fraction"], 2.0)
         return out
 
-    monkeypatch.setattr(bullet_rays.RayWorld, "hits", nudged)
-    with pytest.raises(bullet_rays.RayWorldError, match="differ from pybullet.rayTestBatch"):
-        Simulation(preset("paper000_lab"), robot_profile("kobuki"), (1.0, 1.0, 0.0), with_plates=False)
+    scan, expected, caught = _scan_without_ray_world(
+        monkeypatch, lambda m: m.setattr(bullet_rays.RayWorld, "hits", nudged))
+    assert "differ from pybullet.rayTestBatch" in str(caught[0].message)
+    assert scan.tobytes() == expected.tobytes()
+
+
+def test_a_pybullet_without_the_c_api_casts_through_rayTestBatch(monkeypatch):
+    """A pybullet whose extension does not export the C functions (e.g. a Windows .pyd) still
+    gives the same scans, through pybullet.rayTestBatch."""
+    from twin import bullet_rays
+
+    scan, expected, caught = _scan_without_ray_world(
+        monkeypatch, lambda m: m.setattr(bullet_rays, "_UNAVAILABLE", "pybullet's extension does not export x"))
+    assert "does not export x" in str(caught[0].message)
+    assert scan.tobytes() == expected.tobytes()
 
 
 def _old_rotation_matrices(q):

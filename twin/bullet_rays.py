@@ -22,7 +22,12 @@ import numpy as np
 
 from twin.bullet import pybullet as p
 
-_LIB = ctypes.CDLL(p.__file__)
+try:
+    _LIB = ctypes.CDLL(p.__file__)
+except OSError as e:  # an extension the loader cannot open as a library (e.g. a Windows .pyd)
+    _LIB, _UNAVAILABLE = None, f"pybullet's extension is not loadable as a library: {e}"
+else:
+    _UNAVAILABLE = None
 _H = ctypes.c_void_p  # client, command and status handles
 _D = ctypes.POINTER(ctypes.c_double)
 _I = ctypes.POINTER(ctypes.c_int)
@@ -46,7 +51,11 @@ class _RaycastInformation(ctypes.Structure):
 
 
 def _fn(name: str, restype, *argtypes):
-    f = getattr(_LIB, name)
+    global _UNAVAILABLE
+    f = getattr(_LIB, name, None)
+    if f is None:
+        _UNAVAILABLE = _UNAVAILABLE or f"pybullet's extension does not export {name}"
+        return None
     f.restype, f.argtypes = restype, list(argtypes)
     return f
 
@@ -85,6 +94,8 @@ class RayWorld:
     """Static triangle meshes in a physics server of their own; `ranges` casts a batch."""
 
     def __init__(self) -> None:
+        if _UNAVAILABLE:
+            raise RayWorldError(_UNAVAILABLE)
         self._client = _connect()
         if not self._client:
             raise RayWorldError("b3ConnectPhysicsDirect gave no client")

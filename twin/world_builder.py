@@ -20,13 +20,14 @@ from __future__ import annotations
 
 import os
 import tempfile
+import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 from twin.bullet import pybullet as p
 
-from twin.bullet_rays import BoxRays
+from twin.bullet_rays import BoxRays, RayWorldError
 
 from twin.collision import RAY_MASK, RAY_TARGET_GROUP, RAY_TARGET_MASK, SOLID_GROUP, SOLID_MASK
 from twin.doorplate import add_plate
@@ -82,18 +83,52 @@ def build_world(client: int, spec: WorldSpec, *, with_plates: bool = True,
     plates: dict[tuple[int, str], int] = {}
     floors = {}
     cache = asset_cache or default_asset_cache()
-    ray_world = BoxRays()
+    ray_world = _start_ray_world()
     try:
-        _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies, plates, floors)
-        _check_ray_world(ray_world, client, spec)
+        ray_world = _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies, plates, floors)
+        ray_world = _checked(ray_world, client, spec)
     except Exception:
-        ray_world.disconnect()
+        if ray_world is not None:
+            ray_world.disconnect()
         raise
     return BuiltWorld(spec=spec, client=client, floors=floors, body_ids=bodies, plate_ids=plates,
                       ray_world=ray_world)
 
 
-def _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies, plates, floors) -> None:
+def _start_ray_world() -> BoxRays | None:
+    try:
+        return BoxRays()
+    except RayWorldError as e:
+        return _without_ray_world(None, e)
+
+
+_RAY_WORLD_WARNED = False
+
+
+def _without_ray_world(ray_world: BoxRays | None, reason: RayWorldError) -> None:
+    """The lidar then casts in the world's client, as pybullet.rayTestBatch (same ranges, slower)."""
+    global _RAY_WORLD_WARNED
+    if ray_world is not None:
+        ray_world.disconnect()
+    if not _RAY_WORLD_WARNED:
+        _RAY_WORLD_WARNED = True
+        warnings.warn(f"twin: lidar rays cast through pybullet.rayTestBatch, not the faster ray world: {reason}",
+                      RuntimeWarning, stacklevel=3)
+    return None
+
+
+def _checked(ray_world: BoxRays | None, client: int, spec: WorldSpec) -> BoxRays | None:
+    if ray_world is None:
+        return None
+    try:
+        _check_ray_world(ray_world, client, spec)
+    except RayWorldError as e:
+        return _without_ray_world(ray_world, e)
+    return ray_world
+
+
+def _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies, plates, floors) -> BoxRays | None:
+    """Returns the ray world, or None once it refused the floors' walls."""
     for floor in spec.floors:
         geom = floor_geometry(spec, floor)
         floors[floor] = geom
@@ -108,8 +143,12 @@ def _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies,
         ray_boxes = [b for b in static if b.kind != "slab"]
         bodies.append(_add_ray_mesh(client, ray_boxes, z0))
         vertices, indices = _box_triangles(ray_boxes, z0)
-        ray_world.add_boxes(vertices, indices, np.tile(_HORIZONTAL, len(ray_boxes)), RAY_TARGET_GROUP,
-                            RAY_TARGET_MASK)
+        if ray_world is not None:
+            try:
+                ray_world.add_boxes(vertices, indices, np.tile(_HORIZONTAL, len(ray_boxes)), RAY_TARGET_GROUP,
+                                    RAY_TARGET_MASK)
+            except RayWorldError as e:
+                ray_world = _without_ray_world(ray_world, e)
         for rgba in sorted({b.rgba for b in static}):
             bodies.append(_add_visual_mesh(client, [b for b in static if b.rgba == rgba], z0, rgba))
         if with_plates:
@@ -118,6 +157,7 @@ def _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies,
                 plates[(floor, text.text)] = add_plate(
                     client, text.text, center_xyz=(cx, cy, cz + z0), facing_yaw=text.facing_yaw,
                     size_wh=text.size, cache_dir=cache, big=text.big)
+    return ray_world
 
 
 def _check_ray_world(ray_world: BoxRays, client: int, spec: WorldSpec) -> None:
