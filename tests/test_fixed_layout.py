@@ -1,5 +1,5 @@
-"""harness.trace.fixed_layout reads PoseStamped, TFMessage and Odometry as rosbags' CDR
-deserializer does (Odometry: as reader.to_odometry makes it of rosbags' message;
+"""harness.trace.fixed_layout reads PoseStamped, TFMessage, Odometry and LaserScan as rosbags' CDR
+deserializer does (Odometry and LaserScan: as reader.to_odometry / to_laser_scan make them of rosbags' message;
 docs/amcl_speed.md): the same values for every message of a recorded twin bag and for
 messages made to stress the layout (frame names of every length mod 8, several transforms,
 padding after the message), and what it does not cover (big-endian, bytes that do not fit)
@@ -16,7 +16,7 @@ from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
 from harness.trace import fixed_layout as fl
-from stack.msgs import Odometry
+from stack.msgs import LaserScan, Odometry
 
 TS = get_typestore(Stores.ROS2_HUMBLE)
 T = TS.types
@@ -53,13 +53,27 @@ def _odometry(frame: str, child: str, k: int):
             covariance=-cov[::-1].copy()))
 
 
+def _laser_scan(frame: str, k: int):
+    ranges = np.array([0.5 + k, np.inf, np.nan, -0.0, 7.25e-3, 12.0][:k % 7], dtype=np.float32)
+    return T[fl.LASER_SCAN](header=_header(k, 77 * k, frame), angle_min=-math.pi, angle_max=math.pi - 0.1,
+                            angle_increment=2 * math.pi / 800, time_increment=1e-4, scan_time=0.1, range_min=0.15,
+                            range_max=12.0 + k, ranges=ranges, intensities=ranges[::-1] * 3)
+
+
 def _expected(data, kind):
     msg = TS.deserialize_cdr(data, kind)
     return {fl.POSE_STAMPED: fl.from_pose_stamped, fl.TF_MESSAGE: fl.from_tf_message,
-            fl.ODOMETRY: fl.from_odometry}[kind](msg)
+            fl.ODOMETRY: fl.from_odometry, fl.LASER_SCAN: fl.from_laser_scan}[kind](msg)
 
 
 def _same(a, b) -> bool:
+    if isinstance(a, LaserScan):
+        fields = ("header", "angle_min", "angle_max", "angle_increment", "time_increment", "scan_time", "range_min",
+                  "range_max")
+        return (isinstance(b, LaserScan) and all(getattr(a, f) == getattr(b, f) for f in fields)
+                and all(type(getattr(a, f)) is type(getattr(b, f)) for f in fields)
+                and all(x.dtype == y.dtype and x.tobytes() == y.tobytes()
+                        for x, y in ((a.ranges, b.ranges), (a.intensities, b.intensities))))
     if not isinstance(a, Odometry):
         return a == b
     return (isinstance(b, Odometry) and (a.header, a.child_frame_id, a.pose.pose, a.twist.twist)
@@ -97,10 +111,21 @@ def test_odometry_is_read_as_rosbags_and_to_odometry_make_it(frame):
         assert _same(fl.decode(data + b"\0\0\0", fl.ODOMETRY, TS.deserialize_cdr), got)
 
 
-@pytest.mark.parametrize("kind", [fl.POSE_STAMPED, fl.TF_MESSAGE, fl.ODOMETRY])
+@pytest.mark.parametrize("frame", FRAMES)
+def test_laser_scan_is_read_as_rosbags_and_to_laser_scan_make_it(frame):
+    for k in range(7):  # 0 .. 6 ranges
+        data = bytes(TS.serialize_cdr(_laser_scan(frame, k + len(frame)), fl.LASER_SCAN))
+        got = fl.decode(data, fl.LASER_SCAN, TS.deserialize_cdr)
+        assert isinstance(got, LaserScan) and got.header.frame_id == frame
+        assert _same(got, _expected(data, fl.LASER_SCAN))
+        for pad in (b"\0", b"\0\0\0"):
+            assert _same(fl.decode(data + pad, fl.LASER_SCAN, TS.deserialize_cdr), got)
+
+
+@pytest.mark.parametrize("kind", [fl.POSE_STAMPED, fl.TF_MESSAGE, fl.ODOMETRY, fl.LASER_SCAN])
 def test_what_the_layout_does_not_cover_goes_through_rosbags(kind):
     msg = {fl.POSE_STAMPED: _pose_stamped("map", 1), fl.TF_MESSAGE: _tf_message([("odom", "base_footprint")]),
-           fl.ODOMETRY: _odometry("odom", "base_link", 2)}[kind]
+           fl.ODOMETRY: _odometry("odom", "base_link", 2), fl.LASER_SCAN: _laser_scan("laser", 5)}[kind]
     big = bytes(TS.serialize_cdr(msg, kind, little_endian=False))
     assert _same(fl.decode(big, kind, TS.deserialize_cdr), _expected(big, kind))
     data = bytes(TS.serialize_cdr(msg, kind))
@@ -118,3 +143,4 @@ def test_every_pose_stamped_and_tf_message_of_a_recorded_bag(recorded_drive):
                 got = fl.decode(message.data, schema.name, TS.deserialize_cdr)
                 assert _same(got, _expected(message.data, schema.name))
     assert seen[fl.POSE_STAMPED] > 100 and seen[fl.TF_MESSAGE] > 10 and seen[fl.ODOMETRY] > 10
+    assert seen[fl.LASER_SCAN] > 10

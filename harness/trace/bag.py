@@ -2,7 +2,9 @@
 
 Accepted: a rosbag2 directory (its metadata.yaml, MCAP or sqlite3 storage, split into
 several files), that directory's metadata.yaml, a single .db3, and a single .mcap (a twin
-trace or a bag file). Bag directories and .db3 files are read through rosbags
+trace or a bag file). A bag directory of one indexed MCAP file is read from its chunks
+(`harness.trace.mcap_bag`, in rosbags' order and with its checks); other bag directories and
+.db3 files are read through rosbags
 (`rosbags.highlevel.AnyReader`, messages without embedded definitions decoded with the
 ROS 2 Humble typestore). A single .mcap, and the .mcap files of a directory rosbags
 cannot open (a recording killed before it wrote metadata.yaml, or a file cut short), go
@@ -17,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import fixed_layout
+from .mcap_bag import read_mcap_bag
 from .reader import TraceError, TraceMessage, read_trace
 
 log = logging.getLogger(__name__)
@@ -91,6 +94,9 @@ def _read_directory(path: Path, wanted=None) -> BagContents:
     mcaps = sorted(path.glob("*.mcap"), key=_split_index)
     db3s = sorted(path.glob("*.db3"), key=_split_index)
     if (path / METADATA).is_file():
+        fast = read_mcap_bag(path, wanted)  # one indexed MCAP file: its chunks read directly
+        if fast is not None:
+            return fast
         try:
             return _read_rosbags(path, path, None, wanted)
         except TraceError as err:

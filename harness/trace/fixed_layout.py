@@ -1,10 +1,11 @@
-"""Fixed-layout reads of the three message types a bag holds most of: the ground truth's
-geometry_msgs/msg/PoseStamped (100 Hz in a twin bag), /tf's tf2_msgs/msg/TFMessage and
-/odom's nav_msgs/msg/Odometry.
+"""Fixed-layout reads of the message types a bag holds most of: the ground truth's
+geometry_msgs/msg/PoseStamped (100 Hz in a twin bag), /tf's tf2_msgs/msg/TFMessage,
+/odom's nav_msgs/msg/Odometry and /scan's sensor_msgs/msg/LaserScan.
 
 The first two are decoded straight into flat tuples (`StampedPose`, `Transform`), the values
 `harness.trace.source` takes from them, Odometry straight into the stack's
-`stack.msgs.Odometry` (what `reader.to_odometry` makes of rosbags' message), without the
+`stack.msgs.Odometry` (what `reader.to_odometry` makes of rosbags' message), LaserScan straight
+into `stack.msgs.LaserScan` (what `reader.to_laser_scan` makes of it), without the
 nested message objects a general CDR deserializer makes (rosbags builds six per
 PoseStamped; making them, not unpacking the bytes, is what decoding costs:
 docs/amcl_speed.md). The layouts are those of ROS 2's CDR
@@ -19,6 +20,9 @@ primitive aligned to its size:
     Odometry:    int32 sec, uint32 nanosec, string frame_id, pad to 4, string
                  child_frame_id, pad to 8, float64 pose (7), pose covariance (36), twist
                  linear x y z, angular x y z, twist covariance (36)
+    LaserScan:   int32 sec, uint32 nanosec, string frame_id, pad to 4, float32 angle_min,
+                 angle_max, angle_increment, time_increment, scan_time, range_min,
+                 range_max, uint32 n, n float32 ranges, uint32 m, m float32 intensities
 
 A message these reads do not cover (big-endian encapsulation, a length that does not
 match the layout: more than 3 bytes left over or too few) is handed to the general
@@ -33,17 +37,19 @@ from typing import NamedTuple
 
 import numpy as np
 
-from stack.msgs import (Header, Odometry, Point, Pose, PoseWithCovariance, Quaternion, Time, Twist,
+from stack.msgs import (Header, LaserScan, Odometry, Point, Pose, PoseWithCovariance, Quaternion, Time, Twist,
                         TwistWithCovariance, Vector3)
 
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 ODOMETRY = "nav_msgs/msg/Odometry"
+LASER_SCAN = "sensor_msgs/msg/LaserScan"
 _LE = b"\x00\x01"  # CDR_LE encapsulation
 _HEAD = struct.Struct("<iII")  # sec, nanosec, string length
 _U32 = struct.Struct("<I")
 _POSE = struct.Struct("<7d")
 _TWIST = struct.Struct("<6d")
+_SCAN = struct.Struct("<7fI")  # the seven float32 fields and the ranges' count
 
 
 class StampedPose(NamedTuple):
@@ -130,6 +136,35 @@ def _odometry(data) -> Odometry:
                     twist=TwistWithCovariance(Twist(Vector3(*t[:3]), Vector3(*t[3:])), covariances[49:85]))
 
 
+def _laser_scan(data) -> LaserScan:
+    body = memoryview(data)[4:]
+    sec, nanosec = struct.unpack_from("<iI", body, 0)
+    frame, pos = _string(body, 8)
+    pos = (pos + 3) & ~3
+    *fields, n = _SCAN.unpack_from(body, pos)
+    pos += 32
+    if pos + 4 * n + 4 > len(body):
+        raise _Mismatch
+    ranges = np.frombuffer(body, dtype="<f4", count=n, offset=pos)  # read-only, as rosbags' arrays
+    pos += 4 * n
+    (m,) = _U32.unpack_from(body, pos)
+    pos += 4
+    if pos + 4 * m > len(body):
+        raise _Mismatch
+    intensities = np.frombuffer(body, dtype="<f4", count=m, offset=pos)
+    _end(body, pos + 4 * m)
+    return LaserScan(header=Header(stamp=Time(sec=sec, nanosec=nanosec), frame_id=frame), angle_min=fields[0],
+                     angle_max=fields[1], angle_increment=fields[2], time_increment=fields[3], scan_time=fields[4],
+                     range_min=fields[5], range_max=fields[6], ranges=ranges, intensities=intensities)
+
+
+def from_laser_scan(msg) -> LaserScan:
+    """A decoded sensor_msgs/msg/LaserScan (any deserializer's) as stack.msgs.LaserScan."""
+    from .reader import to_laser_scan  # here: reader imports this module
+
+    return to_laser_scan(msg)
+
+
 def from_odometry(msg) -> Odometry:
     """A decoded nav_msgs/msg/Odometry (any deserializer's) as stack.msgs.Odometry."""
     from .reader import to_odometry  # here: reader imports this module
@@ -156,12 +191,12 @@ def from_tf_message(msg) -> list[Transform]:
 
 
 FAST = {POSE_STAMPED: (_pose_stamped, from_pose_stamped), TF_MESSAGE: (_tf_message, from_tf_message),
-        ODOMETRY: (_odometry, from_odometry)}
+        ODOMETRY: (_odometry, from_odometry), LASER_SCAN: (_laser_scan, from_laser_scan)}
 
 
 def decode(data, kind: str, deserialize):
-    """Message `data` of type `kind`: a StampedPose, list[Transform] or stack.msgs.Odometry for
-    the three types above (read by their layout, else through `deserialize(data, kind)` and
+    """Message `data` of type `kind`: a StampedPose, list[Transform], stack.msgs.Odometry or
+    stack.msgs.LaserScan for the four types above (read by their layout, else through `deserialize(data, kind)` and
     converted), otherwise `deserialize(data, kind)` itself."""
     reads = FAST.get(kind)
     if reads is None:
