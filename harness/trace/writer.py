@@ -44,14 +44,10 @@ from collections.abc import Iterable, Sequence
 
 import cv2
 import numpy as np
-from mcap.writer import CompressionType
-from mcap_ros2.writer import Writer as Ros2Writer
 
 from stack.msgs import CameraInfo, Image, LaserScan, Odometry, PoseWithCovariance, Time
 
 from . import ros_dicts as ros
-from . import rosbag2
-from .msg_definitions import schema_text
 from .outputs import OutputError, claim_output, describe_os_error, unlink_quietly, write_all
 
 log = logging.getLogger(__name__)
@@ -86,11 +82,21 @@ NUMBER_TOPICS = ("/localizer/hypotheses", "/localizer/best_probability", "/twin/
                  "/twin/heading_error")
 LOG_LEVELS = {"debug": 10, "info": 20, "warn": 30, "error": 40, "fatal": 50}  # rcl_interfaces/msg/Log
 
-_COMPRESSION = {
-    "zstd": CompressionType.ZSTD,
-    "lz4": CompressionType.LZ4,
-    "none": CompressionType.NONE,
-}
+_COMPRESSION = ("lz4", "none", "zstd")  # mcap.writer.CompressionType's, by name
+rosbag2 = Ros2Writer = CompressionType = schema_text = None  # bound by _import_writing()
+
+
+def _import_writing() -> None:
+    """Import what writing takes (mcap's and mcap_ros2's writers, rosbags through
+    harness.trace.rosbag2 and msg_definitions) when the first TraceWriter is made, not with
+    this module: a replay imports it for install_signal_handlers only (docs/amcl_speed.md)."""
+    global rosbag2, Ros2Writer, CompressionType, schema_text
+    if rosbag2 is None:
+        from mcap.writer import CompressionType
+        from mcap_ros2.writer import Writer as Ros2Writer
+
+        from . import rosbag2
+        from .msg_definitions import schema_text
 
 
 class TraceClosedError(RuntimeError):
@@ -240,6 +246,7 @@ class TraceWriter:
         if compression not in _COMPRESSION:
             raise ValueError(f"compression must be one of {sorted(_COMPRESSION)}, "
                              f"got {compression!r}")
+        _import_writing()
         self.path = Path(path)
         self.jpeg_quality = int(jpeg_quality)
         self._lock = threading.RLock()
@@ -251,7 +258,7 @@ class TraceWriter:
         self.partial_path = self._stream.claim.partial
         try:
             self._writer = Ros2Writer(self._stream, chunk_size=chunk_size,
-                                      compression=_COMPRESSION[compression])
+                                      compression=CompressionType[compression.upper()])
         except BaseException:
             self._stream.end(complete=False)
             self._stream._remove()
