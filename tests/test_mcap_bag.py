@@ -133,3 +133,21 @@ def test_what_it_does_not_cover_is_left_to_rosbags(bag_dir, tmp_path):
     data[chunk.chunk_start_offset + chunk.chunk_length - 5] ^= 0xFF  # inside the chunk's compressed records
     mcap.write_bytes(bytes(data))
     assert read_mcap_bag(damaged) is None  # rosbags reads it and says what is wrong, as before
+
+
+def test_a_replay_of_the_bag_directory_imports_no_rosbags(bag_dir):
+    """rosbags (its metadata, QoS and type-store parsing) is what this reader saves: a replay of a
+    one-file MCAP bag directory never imports it, nor ruamel.yaml (docs/amcl_speed.md)."""
+    import subprocess
+    import sys
+
+    code = f"""
+import sys
+from harness.replay import replay
+r = replay({str(bag_dir)!r}, method="amcl")
+assert r.scans > 0 and r.scored
+print(sorted(m for m in sys.modules if m.split(".")[0] in ("rosbags", "ruamel")))
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == "[]"

@@ -130,7 +130,9 @@ def test_quaternion_tilt_is_scipys_tilt():
 def test_a_twin_bag_replays_without_scipy_pybullet_or_the_scenario_loader(recorded_drive):
     """`twin replay` on a twin bag (an odometry topic, the laser on one /tf_static transform)
     imports neither scipy (0.3 s of CPU), PyBullet, nor the scenario loader and the twin's
-    robot modules behind it (docs/amcl_speed.md)."""
+    robot modules behind it, nor rosbags and ruamel.yaml (the trace writer's, imported with a
+    TraceWriter; a bag directory of one MCAP file is read without them, tests/test_mcap_bag.py)
+    (docs/amcl_speed.md)."""
     import subprocess
     import sys
 
@@ -139,7 +141,7 @@ import sys
 from harness.replay import replay
 r = replay({str(recorded_drive.trace)!r}, method="amcl")
 assert r.scans > 0 and r.scored
-print(sorted(m for m in sys.modules if m.split(".")[0] in ("scipy", "pybullet")
+print(sorted(m for m in sys.modules if m.split(".")[0] in ("scipy", "pybullet", "rosbags", "ruamel")
              or m in ("harness.scenario.loader", "twin.robots", "twin.presets", "twin.bullet")))
 """
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
