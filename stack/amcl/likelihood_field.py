@@ -21,6 +21,12 @@ and nav2's two ways to combine beams are kept as they are:
 The lookup is a table per cell of pz^3 (or of the distance) read with cv2.remap
 (nearest cell), so an update costs two small matrix products and one gather per
 particle x beam.
+
+The distance field and the per-cell tables are pure functions of the map, the parameters
+and this module's code: kept in memory per process, and, for maps of DISK_CACHE_MIN_CELLS
+cells or more (a 70 m corridor at subdivision 5: 1.9 M cells, ~0.1 s to build, ~0.02 s to
+read), in the table cache on disk (`stack.maps.disk_cache`: $LOC_TWIN_CACHE_DIR, else
+~/.cache/loc_twin; `LOC_TWIN_CACHE_DIR=off` keeps them in memory only).
 """
 
 from __future__ import annotations
@@ -28,17 +34,51 @@ from __future__ import annotations
 import hashlib
 import math
 from collections import OrderedDict
+from pathlib import Path
 
 import cv2
 import numpy as np
 
 from stack.maps import OccupancyGrid
+from stack.maps.disk_cache import cache_dir, code_version, discard, load_arrays, save_arrays
 from stack.amcl.scan import ScanBeams
 
 REMAP_ROWS = 16384  # cv2.remap takes at most SHRT_MAX rows
 BLOCK_ELEMENTS = 65536  # particles x beams per block: the block's intermediates stay in cache
 FIELD_CACHE_SIZE = 4  # distance fields kept per process: a sweep worker builds a filter on the same map every run
+DISK_CACHE_MIN_CELLS = 250_000  # fields (and their tables) this large are also kept on disk
 _FIELDS: OrderedDict[tuple, np.ndarray] = OrderedDict()
+_CODE: list[str] = []  # this module's code version, once
+
+
+def _disk_path(key) -> Path | None:
+    """The table cache file of `key` (a tuple of the map's digest and parameters), or None
+    when the disk cache is off."""
+    folder = cache_dir(None)
+    if folder is None:
+        return None
+    if not _CODE:
+        _CODE.append(code_version(__file__))
+    # the builders' code and libraries are part of the key: a changed one never reads an old file
+    digest = hashlib.blake2b(repr((key, _CODE[0], cv2.__version__, np.__version__)).encode(),
+                             digest_size=16).hexdigest()
+    return folder / f"likelihood_field_{digest}.npz"
+
+
+def _on_disk(key, shape: tuple[int, int], dtype, build) -> np.ndarray:
+    """build() (an array of `shape` and `dtype`), read from the disk cache when it holds it
+    for `key`, else built and written there."""
+    path = _disk_path(key)
+    arrays = None if path is None else load_arrays(path, ("table",))
+    if arrays is not None:
+        table = arrays["table"]
+        if table.shape == shape and table.dtype == np.dtype(dtype):
+            return table
+        discard(path, f"not a {np.dtype(dtype)} table of shape {shape}")
+    table = build()
+    if path is not None:
+        save_arrays(path, {"table": table})
+    return table
 
 
 def distance_field(grid: OccupancyGrid, max_dist: float) -> np.ndarray:
@@ -65,16 +105,25 @@ def edge_distance_field(grid: OccupancyGrid, max_dist: float, subdivision: int) 
     return np.minimum(np.maximum(sub, 0.0) * np.float32(grid.resolution / k), np.float32(max_dist)).astype(np.float32)
 
 
+def _field_key(grid: OccupancyGrid, max_dist: float, subdivision: int) -> tuple:
+    data = np.ascontiguousarray(grid.data)
+    return (hashlib.blake2b(data.tobytes(), digest_size=16).digest(), data.shape, grid.resolution, grid.origin,
+            max_dist, subdivision)
+
+
 def _cached_field(grid: OccupancyGrid, max_dist: float, subdivision: int) -> np.ndarray:
     """The (read-only) distance field of `grid`, computed once per map content and parameters
-    in this process (the last FIELD_CACHE_SIZE): a pure function of them."""
-    data = np.ascontiguousarray(grid.data)
-    key = (hashlib.blake2b(data.tobytes(), digest_size=16).digest(), data.shape, grid.resolution, grid.origin,
-           max_dist, subdivision)
+    in this process (the last FIELD_CACHE_SIZE), and kept on disk when large (module
+    docstring): a pure function of them."""
+    key = _field_key(grid, max_dist, subdivision)
     field = _FIELDS.get(key)
     if field is None:
-        field = (distance_field(grid, max_dist) if subdivision == 1
-                 else edge_distance_field(grid, max_dist, subdivision))
+        def build():
+            return (distance_field(grid, max_dist) if subdivision == 1
+                    else edge_distance_field(grid, max_dist, subdivision))
+        shape = (grid.height * subdivision, grid.width * subdivision)
+        field = (_on_disk(("distance", key), shape, np.float32, build) if shape[0] * shape[1] >= DISK_CACHE_MIN_CELLS
+                 else build())
         field.setflags(write=False)
         _FIELDS[key] = field
         while len(_FIELDS) > FIELD_CACHE_SIZE:
@@ -91,13 +140,19 @@ class LikelihoodField:
         self.max_dist = float(max_dist)
         self.subdivision = int(subdivision)
         self.distance = _cached_field(grid, self.max_dist, self.subdivision)
+        self._key = _field_key(grid, self.max_dist, self.subdivision)
         self._tables: dict[tuple, tuple[np.ndarray, float]] = {}
         self._scratch: tuple[np.ndarray, np.ndarray] | None = None
 
     def table(self, key, fn, dtype=np.float32) -> tuple[np.ndarray, float]:
-        """A per-cell table fn(distance) (cached under `key`) and its value off the map."""
+        """A per-cell table fn(distance) (cached under `key`, which names fn and its parameters:
+        also on disk for a large field) and its value off the map."""
         if key not in self._tables:
-            self._tables[key] = (fn(self.distance).astype(dtype), float(fn(np.float32(self.max_dist))))
+            def build():
+                return fn(self.distance).astype(dtype)
+            table = (_on_disk(("table", self._key, key, np.dtype(dtype).str), self.distance.shape, dtype, build)
+                     if self.distance.size >= DISK_CACHE_MIN_CELLS else build())
+            self._tables[key] = (table, float(fn(np.float32(self.max_dist))))
         return self._tables[key]
 
     def lookup(self, table: np.ndarray, outside: float, particles: np.ndarray, ex: np.ndarray, ey: np.ndarray,
