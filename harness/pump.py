@@ -52,15 +52,7 @@ class Feed:
     def __call__(self, d: Delivery) -> None:
         self._publish(d)
         localizer, topic, msg = self.localizer, d.topic, d.msg
-        if topic == TF_STATIC:
-            for m in msg:
-                localizer.on_static_transform(m.parent, m.child, m.xyz[0], m.xyz[1], Quaternion(*m.quaternion).yaw())
-
-        elif topic == INITIAL_POSE:
-            if not self.started:
-                localizer.initialize(msg)
-                self.started = True
-        elif topic in (ODOM, self.scan_topic, self.image_topic):
+        if topic == ODOM or topic == self.scan_topic or topic == self.image_topic:
             if not self.started:
                 localizer.initialize(None)
                 self.started = True
@@ -75,5 +67,14 @@ class Feed:
                 at = self.reference.tick(spent) if self.reference is not None else float("nan")
                 if estimate is not None:
                     self._publish(Delivery(d.time, ESTIMATE, Estimate(estimate, spent, at)))
+        elif topic == TF_STATIC:
+            for m in msg:
+                localizer.on_static_transform(m.parent, m.child, m.xyz[0], m.xyz[1], Quaternion(*m.quaternion).yaw())
+        elif topic == INITIAL_POSE:
+            if not self.started:
+                localizer.initialize(msg)
+                self.started = True
+        else:
+            return  # the localizer never sees the others (ground truth, the map, events): no notes to take
         for _, note in localizer.take_notes():
             self._publish(Delivery(d.time, EVENT, Event(LOCALIZER_NOTE, note)))

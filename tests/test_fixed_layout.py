@@ -144,3 +144,18 @@ def test_every_pose_stamped_and_tf_message_of_a_recorded_bag(recorded_drive):
                 assert _same(got, _expected(message.data, schema.name))
     assert seen[fl.POSE_STAMPED] > 100 and seen[fl.TF_MESSAGE] > 10 and seen[fl.ODOMETRY] > 10
     assert seen[fl.LASER_SCAN] > 10
+
+
+def test_tf_messages_read_by_a_remembered_layout_are_read_as_field_by_field():
+    """The layout of the last TFMessage of a length is reused for the next of that length only
+    when its count and frame-name lengths are those again: messages of one length with other
+    names, other name lengths (the same total) or another count read as rosbags reads them."""
+    fl._TF_LAYOUTS.clear()
+    cases = [[("ab", "cdef")], [("abcd", "ef")], [("ab", "cdef")], [("xy", "zzzz")], [("a", "b"), ("c", "d")],
+             [("odom", "base_footprint"), ("base_link", "wheel_left_link")],
+             [("odom", "base_footprint"), ("base_link", "wheel_rightlink")],
+             [("odom", "base_footprint"), ("base_link", "wheel_left_link")]]
+    for frames in cases:
+        data = bytes(TS.serialize_cdr(_tf_message(frames), fl.TF_MESSAGE))
+        assert fl.decode(data, fl.TF_MESSAGE, TS.deserialize_cdr) == _expected(data, fl.TF_MESSAGE)
+    assert fl._TF_LAYOUTS  # the layouts were remembered and used

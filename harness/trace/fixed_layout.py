@@ -104,20 +104,91 @@ def _pose_stamped(data) -> StampedPose:
 
 def _tf_message(data) -> list[Transform]:
     body = memoryview(data)[4:]
+    layout = _TF_LAYOUTS.get(len(body))
+    if layout is not None:
+        out = _tf_by_layout(body, *layout)
+        if out is not None:
+            return out
+    out, lengths = _tf_parsed(body)
+    if len(_TF_LAYOUTS) < 64:
+        _TF_LAYOUTS[len(body)] = _tf_layout(lengths)
+    return out
+
+
+def _tf_parsed(body) -> tuple[list[Transform], list[tuple[int, int]]]:
+    """The TFMessage read field by field, and its frame names' lengths (with the NUL)."""
     (count,) = _U32.unpack_from(body, 0)
     if count > len(body) // 40:  # each transform takes at least 40 bytes: a garbage count
         raise _Mismatch
-    pos, out = 4, []
+    pos, out, lengths = 4, [], []
     for _ in range(count):
         pos = (pos + 3) & ~3
         sec, nanosec = struct.unpack_from("<iI", body, pos)
-        parent, pos = _string(body, pos + 8)
-        child, pos = _string(body, (pos + 3) & ~3)
+        start = pos + 8
+        parent, pos = _string(body, start)
+        child_start = (pos + 3) & ~3
+        child, pos = _string(body, child_start)
+        lengths.append((len(parent.encode()) + 1, len(child.encode()) + 1))
         pos = (pos + 7) & ~7
         v = _POSE.unpack_from(body, pos)
         pos += 56
         out.append(Transform(sec, nanosec, parent, child, v[:3], v[3:]))
     _end(body, pos)
+    return out, lengths
+
+
+# A bag's TFMessages repeat one layout (the same frames every time): per message length, the
+# layout of the last message read field by field, as one struct (pad bytes explicit), used
+# for the next message of that length when its count and name lengths are those again.
+_TF_LAYOUTS: dict[int, tuple[struct.Struct, int, tuple[tuple[int, int], ...]]] = {}
+_NAMES: dict[bytes, str] = {}
+
+
+def _tf_layout(lengths: list[tuple[int, int]]) -> tuple[struct.Struct, int, tuple[tuple[int, int], ...]]:
+    fmt, pos = ["<I"], 4
+    for n1, n2 in lengths:
+        for size, field in ((8, "iI"),):
+            pad = ((pos + 3) & ~3) - pos
+            fmt.append("x" * pad + field)
+            pos += pad + size
+        fmt.append(f"I{n1}s")
+        pos += 4 + n1
+        pad = ((pos + 3) & ~3) - pos
+        fmt.append("x" * pad + f"I{n2}s")
+        pos += pad + 4 + n2
+        pad = ((pos + 7) & ~7) - pos
+        fmt.append("x" * pad + "7d")
+        pos += pad + 56
+    return struct.Struct("".join(fmt)), len(lengths), tuple(lengths)
+
+
+def _name(raw: bytes) -> str | None:
+    name = _NAMES.get(raw)
+    if name is None:
+        if not raw or raw[-1] != 0:
+            return None
+        name = raw[:-1].decode()
+        if len(_NAMES) < 4096:
+            _NAMES[raw] = name
+    return name
+
+
+def _tf_by_layout(body, layout: struct.Struct, count: int, lengths) -> list[Transform] | None:
+    """The TFMessage read by a known layout, or None when its count or name lengths differ
+    (then it is read field by field)."""
+    v = layout.unpack_from(body, 0)
+    if v[0] != count:
+        return None
+    out, k = [], 1
+    for n1, n2 in lengths:
+        sec, nanosec, m1, raw1, m2, raw2 = v[k:k + 6]
+        if m1 != n1 or m2 != n2:
+            return None
+        parent, child = _name(raw1), _name(raw2)
+        if parent is None or child is None:
+            return None
+        out.append(Transform(sec, nanosec, parent, child, v[k + 6:k + 9], v[k + 9:k + 13]))
+        k += 13
     return out
 
 
