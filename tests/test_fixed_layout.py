@@ -63,10 +63,20 @@ def _laser_scan(frame: str, k: int):
 def _expected(data, kind):
     msg = TS.deserialize_cdr(data, kind)
     return {fl.POSE_STAMPED: fl.from_pose_stamped, fl.TF_MESSAGE: fl.from_tf_message,
-            fl.ODOMETRY: fl.from_odometry, fl.LASER_SCAN: fl.from_laser_scan}[kind](msg)
+            fl.ODOMETRY: fl.from_odometry, fl.LASER_SCAN: fl.from_laser_scan,
+            fl.OCCUPANCY_GRID: fl.from_occupancy_grid}[kind](msg)
 
 
 def _same(a, b) -> bool:
+    if hasattr(a, "info"):  # an OccupancyGrid, as the replay takes it: through source.to_occupancy_grid
+        from harness.trace.source import to_occupancy_grid
+
+        ga, gb = to_occupancy_grid(a), to_occupancy_grid(b)
+        return ((a.header.stamp.sec, a.header.stamp.nanosec, a.header.frame_id)
+                == (b.header.stamp.sec, b.header.stamp.nanosec, b.header.frame_id)
+                and (a.info.width, a.info.height, a.info.resolution) == (b.info.width, b.info.height, b.info.resolution)
+                and (ga.resolution, ga.origin) == (gb.resolution, gb.origin)
+                and ga.data.dtype == gb.data.dtype and np.array_equal(ga.data, gb.data))
     if isinstance(a, LaserScan):
         fields = ("header", "angle_min", "angle_max", "angle_increment", "time_increment", "scan_time", "range_min",
                   "range_max")
@@ -122,10 +132,29 @@ def test_laser_scan_is_read_as_rosbags_and_to_laser_scan_make_it(frame):
             assert _same(fl.decode(data + pad, fl.LASER_SCAN, TS.deserialize_cdr), got)
 
 
-@pytest.mark.parametrize("kind", [fl.POSE_STAMPED, fl.TF_MESSAGE, fl.ODOMETRY, fl.LASER_SCAN])
+def _occupancy_grid(frame: str, width: int, height: int):
+    cells = (np.arange(width * height) % 103 - 1).clip(-1, 100).astype(np.int8)
+    info = T["nav_msgs/msg/MapMetaData"](map_load_time=T["builtin_interfaces/msg/Time"](sec=3, nanosec=9),
+                                         resolution=0.05, width=width, height=height,
+                                         origin=_pose_stamped("", width).pose)
+    info.origin.orientation = T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)
+    return T[fl.OCCUPANCY_GRID](header=_header(7, 11, frame), info=info, data=cells)
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_occupancy_grid_is_read_as_rosbags_reads_it(frame):
+    for width, height in ((1, 1), (3, 5), (17, 2), (64, 33)):
+        data = bytes(TS.serialize_cdr(_occupancy_grid(frame, width, height), fl.OCCUPANCY_GRID))
+        got = fl.decode(data, fl.OCCUPANCY_GRID, TS.deserialize_cdr)
+        assert isinstance(got, fl.GridMessage) and got.header.frame_id == frame
+        assert _same(got, _expected(data, fl.OCCUPANCY_GRID))
+
+
+@pytest.mark.parametrize("kind", [fl.POSE_STAMPED, fl.TF_MESSAGE, fl.ODOMETRY, fl.LASER_SCAN, fl.OCCUPANCY_GRID])
 def test_what_the_layout_does_not_cover_goes_through_rosbags(kind):
     msg = {fl.POSE_STAMPED: _pose_stamped("map", 1), fl.TF_MESSAGE: _tf_message([("odom", "base_footprint")]),
-           fl.ODOMETRY: _odometry("odom", "base_link", 2), fl.LASER_SCAN: _laser_scan("laser", 5)}[kind]
+           fl.ODOMETRY: _odometry("odom", "base_link", 2), fl.LASER_SCAN: _laser_scan("laser", 5),
+           fl.OCCUPANCY_GRID: _occupancy_grid("map", 9, 4)}[kind]
     big = bytes(TS.serialize_cdr(msg, kind, little_endian=False))
     assert _same(fl.decode(big, kind, TS.deserialize_cdr), _expected(big, kind))
     data = bytes(TS.serialize_cdr(msg, kind))

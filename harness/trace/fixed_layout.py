@@ -1,6 +1,7 @@
 """Fixed-layout reads of the message types a bag holds most of: the ground truth's
 geometry_msgs/msg/PoseStamped (100 Hz in a twin bag), /tf's tf2_msgs/msg/TFMessage,
-/odom's nav_msgs/msg/Odometry and /scan's sensor_msgs/msg/LaserScan.
+/odom's nav_msgs/msg/Odometry and /scan's sensor_msgs/msg/LaserScan, and of the largest
+one, /map's nav_msgs/msg/OccupancyGrid (its cells as one int8 array, not a list of ints).
 
 The first two are decoded straight into flat tuples (`StampedPose`, `Transform`), the values
 `harness.trace.source` takes from them, Odometry straight into the stack's
@@ -23,6 +24,9 @@ primitive aligned to its size:
     LaserScan:   int32 sec, uint32 nanosec, string frame_id, pad to 4, float32 angle_min,
                  angle_max, angle_increment, time_increment, scan_time, range_min,
                  range_max, uint32 n, n float32 ranges, uint32 m, m float32 intensities
+    OccupancyGrid: int32 sec, uint32 nanosec, string frame_id, pad to 4, int32 sec, uint32
+                 nanosec (map_load_time), float32 resolution, uint32 width, height, pad to 8,
+                 float64 origin position x y z, orientation x y z w, uint32 n, n int8 cells
 
 A message these reads do not cover (big-endian encapsulation, a length that does not
 match the layout: more than 3 bytes left over or too few) is handed to the general
@@ -44,12 +48,14 @@ POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 ODOMETRY = "nav_msgs/msg/Odometry"
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
-_LE = b"\x00\x01"  # CDR_LE encapsulation
+OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
+
 _HEAD = struct.Struct("<iII")  # sec, nanosec, string length
 _U32 = struct.Struct("<I")
 _POSE = struct.Struct("<7d")
 _TWIST = struct.Struct("<6d")
 _SCAN = struct.Struct("<7fI")  # the seven float32 fields and the ranges' count
+_MAP_INFO = struct.Struct("<iIfII")  # map_load_time sec, nanosec, resolution, width, height
 
 
 class StampedPose(NamedTuple):
@@ -71,6 +77,24 @@ class Transform(NamedTuple):
     child_frame_id: str
     translation: tuple[float, float, float]
     rotation: tuple[float, float, float, float]
+
+
+class MapInfo(NamedTuple):
+    """A nav_msgs/MapMetaData's values (origin as a stack.msgs.Pose)."""
+
+    map_load_time: Time
+    resolution: float
+    width: int
+    height: int
+    origin: Pose
+
+
+class GridMessage(NamedTuple):
+    """A nav_msgs/OccupancyGrid's values, as source.to_occupancy_grid reads them (data: int8)."""
+
+    header: Header
+    info: MapInfo
+    data: np.ndarray
 
 
 class _Mismatch(Exception):
@@ -229,6 +253,31 @@ def _laser_scan(data) -> LaserScan:
                      range_min=fields[5], range_max=fields[6], ranges=ranges, intensities=intensities)
 
 
+def _occupancy_grid(data) -> GridMessage:
+    body = memoryview(data)[4:]
+    sec, nanosec = struct.unpack_from("<iI", body, 0)
+    frame, pos = _string(body, 8)
+    pos = (pos + 3) & ~3
+    load_sec, load_nanosec, resolution, width, height = _MAP_INFO.unpack_from(body, pos)
+    pos = (pos + 20 + 7) & ~7
+    o = _POSE.unpack_from(body, pos)
+    (n,) = _U32.unpack_from(body, pos + 56)
+    pos += 60
+    if pos + n > len(body):
+        raise _Mismatch
+    _end(body, pos + n)
+    cells = np.frombuffer(body, dtype=np.int8, count=n, offset=pos)
+    return GridMessage(Header(stamp=Time(sec=sec, nanosec=nanosec), frame_id=frame),
+                       MapInfo(Time(sec=load_sec, nanosec=load_nanosec), resolution, width, height,
+                               Pose(Point(*o[:3]), Quaternion(*o[3:]))), cells)
+
+
+def from_occupancy_grid(msg):
+    """A decoded nav_msgs/msg/OccupancyGrid (any deserializer's), as it is: source.to_occupancy_grid
+    reads either."""
+    return msg
+
+
 def from_laser_scan(msg) -> LaserScan:
     """A decoded sensor_msgs/msg/LaserScan (any deserializer's) as stack.msgs.LaserScan."""
     from .reader import to_laser_scan  # here: reader imports this module
@@ -262,19 +311,30 @@ def from_tf_message(msg) -> list[Transform]:
 
 
 FAST = {POSE_STAMPED: (_pose_stamped, from_pose_stamped), TF_MESSAGE: (_tf_message, from_tf_message),
-        ODOMETRY: (_odometry, from_odometry), LASER_SCAN: (_laser_scan, from_laser_scan)}
+        ODOMETRY: (_odometry, from_odometry), LASER_SCAN: (_laser_scan, from_laser_scan),
+        OCCUPANCY_GRID: (_occupancy_grid, from_occupancy_grid)}
 
 
 def decode(data, kind: str, deserialize):
-    """Message `data` of type `kind`: a StampedPose, list[Transform], stack.msgs.Odometry or
-    stack.msgs.LaserScan for the four types above (read by their layout, else through `deserialize(data, kind)` and
+    """Message `data` of type `kind`: a StampedPose, list[Transform], stack.msgs.Odometry,
+    stack.msgs.LaserScan or GridMessage for the five types above (read by their layout, else through `deserialize(data, kind)` and
     converted), otherwise `deserialize(data, kind)` itself."""
+    return decoder(kind, deserialize)(data)
+
+
+def decoder(kind: str, deserialize):
+    """`decode` for messages of one type, as a function of the data alone (a reader decoding
+    many messages of a topic looks the type up once)."""
     reads = FAST.get(kind)
     if reads is None:
-        return deserialize(data, kind)
-    if bytes(data[:2]) == _LE and len(data) >= 8:
-        try:
-            return reads[0](data)
-        except (_Mismatch, struct.error, UnicodeDecodeError):
-            pass
-    return reads[1](deserialize(data, kind))
+        return lambda data: deserialize(data, kind)
+    fast, convert = reads
+
+    def read(data):
+        if len(data) >= 8 and data[0] == 0 and data[1] == 1:  # CDR_LE encapsulation, 00 01
+            try:
+                return fast(data)
+            except (_Mismatch, struct.error, UnicodeDecodeError):
+                pass
+        return convert(deserialize(data, kind))
+    return read

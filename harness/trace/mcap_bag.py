@@ -91,15 +91,15 @@ def read_mcap_bag(directory: Path, wanted=None):
     except Unsupported:
         return None
     decoders = _Decoders(summary)
+    reads = {cid: fixed_layout.decoder(kinds[cid], decoders.general(cid, c)) for cid, c in used.items()}
+    append = contents.messages.append
     for log_time, cid, data in raw:
-        c = used[cid]
-        kind = kinds[cid]
         try:
-            msg = fixed_layout.decode(data, kind, decoders.general(cid, c))
+            msg = reads[cid](data)
         except Exception as err:  # noqa: BLE001 - any decoding failure is this message's
-            raise TraceError(f"{directory}: cannot decode the message on {c.topic} at "
-                             f"t={log_time * 1e-9:.9f} s as {kind}: {err}") from err
-        contents.messages.append(TraceMessage(c.topic, log_time, msg))
+            raise TraceError(f"{directory}: cannot decode the message on {used[cid].topic} at "
+                             f"t={log_time * 1e-9:.9f} s as {kinds[cid]}: {err}") from err
+        append(TraceMessage(used[cid].topic, log_time, msg))
     return contents
 
 
