@@ -32,7 +32,7 @@ from mcap.reader import make_reader
 from harness.stream import (EVENT, GROUND_TRUTH, IMAGE, INITIAL_POSE, LOCALIZER_NOTE, MAP, ODOM, SCAN, TF_STATIC,
                             Delivery, Event, SensorMount, TruePose)
 from stack.maps import OccupancyGrid
-from stack.msgs import (Header, Odometry, Point, Pose, PoseWithCovariance, Quaternion, Time, Twist,
+from stack.msgs import (Header, LaserScan, Odometry, Point, Pose, PoseWithCovariance, Quaternion, Time, Twist,
                         TwistWithCovariance)
 
 from .bag import BagContents, read_bag
@@ -295,8 +295,8 @@ def _stamp_ns(t) -> int:
 def _delivery(t: float, role: str, msg, info, kind: str) -> Delivery | None:
     if role == "odom":
         return Delivery(t, ODOM, msg)  # read as stack.msgs.Odometry (fixed_layout)
-    if role == "scan":
-        return Delivery(t, SCAN, to_laser_scan(msg))
+    if role == "scan":  # read as stack.msgs.LaserScan by fixed_layout, else converted
+        return Delivery(t, SCAN, msg if isinstance(msg, LaserScan) else to_laser_scan(msg))
     if role == "image":
         return Delivery(t, IMAGE, (to_image(msg), info))
     if role == "truth":
@@ -315,13 +315,25 @@ def _true_pose(msg, kind: str) -> TruePose:
     """PoseStamped (read as a fixed_layout.StampedPose), Odometry or PoseWithCovarianceStamped
     -> TruePose at the header's stamp."""
     if kind == POSE_STAMPED:
-        floor = _FLOOR_FRAME.match(msg.frame_id)
         return TruePose(msg.sec + msg.nanosec * 1e-9, Pose(Point(*msg.position), Quaternion(*msg.orientation)),
-                        int(floor.group(1)) if floor else None)
+                        _floor_of(msg.frame_id))
     s = msg.header.stamp
     pose = msg.pose.pose
     floor = _FLOOR_FRAME.match(msg.header.frame_id)
     return TruePose(s.sec + s.nanosec * 1e-9, to_pose(pose), int(floor.group(1)) if floor else None)
+
+
+def _floor_of(frame_id: str) -> int | None:
+    """The floor a ground truth's frame names (map_<n>), else None; per frame name once."""
+    if frame_id not in _FLOORS:
+        floor = _FLOOR_FRAME.match(frame_id)
+        _FLOORS[frame_id] = int(floor.group(1)) if floor else None
+        if len(_FLOORS) > 256:
+            _FLOORS.pop(next(iter(_FLOORS)))
+    return _FLOORS[frame_id]
+
+
+_FLOORS: dict[str, int | None] = {}
 
 
 def _event(text: str) -> Event | None:
