@@ -25,7 +25,9 @@ all of one before the other), each in its own process:
 
 One untimed round of each comes first (Python's bytecode cache filled, as an installed
 package has it: the worker runs with PYTHONPYCACHEPREFIX in the working folder even where
-PYTHONDONTWRITEBYTECODE is set; both tools' input files in the page cache).
+PYTHONDONTWRITEBYTECODE is set; the map's likelihood field in the table cache on disk, as
+from a `twin replay`'s second run on a map, stack/amcl/likelihood_field.py; both tools' input
+files in the page cache).
 
 Figures per round: the process's wall and CPU seconds (user + system, from wait4), and the
 work inside it (AMCL: the replay() call; MRPT: its own "Total execution time", wall); the

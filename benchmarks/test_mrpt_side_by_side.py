@@ -10,11 +10,12 @@ corridor bag (~30 s), converts it, and runs 3 interleaved rounds of each (~1 min
 Asserted, as the issue's goal states it: AMCL at least as accurate as MRPT (median position
 error over each tool's estimates) and faster, the median over the rounds of the CPU-second
 ratio AMCL / MRPT below 1, for the whole process (imports included) and for the work
-inside it (the replay() call against MRPT's whole process). Both are ratios measured
-round by round in the same run, never absolute times. The every-scan arm (AMCL updating
-on every scan, as pf-localization does, timed and with `--no-timing`) is reported, not
-asserted (docs/amcl_speed.md: its whole process is not faster than pf-localization); that
-`--no-timing` changes no estimate is asserted.
+inside it (the replay() call against MRPT's whole process), with the Kobuki file's gate and
+with every scan updating (as pf-localization steps on every scan; `twin replay` as it is,
+timing on). All are ratios measured round by round in the same run, never absolute times.
+The every-scan arm with `--no-timing` is reported; that it changes no estimate is asserted.
+The every-scan arm's margin is small (docs/amcl_speed.md, fourth pass: 0.95, rounds
+0.86-1.01, at load 3.6-4.8): a heavily loaded machine can push a round over 1.
 """
 
 from __future__ import annotations
@@ -40,4 +41,9 @@ def test_amcl_replay_is_faster_than_pf_localization_at_equal_accuracy(tmp_path):
     assert acc_a <= acc_m, f"AMCL median error {acc_a:.4f} m vs MRPT {acc_m:.4f} m"
     assert amcl["process_cpu_over_mrpt"]["median"] < 1.0
     assert amcl["work_cpu_over_mrpt_process_cpu"]["median"] < 1.0
+    every = doc["arms"]["amcl_every_scan"]
+    acc_e = statistics.median(r["median_m"] for r in every["accuracy"])
+    assert acc_e <= acc_m, f"AMCL every scan: median error {acc_e:.4f} m vs MRPT {acc_m:.4f} m"
+    assert every["process_cpu_over_mrpt"]["median"] < 1.0, every["process_cpu_over_mrpt"]
+    assert every["work_cpu_over_mrpt_process_cpu"]["median"] < 1.0
     assert doc["arms"]["amcl_every_scan_no_timing"]["same_estimates_as_timed"]  # --no-timing changes no estimate
