@@ -225,7 +225,7 @@ class Amcl(LocalizerBase):
         weights = self.weights * factor
         total = weights.sum()
         if total > 0 and math.isfinite(total):
-            self.recovery.update(float(weights.mean()))
+            self.recovery.update(float(total / len(weights)))  # weights.mean(): the same sum over n
             self.weights = weights / total
         else:  # nav2: "Handle zero total"
             self.weights = np.full(len(self.particles), 1.0 / len(self.particles))

@@ -62,7 +62,7 @@ def scan_beams(scan: LaserScan, indices: np.ndarray, base_to_laser, range_max: f
                beam_offsets: np.ndarray | None = None) -> ScanBeams:
     """The beams `indices` of `scan`. `beam_offsets` (B, 3): the base's pose at each beam's
     time relative to the reference time (deskew), or None (nav2: the scan is one instant)."""
-    raw = np.asarray(scan.ranges, dtype=np.float64)[indices]
+    raw = np.asarray(scan.ranges)[indices].astype(np.float64)
     ranges = np.where(raw <= range_min, range_max, raw)  # NaN compares false and stays NaN
     lx, ly, lyaw = base_to_laser
     angles = scan.angle_min + scan.angle_increment * indices.astype(np.float64) + lyaw
