@@ -153,3 +153,94 @@ def test_a_nav2_file_parsed_once_gives_each_caller_parameters_of_its_own(tmp_pat
     assert second is not first and second == _parse_nav2_yaml(path, source, "stack.params.", None)
     path.write_text(source.replace("alpha1: 0.05", "alpha1: 0.3"))  # a changed file is read again
     assert load_nav2_yaml(path)["alpha1"] == 0.3
+
+
+def _old_wall_line(along, lateral, at):
+    """moving_strategy._wall_line before the speed-up: np.polyfit, nanmax / nanmin."""
+    from stack.text.moving_strategy import MIN_RECESS_BEAMS, WALL_TOLERANCE
+    level = _old_wall_level(along, lateral)
+    on = np.abs(lateral - level) <= 2 * WALL_TOLERANCE
+    if on.sum() < MIN_RECESS_BEAMS or np.ptp(along[on]) < 0.5:
+        return np.full_like(at, level)
+    for _ in range(2):
+        slope, offset = np.polyfit(along[on], lateral[on], 1)
+        on = np.abs(lateral - (offset + slope * along)) <= WALL_TOLERANCE
+        if on.sum() < MIN_RECESS_BEAMS:
+            break
+    return offset + slope * at
+
+
+def _old_wall_level(along, lateral):
+    from stack.text.moving_strategy import MIN_RECESS_BEAMS, WALL_EXTENT, WALL_SHARE, WALL_TOLERANCE
+    levels = np.unique(np.round(lateral / WALL_TOLERANCE)) * WALL_TOLERANCE
+    member = np.abs(lateral[None, :] - levels[:, None]) <= 1.5 * WALL_TOLERANCE
+    spread = np.where(member, along[None, :], np.nan)
+    enough = member.sum(axis=1) >= max(MIN_RECESS_BEAMS, WALL_SHARE * len(lateral))
+    extent = np.where(enough, np.nanmax(spread, axis=1, initial=-np.inf) - np.nanmin(spread, axis=1, initial=np.inf),
+                      0.0)
+    wide = extent >= WALL_EXTENT * extent.max()
+    return float(levels[np.argmax(wide)])
+
+
+def _corridor_scans():
+    """Scans of Table 3's lidar (8 m) driving past doors, straight and a little askew."""
+    world = preset("paper001_corridor")
+    profile = robot_profile("kobuki")
+    from twin.robots import with_lidar
+    profile = with_lidar(profile, range_max=8.0)
+    scans = []
+    for x, yaw, omega in [(2.0, 0.0, 0.0), (30.0, math.pi + 0.05, 0.02), (12.6, 0.03, 0.15)]:
+        with Simulation(world, profile, (x, 0.925, yaw), seed=4) as sim:
+            for i in range(700):
+                out = sim.step(0.5, omega if i % 200 < 100 else -omega)
+                scans += out.scans
+    return scans[::3]
+
+
+def test_wall_lines_give_the_old_decisions():
+    """_wall_level picks the old level bit for bit; _wall_line's closed-form fit is np.polyfit's
+    line to rounding (1e-12 m), so every decision on it (the wall width, which beams are a
+    recess, its side, place and width) is the old one."""
+    import stack.text.moving_strategy as ms
+    from stack.text.laser_areas import CorridorModel, analyse
+    scans = _corridor_scans()
+    model = CorridorModel(1.85, None, recess=(0.05, 1.0))
+    found = widths = 0
+    for scan in scans:
+        reading = analyse(scan, model)
+        directions = [0.0, math.pi] if reading.axis is None else [reading.axis, reading.axis + math.pi]
+        for direction in directions:
+            along, across, ok = ms._beside(scan, direction)
+            for side in (+1, -1):
+                lateral = side * across
+                near = ok & (lateral > 0)
+                if near.sum() >= ms.MIN_RECESS_BEAMS:
+                    assert ms._wall_level(along[near], lateral[near]) == _old_wall_level(along[near], lateral[near])
+            new_w = ms.wall_width(scan, direction)
+            with pytest.MonkeyPatch.context() as mp:
+                mp.setattr(ms, "_wall_line", _old_wall_line)
+                old_w = ms.wall_width(scan, direction)
+                old_r = [ms._recesses(scan, direction, cut) for cut in (0.025, 0.075)]
+            new_r = [ms._recesses(scan, direction, cut) for cut in (0.025, 0.075)]
+            assert (new_w is None) == (old_w is None)
+            if new_w is not None:
+                widths += 1
+                assert abs(new_w - old_w) < 1e-12
+            for new, old in zip(new_r, old_r, strict=True):
+                assert [(s, a, w) for s, a, _, w in new] == [(s, a, w) for s, a, _, w in old]
+                np.testing.assert_allclose([d for _, _, d, _ in new], [d for _, _, d, _ in old], rtol=0, atol=1e-12)
+                found += len(new)
+    assert found > 50 and widths > 100  # doors were passed and walls measured (204 and 140 of 70 scans)
+
+
+def test_line_fit_is_polyfits_line():
+    from stack.text.moving_strategy import _line_fit
+    rng = np.random.default_rng(3)
+    for n in (3, 10, 300):
+        x = rng.uniform(-2.6, 2.6, n)
+        y = 0.9 + 0.01 * x + rng.normal(0, 0.005, n)
+        np.testing.assert_allclose(_line_fit(x, y), np.polyfit(x, y, 1), rtol=1e-10, atol=1e-13)
+    x = np.full(5, 0.3)  # one along position: the least-norm answer polyfit gives
+    y = np.linspace(0.9, 1.0, 5)
+    with pytest.warns(np.exceptions.RankWarning):
+        np.testing.assert_allclose(_line_fit(x, y), np.polyfit(x, y, 1))

@@ -374,14 +374,27 @@ def _wall_line(along: np.ndarray, lateral: np.ndarray, at: np.ndarray) -> np.nda
     centimetres over the window, hence a line)."""
     level = _wall_level(along, lateral)
     on = np.abs(lateral - level) <= 2 * WALL_TOLERANCE
-    if on.sum() < MIN_RECESS_BEAMS or np.ptp(along[on]) < 0.5:
+    if np.count_nonzero(on) < MIN_RECESS_BEAMS or np.ptp(along[on]) < 0.5:
         return np.full_like(at, level)
     for _ in range(2):
-        slope, offset = np.polyfit(along[on], lateral[on], 1)
+        slope, offset = _line_fit(along[on], lateral[on])
         on = np.abs(lateral - (offset + slope * along)) <= WALL_TOLERANCE
-        if on.sum() < MIN_RECESS_BEAMS:
+        if np.count_nonzero(on) < MIN_RECESS_BEAMS:
             break
     return offset + slope * at
+
+
+def _line_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Least-squares (slope, offset) of y on x, in closed form (np.polyfit's line to rounding,
+    without its SVD: this runs on every scan; tests/test_moving_strategy_speed.py)."""
+    mx, my = x.sum() / len(x), y.sum() / len(y)
+    dx = x - mx
+    sxx = float(dx @ dx)
+    if sxx == 0.0:  # one along position: polyfit's least-norm answer
+        slope, offset = np.polyfit(x, y, 1)
+        return float(slope), float(offset)
+    slope = float(dx @ (y - my)) / sxx
+    return slope, float(my - slope * mx)
 
 
 def _wall_level(along: np.ndarray, lateral: np.ndarray) -> float:
@@ -391,9 +404,10 @@ def _wall_level(along: np.ndarray, lateral: np.ndarray) -> float:
     its own length, and a door surface behind the wall line is farther away."""
     levels = np.unique(np.round(lateral / WALL_TOLERANCE)) * WALL_TOLERANCE
     member = np.abs(lateral[None, :] - levels[:, None]) <= 1.5 * WALL_TOLERANCE
-    spread = np.where(member, along[None, :], np.nan)
-    enough = member.sum(axis=1) >= max(MIN_RECESS_BEAMS, WALL_SHARE * len(lateral))
-    extent = np.where(enough, np.nanmax(spread, axis=1, initial=-np.inf) - np.nanmin(spread, axis=1, initial=np.inf), 0.0)
+    enough = np.count_nonzero(member, axis=1) >= max(MIN_RECESS_BEAMS, WALL_SHARE * len(lateral))
+    # along is finite (_beside), so a level's members' extent is the spread of the members alone
+    extent = np.where(enough, np.where(member, along, -np.inf).max(axis=1) - np.where(member, along, np.inf).min(axis=1),
+                      0.0)
     wide = extent >= WALL_EXTENT * extent.max()
     return float(levels[np.argmax(wide)])
 
