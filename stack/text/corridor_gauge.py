@@ -15,6 +15,8 @@ from collections import deque
 
 import numpy as np
 
+from stack.text import beams
+
 
 class CorridorGauge:
     def __init__(self, spacing: float = 0.05, window: float = 8.0, min_travel: float = 0.0,
@@ -46,5 +48,5 @@ def narrowest_cluster(values: np.ndarray, min_share: float, tolerance: float) ->
     enough = counts >= min_share * len(v)
     centre = float(v[int(np.argmax(enough))] if enough.any() else v[int(np.argmax(counts))])
     for _ in range(5):
-        centre = float(np.median(v[np.abs(v - centre) <= tolerance]))
+        centre = beams.median(v[np.abs(v - centre) <= tolerance])
     return centre

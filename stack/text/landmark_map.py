@@ -21,6 +21,7 @@ from stack.core.yaml_input import YamlInputError, load_yaml
 
 from stack.core.se2 import transform_point, wrap_angle
 from stack.msgs import LaserScan
+from stack.text import beams
 from stack.text.doorplate_reader import vote
 from stack.text.room_numbers import decode
 
@@ -131,10 +132,10 @@ class TextLandmarkMap:
 
 def front_range(scan: LaserScan) -> float | None:
     """Median range of the beams straight ahead of the laser."""
-    r = np.asarray(scan.ranges, dtype=float)
-    a = scan.angle_min + scan.angle_increment * np.arange(len(r))
-    sel = (np.abs(wrap_angle(a)) <= FRONT_WINDOW) & np.isfinite(r)
-    return float(np.median(r[sel])) if sel.any() else None
+    index, _ = beams.near(scan, 0.0, FRONT_WINDOW)
+    r = np.asarray(scan.ranges, dtype=float)[index]
+    sel = np.isfinite(r)
+    return beams.median(r[sel]) if sel.any() else None
 
 
 def front_wall(scan: LaserScan) -> tuple[float, float] | None:
@@ -145,10 +146,9 @@ def front_wall(scan: LaserScan) -> tuple[float, float] | None:
     ahead = front_range(scan)
     if ahead is None:
         return None
-    r = np.asarray(scan.ranges, dtype=float)
-    a = scan.angle_min + scan.angle_increment * np.arange(len(r))
-    a = wrap_angle(a)
-    sel = (np.abs(a) <= WALL_FIT_WINDOW) & np.isfinite(r)
+    index, a = beams.near(scan, 0.0, WALL_FIT_WINDOW)
+    r = np.asarray(scan.ranges, dtype=float)[index]
+    sel = np.isfinite(r)
     sel &= np.abs(r * np.cos(a) - ahead) <= WALL_FIT_BAND
     if sel.sum() < WALL_FIT_MIN_BEAMS:
         return None

@@ -27,6 +27,7 @@ import numpy as np
 
 from stack.core.se2 import wrap_angle
 from stack.msgs import LaserScan
+from stack.text import beams
 
 SIDE_WINDOW = math.radians(3.0)  # beams within this of +-90 deg from the axis measure a side
 AREA_TOLERANCE_BEAMS = 2  # an invalid area's width is known to about a beam at each edge
@@ -155,10 +156,9 @@ def classify(d_left: float | None, d_right: float | None, model: CorridorModel) 
 def _side_distance(scan: LaserScan, direction: float) -> float | None:
     """Perpendicular distance to the wall in `direction`: the median over the beams within
     SIDE_WINDOW of it, each projected onto it."""
-    r = np.asarray(scan.ranges, dtype=float)
-    angles = scan.angle_min + scan.angle_increment * np.arange(len(r))
-    off = wrap_angle(angles - direction)
-    sel = (np.abs(off) <= SIDE_WINDOW) & np.isfinite(r)
+    index, off = beams.near(scan, direction, SIDE_WINDOW)
+    r = np.asarray(scan.ranges, dtype=float)[index]
+    sel = np.isfinite(r)
     if not sel.any():
         return None
-    return float(np.median(r[sel] * np.cos(off[sel])))
+    return beams.median(r[sel] * np.cos(off[sel]))

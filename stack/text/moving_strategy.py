@@ -26,6 +26,7 @@ from scipy import ndimage
 
 from stack.core.se2 import wrap_angle
 from stack.msgs import LaserScan, Odometry
+from stack.text import beams
 from stack.text.corridor_gauge import CorridorGauge
 from stack.text.laser_areas import AreaReading, CorridorModel, analyse
 
@@ -312,9 +313,9 @@ def _same_sense(axis: float, direction: float) -> bool:
 
 
 def _range_at(scan: LaserScan, angle: float, half_width: float = math.radians(5)) -> float | None:
-    r = np.asarray(scan.ranges, dtype=float)
-    a = scan.angle_min + scan.angle_increment * np.arange(len(r))
-    sel = (np.abs(wrap_angle(a - angle)) <= half_width) & np.isfinite(r)
+    index, _ = beams.near(scan, angle, half_width)
+    r = np.asarray(scan.ranges, dtype=float)[index]
+    sel = np.isfinite(r)
     return float(np.min(r[sel])) if sel.any() else None
 
 
@@ -338,7 +339,7 @@ def _recesses(scan: LaserScan, direction: float, depth_cut: float) -> list[tuple
             lo, hi = float(along[run].min()), float(along[run].max())
             if hi - lo > 2 * ALONG_WINDOW - 0.1:
                 continue  # fills the window: the wall steps back (a widening), no recess
-            found.append((side, (lo + hi) / 2, float(np.median(behind[run])), hi - lo))
+            found.append((side, (lo + hi) / 2, beams.median(behind[run]), hi - lo))
     return found
 
 
