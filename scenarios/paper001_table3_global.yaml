@@ -20,6 +20,10 @@ robot:
   # the twin renders only the rows Text-MCL's doorplate reader searches (ReaderParams band_top 0 /
   # band_bottom 0.5), pixel for pixel the full frame's; the other rows are flat (docs/scenarios.md)
   camera_band: [0.0, 0.5]
+  # ... and of them the centred half of the columns, the reader's reader_columns below: the moving
+  # strategy stops facing the door, so the plate lands mid-image (columns 572-745 of 1280 in every
+  # capture of Table 3's runs sampled, docs/sweeps.md); what the reader reads is the full render's
+  camera_columns: [0.25, 0.75]
 compare:
   - label: AMCL 500
     stack:
@@ -47,6 +51,7 @@ compare:
       params:
         landmarks: maps/paper001_text_landmarks.yaml
         particles: 100                    # paper 001
+        reader_columns: [0.25, 0.75]      # the plate lands mid-image (robot.camera_columns above)
         amcl:                             # AMCL between plates: the Kobuki's tuned nav2 file
           params_file: params/nav2_amcl_kobuki.yaml
           likelihood_field_subdivision: 5

@@ -1,6 +1,9 @@
 """A camera's render_band: the rows it renders are the full render's, pixel for pixel, noise
 included, so the doorplate reader (which reads only its band) reads the same; the rows left
-out are flat; the scenario field robot.camera_band is checked at load."""
+out are flat; the scenario field robot.camera_band is checked at load. A column window
+(render_columns) is the full render's but for a pixel or two on a triangle's edge, and the
+doorplate reader searching those columns reads what it reads in the full render; Table 3's
+files declare the same window to the twin and to the reader."""
 
 import math
 from dataclasses import replace
@@ -20,11 +23,11 @@ from twin.sim import Simulation
 SCENARIO = "scenarios/paper001_table3_global_smoke.yaml"
 
 
-def _shots(profile, seed=5, captures=2):
-    """`captures` images of room 501's door from the same pose (the second with the noise stream advanced)."""
+def _shots(profile, seed=5, captures=2, door=0, dx=0.0, dyaw=0.0):
+    """`captures` images of a door (room 501's) from the same pose (the second with the noise stream advanced)."""
     world = preset("paper001_corridor")
-    door = world.corridor.doors[0]
-    with Simulation(world, profile, (door.position, 0.925, math.pi / 2), seed=seed) as sim:
+    door = world.corridor.doors[door]
+    with Simulation(world, profile, (door.position + dx, 0.925, math.pi / 2 + dyaw), seed=seed) as sim:
         for _ in range(30):
             sim.step(0.0, 0.0)
         return [sim.capture_image()[0] for _ in range(captures)]
@@ -84,3 +87,75 @@ def test_scenario_field_checked(tmp_path, value, message):
     path.write_text(text)
     with pytest.raises(ScenarioError, match=rf"robot\.camera_band.*{message}"):
         load_scenario(path)
+
+
+COLUMNS = (0.25, 0.75)  # Table 3's robot.camera_columns and Text-MCL's reader_columns
+
+
+@pytest.fixture(scope="module")
+def full_and_window():
+    """Full frames and (rows 0-0.5, the centred half of the columns) windows of two doors, off centre
+    and turned by a capture offset (3 deg) as the moving strategy's captures are."""
+    full = robot_profile("kobuki")
+    window = with_camera_band(full, 0.0, 0.5, columns=COLUMNS)
+    poses = [dict(door=0), dict(door=3, dx=0.02, dyaw=math.radians(3.0))]
+    return ([_shots(full, captures=1, **pose)[0] for pose in poses],
+            [_shots(window, captures=1, **pose)[0] for pose in poses], window.camera)
+
+
+def test_column_window_is_the_full_render_but_for_edge_pixels(full_and_window):
+    fulls, windows, spec = full_and_window
+    (first, end), (left, right) = spec.rendered_rows, spec.rendered_columns
+    assert (first, end, left, right) == (0, 480, 320, 960)
+    for full, window in zip(fulls, windows, strict=True):
+        assert window.data.shape == full.data.shape
+        inside = window.data[first:end, left:right]
+        differ = np.count_nonzero(np.any(inside != full.data[first:end, left:right], axis=2))
+        assert differ <= 8, differ  # of 307 200 pixels: TinyRenderer's edge rounding, noise aligned
+        assert np.ptp(inside) > 100  # the plate is in the window
+        outside = window.data.copy()
+        outside[first:end, left:right] = RENDER_FILL
+        assert np.all(outside == RENDER_FILL)
+
+
+def test_reader_of_the_window_reads_as_in_the_full_render(full_and_window):
+    from stack.text.doorplate_reader import shared_reader
+    fulls, windows, _ = full_and_window
+    whole, windowed = shared_reader(), shared_reader(ReaderParams(band_left=COLUMNS[0], band_right=COLUMNS[1]))
+    texts = []
+    for full, window in zip(fulls, windows, strict=True):
+        expected = whole.read(full)
+        assert windowed.read(full) == expected  # the reader's columns alone change nothing
+        assert windowed.read(window).text == expected.text  # nor the window's render
+        texts.append(expected.text)
+    assert texts == ["501", "504"]
+
+
+def test_table3_files_declare_one_window_to_the_twin_and_the_reader():
+    reader = ReaderParams()
+    for path in (SCENARIO, "scenarios/paper001_table3_global.yaml"):
+        sc = load_scenario(path)
+        assert sc.robot.camera_band == (reader.band_top, reader.band_bottom)
+        assert sc.robot.camera_columns == COLUMNS
+        assert tuple(sc.variant("Text-MCL 100").stack.params["reader_columns"]) == COLUMNS
+
+
+@pytest.mark.parametrize("value, message", [("[0.25]", "two fractions"), ("[0.75, 0.25]", "render_columns"),
+                                            ("[0.0, 1.5]", "render_columns")])
+def test_scenario_columns_checked(tmp_path, value, message):
+    text = open(SCENARIO).read().replace("camera_columns: [0.25, 0.75]", f"camera_columns: {value}")
+    path = tmp_path / "s.yaml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match=rf"robot\.camera_columns.*{message}"):
+        load_scenario(path)
+
+
+@pytest.mark.parametrize("value", [[0.5], [0.7, 0.2], [0.0, 1.2], ["a", 0.5], [True, 0.5]])
+def test_reader_columns_checked(value):
+    from stack.core.params import resolve
+    from stack.localizer import StackConfigError
+    from stack.text.text_mcl import PARAMS
+    with pytest.raises(StackConfigError, match=r"stack\.params\.reader_columns: must be \[left, right\]"):
+        resolve("text_mcl", PARAMS, {"landmarks": "x.yaml", "reader_columns": value})
+    assert resolve("text_mcl", PARAMS, {"landmarks": "x.yaml", "reader_columns": [0.25, 0.75]})["reader_columns"] \
+        == (0.25, 0.75)

@@ -2,6 +2,7 @@
 checked here against the computation it replaced (kept in this file as the oracle)."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pybullet as p
@@ -70,22 +71,24 @@ def test_rotation_matrices_are_the_stacked_ones():
     np.testing.assert_array_equal(_rotation_matrices(q), old)
 
 
-@pytest.mark.parametrize("band", [(0.0, 0.5), (0.25, 0.75), None])
-def test_camera_noise_is_rng_normal_of_the_whole_frame(band):
+@pytest.mark.parametrize("band, columns", [((0.0, 0.5), (0.0, 1.0)), ((0.25, 0.75), (0.0, 1.0)), (None, None),
+                                           ((0.0, 0.5), (0.25, 0.75))])
+def test_camera_noise_is_rng_normal_of_the_whole_frame(band, columns):
     profile = robot_profile("kobuki")
     if band is not None:
-        profile = with_camera_band(profile, *band)
+        profile = with_camera_band(profile, *band, columns=columns)
     spec = profile.camera
     first, end = spec.rendered_rows
+    left, right = spec.rendered_columns
     cam = SimulatedCamera(0, spec, np.random.default_rng(7))
     oracle = np.random.default_rng(7)
-    rows = np.random.default_rng(1).integers(0, 256, (end - first, spec.width, 3), dtype=np.uint8)
+    rows = np.random.default_rng(1).integers(0, 256, (end - first, right - left, 3), dtype=np.uint8)
     rows[:4] = 255  # saturated and black pixels: the clip at both ends
     rows[4:8] = 0
     for _ in range(2):  # the stream advances by a whole frame a capture
-        noise = oracle.normal(0.0, spec.pixel_noise_sigma, (spec.height, spec.width, 3))[first:end]
+        noise = oracle.normal(0.0, spec.pixel_noise_sigma, (spec.height, spec.width, 3))[first:end, left:right]
         old = np.clip(np.rint(rows.astype(np.float32) + noise.astype(np.float32)), 0, 255).astype(np.uint8)
-        np.testing.assert_array_equal(cam._add_noise(rows, first, end), old)
+        np.testing.assert_array_equal(cam._add_noise(rows, first, end, left, right), old)
     assert cam.rng.random() == oracle.random()
 
 
@@ -197,13 +200,18 @@ def _corridor_scans():
     return scans[::3]
 
 
-def test_wall_lines_give_the_old_decisions():
+@pytest.fixture(scope="module")
+def corridor_scans():
+    return _corridor_scans()
+
+
+def test_wall_lines_give_the_old_decisions(corridor_scans):
     """_wall_level picks the old level bit for bit; _wall_line's closed-form fit is np.polyfit's
     line to rounding (1e-12 m), so every decision on it (the wall width, which beams are a
     recess, its side, place and width) is the old one."""
     import stack.text.moving_strategy as ms
     from stack.text.laser_areas import CorridorModel, analyse
-    scans = _corridor_scans()
+    scans = corridor_scans
     model = CorridorModel(1.85, None, recess=(0.05, 1.0))
     found = widths = 0
     for scan in scans:
@@ -244,3 +252,106 @@ def test_line_fit_is_polyfits_line():
     y = np.linspace(0.9, 1.0, 5)
     with pytest.warns(np.exceptions.RankWarning):
         np.testing.assert_allclose(_line_fit(x, y), np.polyfit(x, y, 1))
+
+
+def _old_near(scan, direction, half_width):
+    """The whole scan's selection the beam windows replaced: every beam's offset wrapped."""
+    from stack.core.se2 import wrap_angle
+    a = scan.angle_min + scan.angle_increment * np.arange(len(scan.ranges))
+    off = wrap_angle(a - direction)
+    sel = np.abs(off) <= half_width
+    return np.nonzero(sel)[0], off[sel]
+
+
+def test_beams_near_a_direction_are_the_whole_scans(corridor_scans):
+    from dataclasses import replace as copy
+    from stack.text import beams
+    rng = np.random.default_rng(5)
+    scan = corridor_scans[0]
+    n = len(scan.ranges)
+    variants = [scan, copy(scan, angle_min=0.3), copy(scan, angle_min=-1.0, angle_increment=scan.angle_increment / 2),
+                copy(scan, angle_increment=2 * math.pi / (n - 7)),  # a little over a turn: beams alias
+                copy(scan, ranges=scan.ranges[:300]), copy(scan, ranges=scan.ranges[:1]),
+                copy(scan, angle_increment=-scan.angle_increment)]  # clockwise: the whole scan
+    checked = 0
+    for variant in variants:
+        for _ in range(150):
+            direction = rng.uniform(-8.0, 8.0)
+            for half_width in (math.radians(2.0), math.radians(3.0), math.radians(15.0), math.radians(100.0)):
+                index, off = beams.near(variant, direction, half_width)
+                old_index, old_off = _old_near(variant, direction, half_width)
+                np.testing.assert_array_equal(index, old_index)
+                assert off.tobytes() == old_off.tobytes()
+                checked += len(index)
+    assert checked > 10000
+
+
+def test_median_is_numpys():
+    from stack.text import beams
+    rng = np.random.default_rng(6)
+    for n in list(range(1, 30)) + [200, 201]:
+        for _ in range(20):
+            v = rng.normal(1.0, 0.3, n)
+            assert beams.median(v) == float(np.median(v))
+    assert beams.median(np.array([1.0, 1.0, 2.0, 2.0])) == 1.5
+
+
+def _old_side_distance(scan, direction):
+    from stack.core.se2 import wrap_angle
+    from stack.text.laser_areas import SIDE_WINDOW
+    r = np.asarray(scan.ranges, dtype=float)
+    angles = scan.angle_min + scan.angle_increment * np.arange(len(r))
+    off = wrap_angle(angles - direction)
+    sel = (np.abs(off) <= SIDE_WINDOW) & np.isfinite(r)
+    return float(np.median(r[sel] * np.cos(off[sel]))) if sel.any() else None
+
+
+def _old_front_wall(scan):
+    from stack.core.se2 import wrap_angle
+    from stack.text.landmark_map import FRONT_WINDOW, WALL_FIT_BAND, WALL_FIT_MIN_BEAMS, WALL_FIT_WINDOW
+    r = np.asarray(scan.ranges, dtype=float)
+    a = wrap_angle(scan.angle_min + scan.angle_increment * np.arange(len(r)))
+    sel = (np.abs(a) <= FRONT_WINDOW) & np.isfinite(r)
+    if not sel.any():
+        return None
+    ahead = float(np.median(r[sel]))
+    sel = (np.abs(a) <= WALL_FIT_WINDOW) & np.isfinite(r)
+    sel &= np.abs(r * np.cos(a) - ahead) <= WALL_FIT_BAND
+    if sel.sum() < WALL_FIT_MIN_BEAMS:
+        return None
+    pts = np.column_stack([r[sel] * np.cos(a[sel]), r[sel] * np.sin(a[sel])])
+    centre = pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(pts - centre, full_matrices=False)
+    normal = vt[1] if np.dot(vt[1], centre) > 0 else -vt[1]
+    return float(np.dot(normal, centre)), float(math.atan2(normal[1], normal[0]))
+
+
+def test_scan_windows_give_the_old_values_bit_for_bit(corridor_scans):
+    """The side distances, the range ahead and the front wall on the beam windows: the old
+    whole-scan values exactly."""
+    from stack.text.landmark_map import front_wall
+    from stack.text.laser_areas import _side_distance
+    from stack.text.moving_strategy import _range_at
+    from stack.core.se2 import wrap_angle
+    rng = np.random.default_rng(7)
+    walls = 0
+    for scan in corridor_scans:
+        for direction in rng.uniform(-4.0, 4.0, 4):
+            assert _side_distance(scan, direction) == _old_side_distance(scan, direction)
+            r = np.asarray(scan.ranges, dtype=float)
+            a = scan.angle_min + scan.angle_increment * np.arange(len(r))
+            sel = (np.abs(wrap_angle(a - direction)) <= math.radians(5)) & np.isfinite(r)
+            assert _range_at(scan, direction) == (float(np.min(r[sel])) if sel.any() else None)
+        assert front_wall(scan) == _old_front_wall(scan)
+    world = preset("paper001_corridor")
+    facing = []  # scans facing a door, as at a plate
+    for door, dyaw in zip(world.corridor.doors[:3], (0.0, 0.05, -0.1), strict=True):
+        with Simulation(world, robot_profile("kobuki"), (door.position, 0.925, math.pi / 2 + dyaw), seed=2) as sim:
+            for _ in range(25):
+                facing += sim.step(0.0, 0.0).scans
+    for scan in facing:
+        turned = replace(scan, angle_min=scan.angle_min + rng.uniform(-0.2, 0.2))  # the door ahead, askew
+        for s in (scan, turned):
+            assert front_wall(s) == _old_front_wall(s)
+            walls += front_wall(s) is not None
+    assert walls > 6

@@ -11,6 +11,13 @@ pixel for pixel the full render's; tests/test_camera_band.py), and ships the ful
 with the other rows RENDER_FILL and noiseless. The noise of the rendered rows is the full
 frame's (the whole frame's noise is drawn), so a reader of those rows sees exactly what it
 would in a full render: Table 3's sweep renders only the doorplate reader's band.
+
+`render_columns` cuts the band's columns the same way. Unlike the rows, a column window is
+not always pixel for pixel the full render: TinyRenderer's edge tests round differently in a
+narrower viewport, and about one capture in four differs from the full render in a pixel or
+two on a triangle's edge. A scenario renders a column window only for a reader that
+searches no wider and reads the same from it (docs/sweeps.md: Table 3's doorplate reader,
+every capture of a sample of its runs).
 """
 
 from __future__ import annotations
@@ -48,7 +55,8 @@ class SimulatedCamera:
         self.rng = rng
         self.enabled = True
         self._rows = spec.rendered_rows
-        self._projection = projection(spec, *self._rows)
+        self._columns = spec.rendered_columns
+        self._projection = projection(spec, *self._rows, *self._columns)
         self._noise: np.ndarray | None = None  # the whole frame's noise draws, reused capture to capture
 
     def capture(self, optical_pose, stamp: float) -> tuple[Image, CameraInfo] | None:
@@ -61,33 +69,34 @@ class SimulatedCamera:
         forward, down = rot[:, 2], rot[:, 1]
         view = p.computeViewMatrix(cameraEyePosition=pos.tolist(), cameraTargetPosition=(pos + forward).tolist(),
                                    cameraUpVector=(-down).tolist(), physicsClientId=self.client)
-        first, end = self._rows
-        _, _, rgba, _, _ = p.getCameraImage(s.width, end - first, viewMatrix=view, projectionMatrix=self._projection,
-                                            renderer=p.ER_TINY_RENDERER, flags=p.ER_NO_SEGMENTATION_MASK,
-                                            physicsClientId=self.client)
-        band = np.asarray(rgba, dtype=np.uint8).reshape(end - first, s.width, 4)[:, :, :3]
+        (first, end), (left, right) = self._rows, self._columns
+        _, _, rgba, _, _ = p.getCameraImage(right - left, end - first, viewMatrix=view,
+                                            projectionMatrix=self._projection, renderer=p.ER_TINY_RENDERER,
+                                            flags=p.ER_NO_SEGMENTATION_MASK, physicsClientId=self.client)
+        band = np.asarray(rgba, dtype=np.uint8).reshape(end - first, right - left, 4)[:, :, :3]
         if s.pixel_noise_sigma > 0:
-            band = self._add_noise(band, first, end)
-        if (first, end) == (0, s.height):
+            band = self._add_noise(band, first, end, left, right)
+        if (first, end, left, right) == (0, s.height, 0, s.width):
             rgb = band
         else:
             rgb = np.full((s.height, s.width, 3), RENDER_FILL, dtype=np.uint8)
-            rgb[first:end] = band
+            rgb[first:end, left:right] = band
         header = Header(stamp=Time.from_seconds(stamp), frame_id=s.frame_id)
         image = Image(header=header, height=s.height, width=s.width, encoding="rgb8", is_bigendian=0,
                       step=3 * s.width, data=np.ascontiguousarray(rgb))
         return image, camera_info(s, stamp)
 
-    def _add_noise(self, band: np.ndarray, first: int, end: int) -> np.ndarray:
-        """The band plus its rows of a whole frame's Gaussian noise (drawn for the whole frame,
-        so the band's is what a full render's would be). The values are rng.normal(0, sigma)'s
-        (loc + scale * a standard normal draw) drawn into a buffer kept between captures, and
-        only the band's rows are scaled and added."""
+    def _add_noise(self, band: np.ndarray, first: int, end: int, left: int = 0, right: int | None = None) -> np.ndarray:
+        """The band (rows first..end, columns left..right) plus its pixels of a whole frame's
+        Gaussian noise (drawn for the whole frame, so the band's is what a full render's would
+        be). The values are rng.normal(0, sigma)'s (loc + scale * a standard normal draw) drawn
+        into a buffer kept between captures, and only the band's are scaled and added."""
         s = self.spec
         if self._noise is None:
             self._noise = np.empty((s.height, s.width, 3))
         self.rng.standard_normal(out=self._noise)
-        rows = np.multiply(self._noise[first:end], s.pixel_noise_sigma, out=self._noise[first:end])
+        window = self._noise[first:end, left:right]
+        rows = np.multiply(window, s.pixel_noise_sigma, out=window)
         out = rows.astype(np.float32)
         out += band
         np.rint(out, out=out)
@@ -95,15 +104,17 @@ class SimulatedCamera:
         return out.astype(np.uint8)
 
 
-def projection(spec: CameraSpec, first: int, end: int) -> list[float]:
-    """The OpenGL projection (column-major, as PyBullet takes it) of image rows [first, end):
-    the frustum of the full frame's intrinsics cut to those rows (off-centre unless they are
-    the whole frame, which gives computeProjectionMatrixFOV's matrix)."""
+def projection(spec: CameraSpec, first: int, end: int, left: int = 0, right: int | None = None) -> list[float]:
+    """The OpenGL projection (column-major, as PyBullet takes it) of image rows [first, end)
+    and columns [left, right) (None: the width): the frustum of the full frame's intrinsics
+    cut to them (off-centre unless they are the whole frame, which gives
+    computeProjectionMatrixFOV's matrix)."""
     n, f = spec.near, spec.far
     fx, _, cx, cy = intrinsics(spec)
-    half_w = (cx + 0.5) / fx * n
+    right = spec.width if right is None else right
     top, bottom = (cy + 0.5 - first) / fx * n, (cy + 0.5 - end) / fx * n
-    m = np.array([[n / half_w, 0.0, 0.0, 0.0],
+    lo, hi = (left - (cx + 0.5)) / fx * n, (right - (cx + 0.5)) / fx * n
+    m = np.array([[2.0 * n / (hi - lo), 0.0, (hi + lo) / (hi - lo), 0.0],
                   [0.0, 2.0 * n / (top - bottom), (top + bottom) / (top - bottom), 0.0],
                   [0.0, 0.0, -(f + n) / (f - n), -2.0 * f * n / (f - n)],
                   [0.0, 0.0, -1.0, 0.0]])

@@ -101,6 +101,7 @@ class CameraSpec:
     # (top, bottom) fractions of the image height that are rendered; the other rows are RENDER_FILL
     # (twin/camera.py). (0, 1): the whole frame. A simulation setting, not the lens: CameraInfo is the full frame's
     render_band: tuple[float, float] = (0.0, 1.0)
+    render_columns: tuple[float, float] = (0.0, 1.0)  # (left, right) fractions of the width, the same way
 
     def check(self) -> None:
         """Raise RobotProfileError when the camera is past the bounds above."""
@@ -117,12 +118,22 @@ class CameraSpec:
         if not (_is_number(top) and _is_number(bottom) and 0.0 <= top < bottom <= 1.0):
             raise RobotProfileError(f"camera render_band: must be [top, bottom], fractions of the image height "
                                     f"with 0 <= top < bottom <= 1, got {list(self.render_band)!r}")
+        left, right = self.render_columns
+        if not (_is_number(left) and _is_number(right) and 0.0 <= left < right <= 1.0):
+            raise RobotProfileError(f"camera render_columns: must be [left, right], fractions of the image width "
+                                    f"with 0 <= left < right <= 1, got {list(self.render_columns)!r}")
 
     @property
     def rendered_rows(self) -> tuple[int, int]:
         """The image rows [first, end) render_band covers (whole rows, rounded outwards)."""
         top, bottom = self.render_band
         return int(math.floor(top * self.height)), int(math.ceil(bottom * self.height))
+
+    @property
+    def rendered_columns(self) -> tuple[int, int]:
+        """The image columns [first, end) render_columns covers (whole columns, rounded outwards)."""
+        left, right = self.render_columns
+        return int(math.floor(left * self.width)), int(math.ceil(right * self.width))
 
     @property
     def fx(self) -> float:
@@ -243,9 +254,11 @@ def with_lidar(profile: RobotProfile, **overrides) -> RobotProfile:
     return replace(profile, lidar=lidars[0], more_lidars=tuple(lidars[1:]))
 
 
-def with_camera_band(profile: RobotProfile, top: float, bottom: float) -> RobotProfile:
-    """The profile with every camera rendering only rows top..bottom (fractions of the image height)."""
-    cameras = [replace(camera, render_band=(top, bottom)) for camera in profile.cameras]
+def with_camera_band(profile: RobotProfile, top: float, bottom: float,
+                     columns: tuple[float, float] = (0.0, 1.0)) -> RobotProfile:
+    """The profile with every camera rendering only rows top..bottom (fractions of the image height)
+    and of them the columns columns[0]..columns[1] (fractions of the width)."""
+    cameras = [replace(camera, render_band=(top, bottom), render_columns=tuple(columns)) for camera in profile.cameras]
     for camera in cameras:
         camera.check()
     if not cameras:

@@ -48,7 +48,8 @@ VARIANT_KEYS = ("label", "stack", "script", "expect")
 POSE_KEYS = ("x", "y", "yaw_deg", "floor")
 CALIBRATION_KEYS = tuple(f.name for f in _fields(Calibration))
 TRIGGER_KEYS = ("at_time", "after_distance")
-ROBOT_KEYS = ("name", "urdf", "profile", "package_path", "lidar", "calibration", "camera", "camera_band")
+ROBOT_KEYS = ("name", "urdf", "profile", "package_path", "lidar", "calibration", "camera", "camera_band",
+              "camera_columns")
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -261,23 +262,31 @@ class _Parser:
         camera = f["camera"].boolean() if "camera" in f else False
         if camera and profile.camera is None:
             f["camera"].fail(f"robot {profile.name!r} has no camera (its profile has no camera section)")
-        band = self._camera_band(f["camera_band"], profile) if "camera_band" in f and not f["camera_band"].is_null \
-            else None
+        band = self._camera_window(f["camera_band"], profile, "rows") \
+            if "camera_band" in f and not f["camera_band"].is_null else None
+        columns = self._camera_window(f["camera_columns"], profile, "columns") \
+            if "camera_columns" in f and not f["camera_columns"].is_null else None
         self.robot_profile = profile  # before the overrides: the drive limits and camera the script is checked against
-        return replace(ref, name=profile.name, lidar=lidar, calibration=calibration, camera=camera, camera_band=band)
+        return replace(ref, name=profile.name, lidar=lidar, calibration=calibration, camera=camera, camera_band=band,
+                       camera_columns=columns)
 
     @staticmethod
-    def _camera_band(node: Field, profile) -> tuple[float, float]:
-        """`robot.camera_band: [top, bottom]`: the rows (fractions of the image height) the twin renders."""
-        items = node.sequence("a list [top, bottom] of fractions of the image height")
+    def _camera_window(node: Field, profile, of: str) -> tuple[float, float]:
+        """`robot.camera_band: [top, bottom]`: the rows (fractions of the image height) the twin renders;
+        `robot.camera_columns: [left, right]`: the columns (fractions of the width) of them."""
+        ends, size = ("[top, bottom]", "height") if of == "rows" else ("[left, right]", "width")
+        items = node.sequence(f"a list {ends} of fractions of the image {size}")
         if len(items) != 2:
-            node.fail(f"must be [top, bottom], two fractions of the image height, got {len(items)} values")
-        band = (items[0].number(), items[1].number())
+            node.fail(f"must be {ends}, two fractions of the image {size}, got {len(items)} values")
+        window = (items[0].number(), items[1].number())
         try:
-            with_camera_band(profile, *band)
+            if of == "rows":
+                with_camera_band(profile, *window)
+            else:
+                with_camera_band(profile, 0.0, 1.0, columns=window)
         except RobotProfileError as err:
             node.fail(str(err))
-        return band
+        return window
 
     def _scenario_file(self, node: Field) -> Path:
         path = self._scenario_dir(node)

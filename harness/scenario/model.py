@@ -218,6 +218,7 @@ class RobotRef:
     calibration: dict = field(default_factory=dict)  # twin.odometry.Calibration fields
     camera: bool = False  # stream camera images to the stack
     camera_band: tuple[float, float] | None = None  # twin.robots.with_camera_band: the rows rendered; None: all
+    camera_columns: tuple[float, float] | None = None  # ... and the columns of them; None: all
     urdf: Path | None = None  # the robot's URDF (or .xacro) and profile file; None: the shipped pair of `name`
     profile: Path | None = None
     package_path: tuple[Path, ...] = ()  # where package:// URIs are looked for first (twin.urdf_source)
@@ -242,8 +243,9 @@ class RobotRef:
         try:
             if self.lidar:
                 profile = with_lidar(profile, **self.lidar)
-            if self.camera_band is not None:
-                profile = with_camera_band(profile, *self.camera_band)
+            if self.camera_band is not None or self.camera_columns is not None:
+                profile = with_camera_band(profile, *(self.camera_band or (0.0, 1.0)),
+                                           columns=self.camera_columns or (0.0, 1.0))
             return profile, Calibration(**self.calibration)
         except (RobotProfileError, TypeError) as err:
             raise ScenarioError(f"robot: {err}", field="robot") from None

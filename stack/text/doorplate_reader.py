@@ -42,6 +42,8 @@ class OcrUnavailable(RuntimeError):
 class ReaderParams:
     band_top: float = 0.0  # fraction of the image height where the search band starts
     band_bottom: float = 0.5  # ... and ends (plates land in the upper half, tests/test_camera.py)
+    band_left: float = 0.0  # fraction of the image width where the search band starts
+    band_right: float = 1.0  # ... and ends (the whole width unless a setting knows where plates land)
     min_char_height_px: int = 8
     max_char_height_px: int = 200
     max_char_aspect: float = 1.5  # width / height of one character blob
@@ -116,12 +118,13 @@ class DoorplateReader:
             return Reading(None, 0.0, None)
         p = self.params
         top, bottom = int(p.band_top * gray.shape[0]), int(p.band_bottom * gray.shape[0])
-        band = gray[top:bottom]
+        left, right = int(p.band_left * gray.shape[1]), int(p.band_right * gray.shape[1])
+        band = gray[top:bottom, left:right]
         candidates = []
         for box in self.text_boxes(band):
             text, conf = self._ocr(band, box)
             if text and decode(text) is not None and conf >= p.min_confidence:
-                candidates.append((text, conf, TextBox(box.x, box.y + top, box.w, box.h, box.chars)))
+                candidates.append((text, conf, TextBox(box.x + left, box.y + top, box.w, box.h, box.chars)))
         if not candidates:
             return Reading(None, 0.0, None)
         text, conf, box = max(candidates, key=lambda c: (c[1], c[2].area()))

@@ -30,7 +30,7 @@ from stack.core.update_policy import Nav2MotionGate
 from stack.localizer import LocalizerBase, PoseEstimate, StackConfigError
 from stack.maps import OccupancyGrid
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance
-from stack.text.doorplate_reader import DoorplateReader, OcrUnavailable, check_ocr, shared_reader, vote
+from stack.text.doorplate_reader import DoorplateReader, OcrUnavailable, ReaderParams, check_ocr, shared_reader, vote
 from stack.text.landmark_map import LandmarkMapError, TextLandmarkMap, front_wall
 from stack.text.room_numbers import decode
 from stack.text.plate_confirmation import (CONFIRMATION_TOLERANCE, CONFIRMATIONS, CONTRADICTION_DISTANCE,
@@ -40,6 +40,18 @@ from stack.text.seeding import SeedingParams, observation_point, seed_particles
 VISIT_GAP = 2.0  # s: captures further apart than this belong to different door visits
 CAPTURES_PER_VISIT = 3
 UNKNOWN_VARIANCE = 1e4  # m^2 reported before the first plate
+
+
+def _columns(value, name: str, where: str) -> tuple[float, float]:
+    """[left, right]: fractions of the image width, 0 <= left < right <= 1."""
+    ok = len(value) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                                 for v in value)
+    if not ok or not 0.0 <= value[0] < value[1] <= 1.0:
+        raise param_error(name, f"must be [left, right], fractions of the image width with 0 <= left < right <= 1, "
+                                f"got {value!r}", where)
+    return float(value[0]), float(value[1])
+
+
 PARAMS: dict[str, Param] = {
     "landmarks": Param(None, PATH, required=True, doc="the text landmark map (landmarks.yaml from `twin world "
                                                       "export` or `twin map-text`)"),
@@ -54,6 +66,10 @@ PARAMS: dict[str, Param] = {
                                     "further than this from a confident track contradicts it", check=POSITIVE),
     "confirmation_tolerance": Param(CONFIRMATION_TOLERANCE, unit="m", doc="second_plate: how well two plates' "
                                     "displacement must match the odometry's", check=POSITIVE),
+    "reader_columns": Param((0.0, 1.0), list, doc="the image columns the doorplate reader searches, [left, "
+                            "right] fractions of the width (its rows: the upper half); narrower only where the "
+                            "plates are known to land there (the moving strategy stops facing the door)",
+                            parse=_columns),
     "amcl": Param({}, dict, doc="AMCL's own parameters (stack.amcl.params; min_particles and max_particles "
                                "default to `particles`)"),
     **params_table(SeedingParams),
@@ -74,9 +90,10 @@ def create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> TextM
     amcl_params = {"min_particles": seeding.particles, "max_particles": seeding.particles, **p["amcl"]}
     resolved = resolve_params(amcl_params, where="stack.params.amcl.")
     confirmation = PlateConfirmation(p["plate_confirmation"], p["contradiction_distance"], p["confirmation_tolerance"])
+    left, right = p["reader_columns"]
     return TextMcl(grid, landmarks, seeding, resolved, rng, visit_gap=p["visit_gap"],
                    captures_per_visit=p["captures_per_visit"], mount_given="base_to_laser" in amcl_params,
-                   confirmation=confirmation)
+                   confirmation=confirmation, reader=ReaderParams(band_left=left, band_right=right))
 
 
 class TextMcl(LocalizerBase):
@@ -84,13 +101,15 @@ class TextMcl(LocalizerBase):
 
     def __init__(self, grid, landmarks: TextLandmarkMap, seeding: SeedingParams, amcl_params, rng,
                  visit_gap: float = VISIT_GAP, captures_per_visit: int = CAPTURES_PER_VISIT,
-                 mount_given: bool | None = None, confirmation: PlateConfirmation | None = None):
+                 mount_given: bool | None = None, confirmation: PlateConfirmation | None = None,
+                 reader: ReaderParams | None = None):
         self.amcl = Amcl(grid, amcl_params, rng, mount_given=mount_given)
         self.confirmation = confirmation or PlateConfirmation()
         self.track: tuple[float, float, float] | None = None  # the last estimate, when it was one hypothesis
         self.gate = Nav2MotionGate(self.amcl.params.update_min_d, self.amcl.params.update_min_a)
         self.landmarks, self.seeding, self.rng = landmarks, seeding, rng
         self.visit_gap, self.captures_per_visit = visit_gap, captures_per_visit
+        self.reader_params = reader or ReaderParams()  # the doorplate reader's search band
         self.reader: DoorplateReader | None = None  # taken on the first image (Tesseract start-up, once a process)
         self.localized = False
         self.floor: int | None = None
@@ -117,7 +136,7 @@ class TextMcl(LocalizerBase):
 
     def on_image(self, image, info) -> None:
         if self.reader is None:
-            self.reader = shared_reader()
+            self.reader = shared_reader(self.reader_params)
         t = image.header.stamp.to_seconds()
         if self.visit and t - self.visit[-1][0] > self.visit_gap:
             self._close_visit()
