@@ -92,6 +92,35 @@ def test_camera_noise_is_rng_normal_of_the_whole_frame(band, columns):
     assert cam.rng.random() == oracle.random()
 
 
+def test_camera_noise_kept_by_generator_state_is_the_drawn_noise(monkeypatch):
+    """A second camera whose stream starts where the first one's did (the next run of the seed)
+    takes each capture's noise from the cache: the same pixels and the generator where drawing
+    would have left it; a stream in another state draws its own; the cache stays in its bytes."""
+    import twin.camera as camera
+    monkeypatch.setattr(camera, "_NOISE", camera.OrderedDict())
+    spec = with_camera_band(robot_profile("kobuki"), 0.0, 0.5, columns=(0.25, 0.75)).camera
+    (first, end), (left, right) = spec.rendered_rows, spec.rendered_columns
+    band = np.random.default_rng(1).integers(0, 256, (end - first, right - left, 3), dtype=np.uint8)
+    oracle = np.random.default_rng(11)
+    expected = []
+    for _ in range(3):
+        noise = oracle.normal(0.0, spec.pixel_noise_sigma, (spec.height, spec.width, 3))[first:end, left:right]
+        expected.append(np.clip(np.rint(band.astype(np.float32) + noise.astype(np.float32)), 0, 255).astype(np.uint8))
+    after = oracle.bit_generator.state
+    for run in range(2):
+        cam = SimulatedCamera(0, spec, np.random.default_rng(11))
+        for shot in expected:
+            np.testing.assert_array_equal(cam._add_noise(band, first, end, left, right), shot)
+        assert cam.rng.bit_generator.state == after
+        assert len(camera._NOISE) == 3  # the second run drew nothing new
+    other = SimulatedCamera(0, spec, np.random.default_rng(12))
+    assert not np.array_equal(other._add_noise(band, first, end, left, right), expected[0])
+    assert len(camera._NOISE) == 4
+    monkeypatch.setattr(camera, "NOISE_CACHE_BYTES", 2 * camera._NOISE[next(iter(camera._NOISE))][0].nbytes)
+    SimulatedCamera(0, spec, np.random.default_rng(13))._add_noise(band, first, end, left, right)
+    assert len(camera._NOISE) == 2  # the oldest left
+
+
 def _plate_shots():
     """Captures of two doors' plates (the reader's input in Table 3)."""
     world = preset("paper001_corridor")

@@ -22,6 +22,8 @@ every capture of a sample of its runs).
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 from twin.bullet import pybullet as p
 
@@ -89,19 +91,56 @@ class SimulatedCamera:
     def _add_noise(self, band: np.ndarray, first: int, end: int, left: int = 0, right: int | None = None) -> np.ndarray:
         """The band (rows first..end, columns left..right) plus its pixels of a whole frame's
         Gaussian noise (drawn for the whole frame, so the band's is what a full render's would
-        be). The values are rng.normal(0, sigma)'s (loc + scale * a standard normal draw) drawn
-        into a buffer kept between captures, and only the band's are scaled and added."""
+        be)."""
+        out = self._window_noise(first, end, left, right) + band
+        np.rint(out, out=out)
+        np.clip(out, 0, 255, out=out)
+        return out.astype(np.uint8)
+
+    def _window_noise(self, first: int, end: int, left: int, right: int | None) -> np.ndarray:
+        """The window's noise (float32, read-only) and the generator advanced past a whole frame's
+        draws. The values are rng.normal(0, sigma)'s (loc + scale * a standard normal draw) drawn
+        into a buffer kept between captures, and only the window's are scaled. They are a function
+        of the generator's state alone, so they are kept (NOISE_CACHE_BYTES) by that state: the
+        runs of one seed in a sweep worker (its camera stream starts the same in every run) draw
+        each capture's noise once."""
         s = self.spec
+        bits = self.rng.bit_generator
+        key = (_frozen(bits.state), s.height, s.width, s.pixel_noise_sigma, first, end, left, right)
+        kept = _NOISE.get(key)
+        if kept is not None:
+            _NOISE.move_to_end(key)
+            bits.state = kept[1]
+            return kept[0]
         if self._noise is None:
             self._noise = np.empty((s.height, s.width, 3))
         self.rng.standard_normal(out=self._noise)
         window = self._noise[first:end, left:right]
-        rows = np.multiply(window, s.pixel_noise_sigma, out=window)
-        out = rows.astype(np.float32)
-        out += band
-        np.rint(out, out=out)
-        np.clip(out, 0, 255, out=out)
-        return out.astype(np.uint8)
+        noise = np.multiply(window, s.pixel_noise_sigma, out=window).astype(np.float32)
+        noise.flags.writeable = False
+        _keep(key, noise, bits.state)
+        return noise
+
+
+NOISE_CACHE_BYTES = 64 * 2 ** 20  # about 17 captures of Table 3's 640 x 480 window, 4 full 1280 x 960 frames
+_NOISE: OrderedDict = OrderedDict()  # generator state and window -> (noise, the state after the draws)
+
+
+def _keep(key, noise: np.ndarray, after: dict) -> None:
+    if noise.nbytes > NOISE_CACHE_BYTES:
+        return
+    _NOISE[key] = (noise, after)
+    while sum(n.nbytes for n, _ in _NOISE.values()) > NOISE_CACHE_BYTES:
+        _NOISE.popitem(last=False)
+
+
+def _frozen(state):
+    """A bit generator's state (nested dicts of ints, arrays for some generators) as a hashable key."""
+    if isinstance(state, dict):
+        return tuple((k, _frozen(v)) for k, v in sorted(state.items()))
+    if isinstance(state, np.ndarray):
+        return state.dtype.str, state.tobytes()
+    return state
 
 
 def projection(spec: CameraSpec, first: int, end: int, left: int = 0, right: int | None = None) -> list[float]:

@@ -36,7 +36,7 @@ def near(scan: LaserScan, direction: float, half_width: float) -> tuple[np.ndarr
             hi = min(n - 1, math.ceil((centre + half_width - first) / inc) + MARGIN_BEAMS)
             if lo <= hi:
                 spans.append(np.arange(lo, hi + 1))
-        index = np.unique(np.concatenate(spans)) if spans else np.arange(0)
+        index = spans[0] if len(spans) == 1 else np.unique(np.concatenate(spans)) if spans else np.arange(0)
     offsets = wrap_angle(first + inc * index - direction) if len(index) else np.zeros(0)
     keep = np.abs(offsets) <= half_width
     return index[keep], offsets[keep]
