@@ -107,7 +107,7 @@ def test_camera_noise_kept_by_generator_state_is_the_drawn_noise(monkeypatch):
         noise = oracle.normal(0.0, spec.pixel_noise_sigma, (spec.height, spec.width, 3))[first:end, left:right]
         expected.append(np.clip(np.rint(band.astype(np.float32) + noise.astype(np.float32)), 0, 255).astype(np.uint8))
     after = oracle.bit_generator.state
-    for run in range(2):
+    for _ in range(2):  # two runs of the seed
         cam = SimulatedCamera(0, spec, np.random.default_rng(11))
         for shot in expected:
             np.testing.assert_array_equal(cam._add_noise(band, first, end, left, right), shot)
