@@ -14,10 +14,13 @@ would in a full render: Table 3's sweep renders only the doorplate reader's band
 
 `render_columns` cuts the band's columns the same way. Unlike the rows, a column window is
 not always pixel for pixel the full render: TinyRenderer's edge tests round differently in a
-narrower viewport, and about one capture in four differs from the full render in a pixel or
-two on a triangle's edge. A scenario renders a column window only for a reader that
-searches no wider and reads the same from it (docs/sweeps.md: Table 3's doorplate reader,
-every capture of a sample of its runs).
+narrower viewport, and about a capture in fifty differs from the full render in a pixel or
+two on a triangle's edge (Table 3's centred half: 13 of 600 captures). A scenario renders a
+column window only for a reader that searches no wider and reads the same from it
+(docs/sweeps.md: Table 3's doorplate reader, every capture of a sample of its runs).
+
+The noise of a capture is a function of the camera generator's state alone and is kept by
+that state (NOISE_CACHE_BYTES): a sweep worker's runs of one seed draw it once per capture.
 """
 
 from __future__ import annotations
