@@ -384,3 +384,21 @@ def test_scan_windows_give_the_old_values_bit_for_bit(corridor_scans):
             assert front_wall(s) == _old_front_wall(s)
             walls += front_wall(s) is not None
     assert walls > 6
+
+
+def test_the_gauge_wants_a_width_only_where_it_keeps_one():
+    """The moving strategy measures the wall width only when the gauge would keep it (every
+    `spacing` metres): the samples kept are those of measuring every scan."""
+    from stack.text.corridor_gauge import CorridorGauge
+    every, asked = CorridorGauge(), CorridorGauge()
+    rng = np.random.default_rng(8)
+    travelled, measured = 0.0, 0
+    for i in range(400):
+        travelled += rng.choice([0.0, 0.0, 0.01, 0.03, 0.06])  # standing, creeping, cruising
+        width = None if i % 17 == 0 else 1.85 + rng.normal(0, 0.01)  # some scans measure none
+        every.add(travelled, width)
+        if asked.wants(travelled):
+            measured += 1
+            asked.add(travelled, width)
+    assert list(asked.samples) == list(every.samples) and asked.width == every.width
+    assert len(every.samples) > 50 and measured < 300  # scans measured for nothing are skipped

@@ -27,11 +27,14 @@ class CorridorGauge:
         self._last_at: float | None = None
         self.width: float | None = None  # None until min_travel of samples
 
+    def wants(self, travelled: float) -> bool:
+        """A reading at `travelled` metres of odometry would be kept (it is `spacing` past the last):
+        the caller measures the width only then."""
+        return self._last_at is None or abs(travelled - self._last_at) >= self.spacing - 1e-9
+
     def add(self, travelled: float, side_sum: float | None) -> None:
         """One reading at `travelled` metres of odometry; kept when it is `spacing` past the last."""
-        if side_sum is None or not np.isfinite(side_sum):
-            return
-        if self._last_at is not None and abs(travelled - self._last_at) < self.spacing - 1e-9:
+        if side_sum is None or not np.isfinite(side_sum) or not self.wants(travelled):
             return
         self._last_at = travelled
         self.samples.append(side_sum)

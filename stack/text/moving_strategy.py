@@ -146,7 +146,7 @@ class MovingStrategy:
 
     def _measure(self, scan: LaserScan, reading: AreaReading) -> None:
         """Feed the width gauge; note once when a given width is not what the laser measures."""
-        if reading.axis is not None:
+        if reading.axis is not None and self.gauge.wants(self.travelled):
             self.gauge.add(self.travelled, wall_width(scan, reading.axis))
         given, measured = self.p.corridor_width, self.gauge.width
         if given is None or measured is None or self._width_contradicted or len(self.gauge.samples) < \
