@@ -26,6 +26,7 @@ from scipy import ndimage
 
 from stack.core.se2 import wrap_angle
 from stack.msgs import LaserScan, Odometry
+from stack.text import beams
 from stack.text.corridor_gauge import CorridorGauge
 from stack.text.laser_areas import AreaReading, CorridorModel, analyse
 
@@ -145,7 +146,7 @@ class MovingStrategy:
 
     def _measure(self, scan: LaserScan, reading: AreaReading) -> None:
         """Feed the width gauge; note once when a given width is not what the laser measures."""
-        if reading.axis is not None:
+        if reading.axis is not None and self.gauge.wants(self.travelled):
             self.gauge.add(self.travelled, wall_width(scan, reading.axis))
         given, measured = self.p.corridor_width, self.gauge.width
         if given is None or measured is None or self._width_contradicted or len(self.gauge.samples) < \
@@ -312,9 +313,9 @@ def _same_sense(axis: float, direction: float) -> bool:
 
 
 def _range_at(scan: LaserScan, angle: float, half_width: float = math.radians(5)) -> float | None:
-    r = np.asarray(scan.ranges, dtype=float)
-    a = scan.angle_min + scan.angle_increment * np.arange(len(r))
-    sel = (np.abs(wrap_angle(a - angle)) <= half_width) & np.isfinite(r)
+    index, _ = beams.near(scan, angle, half_width)
+    r = np.asarray(scan.ranges, dtype=float)[index]
+    sel = np.isfinite(r)
     return float(np.min(r[sel])) if sel.any() else None
 
 
@@ -338,7 +339,7 @@ def _recesses(scan: LaserScan, direction: float, depth_cut: float) -> list[tuple
             lo, hi = float(along[run].min()), float(along[run].max())
             if hi - lo > 2 * ALONG_WINDOW - 0.1:
                 continue  # fills the window: the wall steps back (a widening), no recess
-            found.append((side, (lo + hi) / 2, float(np.median(behind[run])), hi - lo))
+            found.append((side, (lo + hi) / 2, beams.median(behind[run]), hi - lo))
     return found
 
 
@@ -374,14 +375,27 @@ def _wall_line(along: np.ndarray, lateral: np.ndarray, at: np.ndarray) -> np.nda
     centimetres over the window, hence a line)."""
     level = _wall_level(along, lateral)
     on = np.abs(lateral - level) <= 2 * WALL_TOLERANCE
-    if on.sum() < MIN_RECESS_BEAMS or np.ptp(along[on]) < 0.5:
+    if np.count_nonzero(on) < MIN_RECESS_BEAMS or np.ptp(along[on]) < 0.5:
         return np.full_like(at, level)
     for _ in range(2):
-        slope, offset = np.polyfit(along[on], lateral[on], 1)
+        slope, offset = _line_fit(along[on], lateral[on])
         on = np.abs(lateral - (offset + slope * along)) <= WALL_TOLERANCE
-        if on.sum() < MIN_RECESS_BEAMS:
+        if np.count_nonzero(on) < MIN_RECESS_BEAMS:
             break
     return offset + slope * at
+
+
+def _line_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Least-squares (slope, offset) of y on x, in closed form (np.polyfit's line to rounding,
+    without its SVD: this runs on every scan; tests/test_moving_strategy_speed.py)."""
+    mx, my = x.sum() / len(x), y.sum() / len(y)
+    dx = x - mx
+    sxx = float(dx @ dx)
+    if sxx == 0.0:  # one along position: polyfit's least-norm answer
+        slope, offset = np.polyfit(x, y, 1)
+        return float(slope), float(offset)
+    slope = float(dx @ (y - my)) / sxx
+    return slope, float(my - slope * mx)
 
 
 def _wall_level(along: np.ndarray, lateral: np.ndarray) -> float:
@@ -391,9 +405,10 @@ def _wall_level(along: np.ndarray, lateral: np.ndarray) -> float:
     its own length, and a door surface behind the wall line is farther away."""
     levels = np.unique(np.round(lateral / WALL_TOLERANCE)) * WALL_TOLERANCE
     member = np.abs(lateral[None, :] - levels[:, None]) <= 1.5 * WALL_TOLERANCE
-    spread = np.where(member, along[None, :], np.nan)
-    enough = member.sum(axis=1) >= max(MIN_RECESS_BEAMS, WALL_SHARE * len(lateral))
-    extent = np.where(enough, np.nanmax(spread, axis=1, initial=-np.inf) - np.nanmin(spread, axis=1, initial=np.inf), 0.0)
+    enough = np.count_nonzero(member, axis=1) >= max(MIN_RECESS_BEAMS, WALL_SHARE * len(lateral))
+    # along is finite (_beside), so a level's members' extent is the spread of the members alone
+    extent = np.where(enough, np.where(member, along, -np.inf).max(axis=1) - np.where(member, along, np.inf).min(axis=1),
+                      0.0)
     wide = extent >= WALL_EXTENT * extent.max()
     return float(levels[np.argmax(wide)])
 
