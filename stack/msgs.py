@@ -10,9 +10,25 @@ vectorised; the covariance layouts are the ROS row-major 6x6 (x, y, z, rot x, ro
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
+
+
+def positional(cls):
+    """A constructor of the frozen dataclass `cls` taking every field positionally, in the
+    class's order, with no defaults: the object `cls(...)` makes, equal field for field, made
+    without the frozen __init__'s object.__setattr__ per field (a third of the time; the
+    twin builds an 11-object Odometry 50 times a simulated second). The same fields, the
+    same types; for the hot paths that always pass every field."""
+    names = [f.name for f in fields(cls)]
+    body = "".join(f"    d[{name!r}] = {name}\n" for name in names)
+    source = f"def make({', '.join(names)}):\n    o = new(cls)\n    d = o.__dict__\n{body}    return o\n"
+    scope = {"new": object.__new__, "cls": cls}
+    exec(source, scope)  # as dataclasses writes its __init__
+    make = scope["make"]
+    make.__qualname__ = make.__name__ = f"{cls.__name__}_positional"
+    return make
 
 
 @dataclass(frozen=True)
@@ -25,7 +41,7 @@ class Time:
     @staticmethod
     def from_seconds(t: float) -> Time:
         ns = int(round(t * 1e9))
-        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        return _time(ns // 1_000_000_000, ns % 1_000_000_000)
 
     def to_seconds(self) -> float:
         return self.sec + self.nanosec * 1e-9
@@ -55,7 +71,7 @@ class Quaternion:
 
     @staticmethod
     def from_yaw(yaw: float) -> Quaternion:
-        return Quaternion(0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+        return _quaternion(0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
 
     def yaw(self) -> float:
         return math.atan2(2.0 * (self.w * self.z + self.x * self.y),
@@ -78,7 +94,7 @@ class Pose:
 
     @staticmethod
     def from_xyyaw(x: float, y: float, yaw: float, z: float = 0.0) -> Pose:
-        return Pose(Point(x, y, z), Quaternion.from_yaw(yaw))
+        return _pose(_point(x, y, z), Quaternion.from_yaw(yaw))
 
     def xyyaw(self) -> tuple[float, float, float]:
         return (self.position.x, self.position.y, self.orientation.yaw())
@@ -181,3 +197,7 @@ class CameraInfo:
     p: tuple[float, ...]  # 3x4 row-major projection
     binning_x: int = 0
     binning_y: int = 0
+
+
+# the constructors the static constructors above build with (positional: every field given)
+_time, _point, _quaternion, _pose = positional(Time), positional(Point), positional(Quaternion), positional(Pose)

@@ -282,3 +282,82 @@ def test_trimmed_array_helpers_are_numpy_s_bit_for_bit():
         a = np.concatenate([[-0.0], np.cumsum(rng.normal(0, spread, 30))])
         a[5] = -0.0
         assert _unwrap(a).tobytes() == np.unwrap(a).tobytes()
+
+
+def _old_odometry_message(odometry, stamp, v, w):
+    """DiffDriveOdometry._message before the trims: the keyword constructors of stack/msgs.py."""
+    from stack.msgs import (Header, Odometry, Point, Pose, PoseWithCovariance, Quaternion, Time, Twist,
+                            TwistWithCovariance, Vector3)
+    ns = int(round(stamp * 1e9))
+    cov = odometry._covariance
+    wrapped = math.atan2(math.sin(odometry.yaw), math.cos(odometry.yaw))
+    return Odometry(
+        header=Header(stamp=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id=odometry.frame_id),
+        child_frame_id=odometry.child_frame_id,
+        pose=PoseWithCovariance(Pose(Point(odometry.x, odometry.y, 0.0),
+                                     Quaternion(0.0, 0.0, math.sin(wrapped / 2.0), math.cos(wrapped / 2.0))), cov),
+        twist=TwistWithCovariance(Twist(Vector3(v, 0.0, 0.0), Vector3(0.0, 0.0, w)), cov.copy()),
+    )
+
+
+def _fields(obj):
+    """Every field of a message, recursively, with its type (arrays as dtype and bytes)."""
+    import dataclasses
+    if dataclasses.is_dataclass(obj):
+        return (type(obj), tuple((f.name, _fields(getattr(obj, f.name))) for f in dataclasses.fields(obj)))
+    if isinstance(obj, np.ndarray):
+        return (np.ndarray, obj.dtype.str, obj.shape, obj.tobytes())
+    return (type(obj), repr(obj))
+
+
+def test_odometry_messages_are_the_keyword_constructors_objects():
+    """The odometry's messages through stack.msgs.positional against the keyword constructors:
+    the same types, fields, values (bit for bit), equality, hash of the frozen parts and repr;
+    and frozen still."""
+    import dataclasses
+    from twin.odometry import Calibration, DiffDriveOdometry
+    from twin.robots import nominal_geometry
+
+    profile = robot_profile("kobuki")
+    odometry = DiffDriveOdometry(profile.odometry, nominal_geometry(profile.urdf), Calibration(),
+                                 child_frame_id=profile.base_frame)
+    rng = np.random.default_rng(12)
+    cases = [(0.0, 0.0, 0.0, 0.0, 0.0), (-0.0, -0.0, -0.0, -0.0, -0.0), (1e-9, 3.0, -2.0, math.pi, 0.3),
+             (123.456789, 1e300, -1e-300, -math.pi, float("inf"))]
+    cases += [tuple(row) for row in rng.normal(0, 50, (300, 5)).tolist()]
+    cases[-1] = (1.0, float("nan"), 0.0, 0.0, 0.0)
+    for stamp, x, y, yaw, v in cases:
+        odometry.x, odometry.y, odometry.yaw = x, y, yaw
+        stamp = abs(stamp)
+        new, old = odometry._message(stamp, v, -v), _old_odometry_message(odometry, stamp, v, -v)
+        assert _fields(new) == _fields(old)
+        assert repr(new) == repr(old)
+        assert new.header == old.header and new.pose.pose == old.pose.pose and new.twist.twist == old.twist.twist
+        if not math.isnan(x):
+            assert hash(new.pose.pose) == hash(old.pose.pose) and hash(new.header) == hash(old.header)
+        assert new.pose.covariance is odometry._covariance  # shared as before
+        assert new.twist.covariance is not new.pose.covariance  # its own copy as before
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        new.header.stamp.sec = 3
+
+
+def test_positional_constructors_make_what_the_dataclass_makes():
+    import dataclasses
+    from stack import msgs
+
+    for cls in (msgs.Time, msgs.Header, msgs.Point, msgs.Quaternion, msgs.Vector3, msgs.Pose, msgs.Twist,
+                msgs.PoseWithCovariance, msgs.TwistWithCovariance, msgs.Odometry, msgs.LaserScan):
+        values = [f.name + "!" for f in dataclasses.fields(cls)]
+        made, expected = msgs.positional(cls)(*values), cls(*values)
+        assert type(made) is cls and vars(made) == vars(expected) and list(vars(made)) == list(vars(expected))
+        assert made == expected and repr(made) == repr(expected) and hash(made) == hash(expected)
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(made, dataclasses.fields(cls)[0].name, 0)
+        with pytest.raises(TypeError):
+            msgs.positional(cls)(*values[:-1])  # every field, no defaults
+    for t in (0.0, 1e-9, 0.5, 1.999999999, 12345.678901234, 2.0 ** 40 + 0.1):
+        ns = int(round(t * 1e9))
+        assert _fields(msgs.Time.from_seconds(t)) == _fields(msgs.Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000))
+    for x, y, yaw in ((0.0, -0.0, -0.0), (1.5, -2.5, 3.0), (1e-300, 1e300, -math.pi)):
+        assert _fields(msgs.Pose.from_xyyaw(x, y, yaw)) == _fields(
+            msgs.Pose(msgs.Point(x, y, 0.0), msgs.Quaternion(0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))))

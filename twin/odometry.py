@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stack.msgs import (Header, Odometry, Pose, PoseWithCovariance, Time, Twist,
-                        TwistWithCovariance, Vector3)
+from stack.msgs import (Header, Odometry, Pose, PoseWithCovariance, Time, Twist, TwistWithCovariance, Vector3,
+                        positional)
 from twin.robots import NominalGeometry, OdometrySpec
 
 # kobuki_node's published covariances: position 0.1 m^2, yaw 0.05 rad^2 with the gyro
@@ -122,11 +122,17 @@ class DiffDriveOdometry:
         return self._message(stamp, ds / dt if dt > 0 else 0.0, d_yaw / dt if dt > 0 else 0.0)
 
     def _message(self, stamp: float, v: float, w: float) -> Odometry:
+        # the message's objects through stack.msgs.positional: the same objects, in about half the
+        # time (tests/test_twin_step_speed.py against the keyword constructors)
         cov = self._covariance
         wrapped = math.atan2(math.sin(self.yaw), math.cos(self.yaw))
-        return Odometry(
-            header=Header(stamp=Time.from_seconds(stamp), frame_id=self.frame_id),
-            child_frame_id=self.child_frame_id,
-            pose=PoseWithCovariance(Pose.from_xyyaw(self.x, self.y, wrapped), cov),
-            twist=TwistWithCovariance(Twist(Vector3(v, 0.0, 0.0), Vector3(0.0, 0.0, w)), cov.copy()),
+        return _odometry(
+            _header(Time.from_seconds(stamp), self.frame_id),
+            self.child_frame_id,
+            _pose_cov(Pose.from_xyyaw(self.x, self.y, wrapped), cov),
+            _twist_cov(_twist(_vector3(v, 0.0, 0.0), _vector3(0.0, 0.0, w)), cov.copy()),
         )
+
+
+_odometry, _header, _pose_cov = positional(Odometry), positional(Header), positional(PoseWithCovariance)
+_twist_cov, _twist, _vector3 = positional(TwistWithCovariance), positional(Twist), positional(Vector3)

@@ -78,7 +78,8 @@ class SimRobot:
         """(position, quaternion) of the URDF's root link (not the merged base's COM)."""
         pose = self._poses.get(None)
         if pose is None:
-            pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+            # the client positionally in the per-step reads: pybullet's keyword parsing costs more
+            pos, orn = p.getBasePositionAndOrientation(self.body, self.client)
             pose = self._poses[None] = p.multiplyTransforms(pos, orn, *self._inertial_inv)
         return pose
 
@@ -100,11 +101,11 @@ class SimRobot:
                                     forces=[self.profile.drive.wheel_max_torque] * 2, physicsClientId=self.client)
 
     def wheel_angles(self) -> tuple[float, float]:
-        left, right = p.getJointStates(self.body, self.wheels, physicsClientId=self.client)
+        left, right = p.getJointStates(self.body, self.wheels, self.client)
         return left[0], right[0]
 
     def yaw_rate(self) -> float:
-        return p.getBaseVelocity(self.body, physicsClientId=self.client)[1][2]
+        return p.getBaseVelocity(self.body, self.client)[1][2]
 
     def planar_pose(self) -> tuple[float, float, float, float]:
         """(x, y, yaw, z) of the base frame."""

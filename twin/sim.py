@@ -109,6 +109,7 @@ class Simulation:
                                       static_rays=self.world.ray_world)
                        for i, spec in enumerate(robot.lidars)]
         self.lidar = self.lidars[0]
+        self._lidar_frames = [lidar.spec.frame_id for lidar in self.lidars]
         # each camera its own noise stream; the first keeps the name a one-camera robot always had
         self.cameras = [SimulatedCamera(c, spec, stream(self.seed, "camera" if i == 0 else f"camera {spec.topic}"))
                         for i, spec in enumerate(robot.cameras)]
@@ -136,7 +137,8 @@ class Simulation:
             lidar.moving_world = True
 
     def _lidar_poses(self) -> list:
-        return [self.robot.link_pose(lidar.spec.frame_id) for lidar in self.lidars]
+        link_pose = self.robot.link_pose
+        return [link_pose(frame) for frame in self._lidar_frames]
 
     @property
     def _laser_pose(self):
@@ -149,31 +151,35 @@ class Simulation:
 
     def step(self, v: float, omega: float) -> StepOutput:
         """Command (v, omega) for one physics step and collect the messages that fell due."""
-        left, right = self.controller.wheel_speeds(v, omega, self.dt)
-        self.robot.set_wheel_speeds(left, right)
+        # locals for what the step reads more than once (it runs 100 times a simulated second)
+        robot, dt = self.robot, self.dt
+        left, right = self.controller.wheel_speeds(v, omega, dt)
+        robot.set_wheel_speeds(left, right)
         if self.people is not None:
-            x, y, _, _ = self.robot.planar_pose()
-            self.people.advance(self.dt, (x, y), self._robot_radius, self.floor)
+            x, y, _, _ = robot.planar_pose()
+            self.people.advance(dt, (x, y), self._robot_radius, self.floor)
         if self.doors is not None:
-            self.doors.advance(self.dt)
-        t0, poses0 = self.time, self._laser_poses
-        p.stepSimulation(physicsClientId=self.client)
-        self.robot.moved()
-        self.step_count += 1
-        t1 = self.time
-        out = StepOutput(stamp=t1)
+            self.doors.advance(dt)
+        t0, poses0 = self.step_count * dt, self._laser_poses  # self.time
+        p.stepSimulation(self.client)
+        robot.moved()
+        self.step_count = count = self.step_count + 1
+        t1 = count * dt
+        out = StepOutput(t1)
         if self._first_odometry is not None:
             out.odometry.append(self._first_odometry)
             self._first_odometry = None
         if self.gyro is not None:
-            self.gyro.sample(self.robot.yaw_rate(), self.dt)
-        self._laser_poses = self._lidar_poses()
-        for lidar, pose0, pose1 in zip(self.lidars, poses0, self._laser_poses, strict=True):
-            out.scans += lidar.advance(t0, pose0, t1, pose1)
-        if self.step_count % self._odom_every == 0:
+            self.gyro.sample(robot.yaw_rate(), dt)
+        self._laser_poses = poses1 = self._lidar_poses()
+        for lidar, pose0, pose1 in zip(self.lidars, poses0, poses1, strict=True):
+            scans = lidar.advance(t0, pose0, t1, pose1)
+            if scans:
+                out.scans += scans
+        if count % self._odom_every == 0:
             out.odometry.append(self._read_odometry(t1))
         for camera, every in self._streamed:
-            if self.step_count % every == 0:
+            if count % every == 0:
                 shot = self._capture(camera)
                 if shot is not None:
                     out.images.append(shot)
