@@ -173,7 +173,8 @@ class TwinSource:
         for scan in out.scans:
             yield Delivery(t, self._topics[scan.header.frame_id], scan)
         # a behaviour is the robot's software: it drives on the lidar the stack localizes on
-        self.operator.observe(replace(out, scans=[s for s in out.scans if s.header.frame_id == self._stack_frame]))
+        mine = [s for s in out.scans if s.header.frame_id == self._stack_frame]
+        self.operator.observe(out if len(mine) == len(out.scans) else replace(out, scans=mine))  # it only reads
         for note in self.operator.notes:
             yield Delivery(t, EVENT, Event(BEHAVIOUR, note))
         self.operator.notes.clear()
