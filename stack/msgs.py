@@ -22,9 +22,11 @@ def positional(cls):
     twin builds an 11-object Odometry 50 times a simulated second). The same fields, the
     same types; for the hot paths that always pass every field."""
     names = [f.name for f in fields(cls)]
-    body = "".join(f"    d[{name!r}] = {name}\n" for name in names)
-    source = f"def make({', '.join(names)}):\n    o = new(cls)\n    d = o.__dict__\n{body}    return o\n"
-    scope = {"new": object.__new__, "cls": cls}
+    # the function's own names cannot be a field's (a field is never a dunder here)
+    body = "".join(f"    __d__[{name!r}] = {name}\n" for name in names)
+    source = (f"def make({', '.join(names)}):\n    __o__ = __new__(__cls__)\n    __d__ = __o__.__dict__\n"
+              f"{body}    return __o__\n")
+    scope = {"__new__": object.__new__, "__cls__": cls}
     exec(source, scope)  # as dataclasses writes its __init__
     make = scope["make"]
     make.__qualname__ = make.__name__ = f"{cls.__name__}_positional"

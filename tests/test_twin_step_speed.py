@@ -346,7 +346,8 @@ def test_positional_constructors_make_what_the_dataclass_makes():
     from stack import msgs
 
     for cls in (msgs.Time, msgs.Header, msgs.Point, msgs.Quaternion, msgs.Vector3, msgs.Pose, msgs.Twist,
-                msgs.PoseWithCovariance, msgs.TwistWithCovariance, msgs.Odometry, msgs.LaserScan):
+                msgs.PoseWithCovariance, msgs.TwistWithCovariance, msgs.Odometry, msgs.LaserScan, msgs.Image,
+                msgs.CameraInfo):  # CameraInfo: fields d, k, r, p
         values = [f.name + "!" for f in dataclasses.fields(cls)]
         made, expected = msgs.positional(cls)(*values), cls(*values)
         assert type(made) is cls and vars(made) == vars(expected) and list(vars(made)) == list(vars(expected))
