@@ -51,7 +51,7 @@ def deep_equal(a, b, where="") -> list[str]:
     if isinstance(a, (tuple, list)):
         if len(a) != len(b):
             return [f"{where}: lengths {len(a)} vs {len(b)}"]
-        return [d for i, (x, y) in enumerate(zip(a, b)) for d in deep_equal(x, y, f"{where}[{i}]")]
+        return [d for i, (x, y) in enumerate(zip(a, b, strict=True)) for d in deep_equal(x, y, f"{where}[{i}]")]
     if hasattr(a, "__dict__") and not isinstance(a, type):  # OccupancyGrid and other plain classes
         return [d for k in vars(a) for d in deep_equal(vars(a)[k], vars(b).get(k), f"{where}.{k}")]
     if isinstance(a, float):
@@ -78,7 +78,7 @@ def test_the_stream_is_the_one_rosbags_gave(bag_dir, monkeypatch):
     assert (fast.bag.how, slow.bag.how) == ("mcap-index", "rosbags")
     assert len(fast.deliveries) == len(slow.deliveries) > 100
     assert {d.topic for d in fast.deliveries} >= {"/scan", "/odom", "/ground_truth", "/map", "/tf_static"}
-    diffs = [d for i, (a, b) in enumerate(zip(fast.deliveries, slow.deliveries))
+    diffs = [d for i, (a, b) in enumerate(zip(fast.deliveries, slow.deliveries, strict=True))
              for d in deep_equal(a, b, f"delivery {i} {a.topic}")]
     assert not diffs, diffs[:5]
     assert (fast.describe(), fast.messages, fast.truncated) == (slow.describe(), slow.messages, slow.truncated)
