@@ -39,6 +39,7 @@ import numpy as np
 from stack.core.se2 import wrap_angle
 from stack.msgs import Odometry
 
+_CAPACITY = 256  # messages the arrays of poses_at hold before they are compacted (or grown)
 KEEP_SECONDS = 2.0  # s of odometry kept (at least two messages)
 MAX_EXTRAPOLATION = 0.2  # s: EXTRAPOLATE moves the latest message at most this far in time
 
@@ -77,7 +78,12 @@ class OdometryBuffer:
         self.t: list[float] = []
         self.poses: list[tuple[float, float, float]] = []
         self.twists: list[tuple[float, float]] = []  # (v = linear.x, w = angular.z)
-        self._arrays: tuple[np.ndarray, np.ndarray] | None = None
+        # The same messages appended to arrays, the kept ones at [_lo, _hi): poses_at reads
+        # views of them instead of rebuilding arrays from the lists after every message.
+        self._ta = np.empty(_CAPACITY)
+        self._pa = np.empty((3, _CAPACITY))  # rows x, y, yaw
+        self._lo = self._hi = 0
+        self._arrays: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def add(self, msg: Odometry) -> bool:
         """Keep one nav_msgs/Odometry; False when it was dropped (older than the latest)."""
@@ -91,11 +97,30 @@ class OdometryBuffer:
         self.poses.append(pose)
         self.twists.append((v, w))
         self._arrays = None
+        hi = self._hi
+        if hi == len(self._ta):
+            hi = self._compact()
+        self._ta[hi] = t
+        pa = self._pa
+        pa[0, hi], pa[1, hi], pa[2, hi] = pose
+        self._hi = hi + 1
         while len(self.t) > 2 and self.t[0] < t - self.keep:
             self.t.pop(0)
             self.poses.pop(0)
             self.twists.pop(0)
+            self._lo += 1
         return True
+
+    def _compact(self) -> int:
+        """Move the kept messages to the arrays' start (into larger arrays when they fill
+        more than half); the index after them."""
+        lo, hi = self._lo, self._hi
+        n = hi - lo
+        cap = len(self._ta) if 2 * n <= len(self._ta) else 2 * len(self._ta)
+        ta, pa = np.empty(cap), np.empty((3, cap))
+        ta[:n], pa[:, :n] = self._ta[lo:hi], self._pa[:, lo:hi]
+        self._ta, self._pa, self._lo, self._hi = ta, pa, 0, n
+        return n
 
     def __bool__(self) -> bool:
         return bool(self.t)
@@ -118,10 +143,9 @@ class OdometryBuffer:
         """(len(times), 3) poses at `times`, vectorised: linear in x, y and the unwrapped
         heading, held at the first / last pose outside the buffer (AMCL's scan deskew)."""
         if self._arrays is None:
-            p = np.array(self.poses, dtype=np.float64).T.copy()  # rows x, y, yaw
-            p[2] = _unwrap(p[2])
-            self._arrays = (np.array(self.t, dtype=np.float64), p)
-        t, p = self._arrays
+            lo, hi, pa = self._lo, self._hi, self._pa
+            self._arrays = (self._ta[lo:hi], pa[0, lo:hi], pa[1, lo:hi], _unwrap(pa[2, lo:hi]))
+        t, *p = self._arrays
         times = np.atleast_1d(np.asarray(times, dtype=np.float64))
         out = np.empty((len(times), 3))
         for k in range(3):
