@@ -44,10 +44,9 @@ from twin.world_spec import WorldSpecError, load_world_spec
 from stack.localizer import StackConfigError
 from harness.scenario.gates import DEFAULT_ALPHA, DEFAULT_MARGIN, DEFAULT_TIMING_MARGIN, BaselineError
 from harness.scenario.loader import ScenarioError, load_scenario
-from harness.scenario.operator import ScriptError
 from harness import shipped
 from harness.scenario.progress import DEFAULT_EVERY, MODES
-from harness.scenario.sweep import ENGINES
+from harness.scenario.model import ENGINES  # not through the sweep module: it imports the live runner
 from harness.threads import limit_threads
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -317,7 +316,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(name)
             return EXIT_OK
         return _export(args)
-    except (BadInput, WorldSpecError, RobotProfileError, ScenarioError, StackConfigError, ScriptError,
+    except (BadInput, WorldSpecError, RobotProfileError, ScenarioError, StackConfigError, _script_error(),
             BaselineError, shipped.ShippedScenarioError) as err:
         print(f"twin: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -325,6 +324,14 @@ def main(argv: list[str] | None = None) -> int:
         print("twin: interrupted" + (f"; the trace {args.record} is finished up to here"
                                       if getattr(args, "record", None) else ""), file=sys.stderr)
         return EXIT_INTERRUPTED
+
+
+def _script_error() -> type[Exception]:
+    """harness.scenario.operator.ScriptError when the operator is loaded (only then can one
+    be raised), else BadInput: importing it loads the behaviours' text stack (scipy, ~0.8 s
+    CPU), which `twin replay` never uses."""
+    operator = sys.modules.get("harness.scenario.operator")
+    return operator.ScriptError if operator is not None else BadInput
 
 
 def _limit_threads() -> None:

@@ -176,3 +176,25 @@ def test_scorer_truth_at_by_bisection_is_the_scan(seed):
         if k % 7 == 0 or k == n - 1:
             for t in (float(s), float(s) - 0.015, float(s) + 1.0, float(stamps[max(0, k - 50)]), -1e9):
                 assert scorer.truth_at(t) is _truth_at_by_scan(recent, t)
+
+
+def test_the_cli_imports_neither_the_live_runner_nor_scipy():
+    """`twin replay` goes through harness.cli: importing it must not load the live runner and
+    the sweep module (harness.scenario.sweep -> runner -> live -> operator -> behaviours ->
+    stack.text.moving_strategy -> scipy.ndimage: ~0.8 s of CPU a replay never uses;
+    docs/amcl_speed.md), and an operator's ScriptError is still a bad-input exit once loaded."""
+    import subprocess
+    import sys
+
+    code = """
+import sys
+import harness.cli as cli
+print(sorted(m for m in sys.modules if m.split(".")[0] == "scipy" or m in (
+    "harness.scenario.sweep", "harness.scenario.runner", "harness.live", "harness.scenario.operator",
+    "stack.text.moving_strategy")))
+from harness.scenario.operator import ScriptError
+assert cli._script_error() is ScriptError
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == "[]"

@@ -31,6 +31,7 @@ DEFAULT_INITIAL_STD = (0.5, 0.5, math.pi / 12)
 # --- bounds: every value that sizes memory or time, and every number, has one -------------
 # (docs/scenarios.md, "Bounds"). The loader refuses a value past its bound naming the field.
 MAX_SEEDS = 10_000  # runs per start location (paper 001's Table 3: 10)
+ENGINES = ("local", "ray")  # what runs a sweep's runs (harness.scenario.sweep.open_engine)
 MAX_START_LOCATIONS = 1_000  # named starts (Table 3: 20)
 MAX_COMPARED_STACKS = 10  # compare entries (Table 3: 3)
 MAX_RUNS = 100_000  # start locations x seeds x compared stacks of one sweep (Table 3: 600; ~10 s each)

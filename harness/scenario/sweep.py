@@ -39,7 +39,7 @@ from pathlib import Path
 from harness.scenario.gates import SCHEMA, format_rate, rate_counts, wilson
 from harness.scenario.json_numbers import finite, numbers
 from harness.scenario.metrics import sweep_metrics
-from harness.scenario.model import OPERATORS
+from harness.scenario.model import ENGINES, OPERATORS
 from harness.scenario.stack_map import stack_grid
 from harness.signals import SignalScope
 from harness.threads import limit_threads
@@ -239,7 +239,6 @@ def compare_runs(comparisons, results) -> None:
 
 
 # --- engines: what runs the runs -------------------------------------------------------------------
-ENGINES = ("local", "ray")
 
 
 class LocalPool:
