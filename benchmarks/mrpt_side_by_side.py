@@ -21,6 +21,9 @@ all of one before the other), each in its own process:
 * AMCL, every scan, `--no-timing`: the same as `twin replay --no-timing` runs it, without
   the reference work the harness times beside each update for the update-time ratios
   (harness/timing.py), as a team replaying for accuracy or throughput would.
+* AMCL, every scan, `twin replay`: the command itself, `python -m twin replay BAG --method amcl
+  --params JSON` with the every-scan parameters (timing on): the worker's work plus the CLI's
+  imports and its printed report; process figures only (the same updates as the worker's).
 * MRPT: `pf-localization pf.ini` (reading the rawlog, the filter, its per-step log lines).
 
 One untimed round of each comes first (Python's bytecode cache filled, as an installed
@@ -107,11 +110,10 @@ def worker(bag: Path, out: Path, every_scan: bool = False, timing: bool = True) 
     runs its filter on every scan). `timing` False: `twin replay --no-timing` (no reference
     work timed beside the updates, harness/timing.py)."""
     from harness.replay import ReplayOptions, replay
-    from harness.trace.source import run_metadata
+    from harness.threads import limit_threads
 
-    params = None
-    if every_scan:
-        params = dict(run_metadata(bag)["params"], update_min_d=0.0, update_min_a=0.0)
+    limit_threads()  # as the CLI does first: one BLAS / OpenCV thread (harness/threads.py)
+    params = every_scan_params(bag) if every_scan else None
     t0, c0 = time.perf_counter(), time.process_time()
     result = replay(bag, method="amcl" if every_scan else None, params=params, options=ReplayOptions(timing=timing))
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -135,6 +137,24 @@ def run_amcl(bag: Path, out_json: Path, env: dict, every_scan: bool = False, tim
                              + ([] if timing else ["--no-timing"]), env=env)
     doc = json.loads(out_json.read_text())
     return {"process_wall": wall, "process_cpu": cpu, "work_wall": doc["wall"], "work_cpu": doc["cpu"], "doc": doc}
+
+
+def every_scan_params(bag: Path) -> dict:
+    """The recorded run's parameters with nav2's update gate off (every scan updates)."""
+    from harness.trace.source import run_metadata
+
+    return dict(run_metadata(bag)["params"], update_min_d=0.0, update_min_a=0.0)
+
+
+def run_cli(bag: Path, env: dict, params: dict) -> dict:
+    """`twin replay BAG --method amcl --params JSON` as a user runs it (the CLI's imports and
+    its printed report included); the updates it reports (trajectory_estimates)."""
+    wall, cpu, text = run_timed([sys.executable, "-m", "twin", "replay", str(bag), "--method", "amcl",
+                                 "--params", json.dumps(params)], env=env)
+    found = re.search(r"^\s*trajectory_estimates\s+(\d+)\s*$", text, re.M)
+    if found is None:
+        raise RuntimeError(f"twin replay {bag}: no trajectory_estimates line in its report:\n{text[-2000:]}")
+    return {"process_wall": wall, "process_cpu": cpu, "updates": int(found.group(1))}
 
 
 def run_mrpt(ini: Path) -> tuple[dict, np.ndarray]:
@@ -192,6 +212,9 @@ def side_by_side(bag: Path | None, reps: int, out: Path, do_tune: bool, settings
     ini.write_text(ini_text(settings, exp.gridmap, exp.rawlog, out / "mrpt" / "out", exp.box))
     env = amcl_env(out / "pycache")
     run_amcl(bag, out / "amcl_warmup.json", env)  # untimed: bytecode cached, the files in the page cache
+    dense_params = every_scan_params(bag)
+    if every_scan:
+        run_cli(bag, env, dense_params)
     run_mrpt(ini)
     load_before = os.getloadavg()
     rounds = []
@@ -199,10 +222,12 @@ def side_by_side(bag: Path | None, reps: int, out: Path, do_tune: bool, settings
         a = run_amcl(bag, out / f"amcl_{i}.json", env)
         e = run_amcl(bag, out / f"amcl_every_{i}.json", env, every_scan=True) if every_scan else None
         u = run_amcl(bag, out / f"amcl_every_untimed_{i}.json", env, every_scan=True, timing=False) if every_scan else None
+        c = run_cli(bag, env, dense_params) if every_scan else None
         b, est = run_mrpt(ini)
-        rounds.append((a, e, b, est, u))
+        rounds.append((a, e, b, est, u, c))
         dense = (f", every scan {e['process_cpu']:.2f} s (replay {e['work_cpu']:.2f} s), every scan --no-timing "
-                 f"{u['process_cpu']:.2f} s (replay {u['work_cpu']:.2f} s)" if e else "")
+                 f"{u['process_cpu']:.2f} s (replay {u['work_cpu']:.2f} s), every scan `twin replay` "
+                 f"{c['process_cpu']:.2f} s" if e else "")
         print(f"  round {i + 1}/{reps}: AMCL CPU {a['process_cpu']:.2f} s (replay {a['work_cpu']:.2f} s){dense}, "
               f"MRPT CPU {b['process_cpu']:.2f} s (its loop {b['work_wall']:.2f} s wall); "
               f"load {os.getloadavg()[0]:.1f}", flush=True)
@@ -221,6 +246,12 @@ def side_by_side(bag: Path | None, reps: int, out: Path, do_tune: bool, settings
             arm[f"{key}_over_mrpt"] = spread([r[k][key] / r[2][key] for r in rounds])
         arm["work_cpu_over_mrpt_process_cpu"] = spread([r[k]["work_cpu"] / r[2]["process_cpu"] for r in rounds])
         doc["arms"][name] = arm
+    if every_scan:  # the command itself: the CLI's imports and report on top of the worker's work
+        doc["arms"]["amcl_every_scan_cli"] = {
+            "updates": rounds[0][5]["updates"], "same_updates_as_worker": all(
+                r[5]["updates"] == r[1]["doc"]["updates"] for r in rounds),
+            **{key: spread([r[5][key] for r in rounds]) for key in ("process_wall", "process_cpu")},
+            **{f"{key}_over_mrpt": spread([r[5][key] / r[2][key] for r in rounds]) for key in ("process_wall", "process_cpu")}}
     if every_scan:  # timing off changes no estimate (harness/timing.py only times work beside the updates)
         doc["arms"]["amcl_every_scan_no_timing"]["same_estimates_as_timed"] = all(
             r[4]["doc"]["times"] == r[1]["doc"]["times"] and r[4]["doc"]["xy"] == r[1]["doc"]["xy"] for r in rounds)
@@ -240,6 +271,11 @@ def report(doc: dict) -> str:
              f"{fig(m['process_wall'])} s, its loop {fig(m['work_wall'])} s wall; median error "
              f"{med(m['accuracy'], 'median_m'):.2f} cm, p90 {med(m['accuracy'], 'p90_m'):.2f} cm"]
     for name, a in doc["arms"].items():
+        if "work_cpu" not in a:  # the CLI arm: process figures only (its estimates are the worker's)
+            lines += [f"{name} ({a['updates']} updates): process CPU {fig(a['process_cpu'])} s, wall "
+                      f"{fig(a['process_wall'])} s", f"  / MRPT: process CPU {fig(a['process_cpu_over_mrpt'])}, "
+                      f"process wall {fig(a['process_wall_over_mrpt'])}"]
+            continue
         lines += [f"{name} ({a['updates']} updates): process CPU {fig(a['process_cpu'])} s, wall {fig(a['process_wall'])} s,"
                   f" replay() CPU {fig(a['work_cpu'])} s; median error {med(a['accuracy'], 'median_m'):.2f} cm, p90 "
                   f"{med(a['accuracy'], 'p90_m'):.2f} cm",

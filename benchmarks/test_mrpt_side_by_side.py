@@ -46,4 +46,5 @@ def test_amcl_replay_is_faster_than_pf_localization_at_equal_accuracy(tmp_path):
     assert acc_e <= acc_m, f"AMCL every scan: median error {acc_e:.4f} m vs MRPT {acc_m:.4f} m"
     assert every["process_cpu_over_mrpt"]["median"] < 1.0, every["process_cpu_over_mrpt"]
     assert every["work_cpu_over_mrpt_process_cpu"]["median"] < 1.0
+    assert doc["arms"]["amcl_every_scan_cli"]["same_updates_as_worker"]  # `twin replay` ran the every-scan filter
     assert doc["arms"]["amcl_every_scan_no_timing"]["same_estimates_as_timed"]  # --no-timing changes no estimate
