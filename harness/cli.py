@@ -39,11 +39,10 @@ from pathlib import Path
 
 from twin.map_export import DEFAULT_LASER_HEIGHT, DEFAULT_RESOLUTION, EXPORT_FILES, export_map
 from twin.presets import PRESETS, map_world, preset
-from twin.robots import RobotProfileError
 from twin.world_spec import WorldSpecError, load_world_spec
 from stack.localizer import StackConfigError
 from harness.scenario.gates import DEFAULT_ALPHA, DEFAULT_MARGIN, DEFAULT_TIMING_MARGIN, BaselineError
-from harness.scenario.loader import ScenarioError, load_scenario
+from harness.scenario.model import ScenarioError
 from harness import shipped
 from harness.scenario.progress import DEFAULT_EVERY, MODES
 from harness.scenario.model import ENGINES  # not through the sweep module: it imports the live runner
@@ -316,8 +315,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(name)
             return EXIT_OK
         return _export(args)
-    except (BadInput, WorldSpecError, RobotProfileError, ScenarioError, StackConfigError, _script_error(),
-            BaselineError, shipped.ShippedScenarioError) as err:
+    except (BadInput, WorldSpecError, ScenarioError, StackConfigError, BaselineError, shipped.ShippedScenarioError,
+            *_loaded_errors()) as err:
         print(f"twin: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:  # SIGINT, or SIGTERM while a trace is open: the trace was finished
@@ -326,12 +325,15 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INTERRUPTED
 
 
-def _script_error() -> type[Exception]:
-    """harness.scenario.operator.ScriptError when the operator is loaded (only then can one
-    be raised), else BadInput: importing it loads the behaviours' text stack (scipy, ~0.8 s
-    CPU), which `twin replay` never uses."""
-    operator = sys.modules.get("harness.scenario.operator")
-    return operator.ScriptError if operator is not None else BadInput
+# bad-input errors of modules a replay never loads: an error can only be raised once its
+# module is loaded, and importing them up front cost `twin replay` ~0.85 s of CPU (the
+# operator loads the behaviours' text stack and scipy; the robots, the scenario loader)
+_LAZY_ERRORS = (("twin.robots", "RobotProfileError"), ("harness.scenario.operator", "ScriptError"))
+
+
+def _loaded_errors() -> tuple[type[Exception], ...]:
+    """The _LAZY_ERRORS classes of the modules loaded so far."""
+    return tuple(getattr(sys.modules[m], name) for m, name in _LAZY_ERRORS if m in sys.modules)
 
 
 def _limit_threads() -> None:
@@ -447,6 +449,8 @@ def _run(args) -> int:
     from harness.scenario.runner import run_scenario
     from harness.trace.outputs import OutputError
 
+    from harness.scenario.loader import load_scenario
+
     scenario = load_scenario(_scenario_file(args))
     if args.variant is not None:
         rows = [scenario.variant(args.variant)]
@@ -554,6 +558,8 @@ def _sweep(args) -> int:
     from harness.scenario.progress import Progress
     from harness.scenario.ray_engine import RayEngineError
     from harness.scenario.sweep import comparison_json, format_comparison, open_engine, plan, run_comparison
+
+    from harness.scenario.loader import load_scenario
 
     scenario = load_scenario(_scenario_file(args))
     if args.seeds is not None and not 1 <= args.seeds <= MAX_SEEDS:

@@ -182,7 +182,8 @@ def test_the_cli_imports_neither_the_live_runner_nor_scipy():
     """`twin replay` goes through harness.cli: importing it must not load the live runner and
     the sweep module (harness.scenario.sweep -> runner -> live -> operator -> behaviours ->
     stack.text.moving_strategy -> scipy.ndimage: ~0.8 s of CPU a replay never uses;
-    docs/amcl_speed.md), and an operator's ScriptError is still a bad-input exit once loaded."""
+    docs/amcl_speed.md), the scenario loader or the twin's robots; their errors are still
+    bad-input exits once loaded."""
     import subprocess
     import sys
 
@@ -191,9 +192,11 @@ import sys
 import harness.cli as cli
 print(sorted(m for m in sys.modules if m.split(".")[0] == "scipy" or m in (
     "harness.scenario.sweep", "harness.scenario.runner", "harness.live", "harness.scenario.operator",
-    "stack.text.moving_strategy")))
+    "stack.text.moving_strategy", "harness.scenario.loader", "twin.robots")))
+assert cli._loaded_errors() == ()
 from harness.scenario.operator import ScriptError
-assert cli._script_error() is ScriptError
+from twin.robots import RobotProfileError
+assert set(cli._loaded_errors()) == {ScriptError, RobotProfileError}
 """
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
