@@ -46,5 +46,7 @@ def test_amcl_replay_is_faster_than_pf_localization_at_equal_accuracy(tmp_path):
     assert acc_e <= acc_m, f"AMCL every scan: median error {acc_e:.4f} m vs MRPT {acc_m:.4f} m"
     assert every["process_cpu_over_mrpt"]["median"] < 1.0, every["process_cpu_over_mrpt"]
     assert every["work_cpu_over_mrpt_process_cpu"]["median"] < 1.0
-    assert doc["arms"]["amcl_every_scan_cli"]["same_updates_as_worker"]  # `twin replay` ran the every-scan filter
+    cli = doc["arms"]["amcl_every_scan_cli"]
+    assert cli["same_updates_as_worker"]  # `twin replay` ran the every-scan filter
+    assert cli["process_cpu_over_mrpt"]["median"] < 1.0, cli["process_cpu_over_mrpt"]  # the command itself
     assert doc["arms"]["amcl_every_scan_no_timing"]["same_estimates_as_timed"]  # --no-timing changes no estimate
