@@ -262,8 +262,124 @@ def test_beam_rays_are_the_old_computation_s(monkeypatch):
     assert len(cast) >= 60 and cast == old
 
 
+def test_beam_subsets_rays_are_the_old_computation_s():
+    """A moving world casts each step's beams on the step's two poses: every subset's rays (and
+    the whole scan's, on a track past its last pose) bit for bit against the code before the trims."""
+    with Simulation(preset("paper001_corridor"), robot_profile("kobuki"), (3.0, 0.925, 0.4), seed=6,
+                    with_plates=False) as sim:
+        lidar = sim.lidar
+        cast = []
+        lidar.static_rays = type("Spy", (), {"ranges": lambda self, o, e, length, mask: cast.append(
+            (o.tobytes(), e.tobytes())) or np.full(len(o), np.inf)})()
+        compared = 0
+        for i in range(120):
+            sim.step(0.5, 0.9 if i > 40 else 0.0)
+            if i % 7 == 3:
+                n = lidar.spec.beam_count
+                for beams, track in ((np.arange(0, 80), lidar._track[-2:]), (np.arange(415, 500), lidar._track[-2:]),
+                                     (np.arange(n - 3, n), None), (np.array([700, 3, 400]), None), (None, None)):
+                    cast.clear()
+                    lidar._cast_beams(beams, track)
+                    o, e = _old_cast_beams(lidar, np.arange(n) if beams is None else beams, track)
+                    assert cast == [(o.tobytes(), e.tobytes())]
+                    compared += 1
+        assert compared >= 80
+
+
+def _old_finish_scan(lidar, true):
+    """SimulatedLidar._finish_scan before the trims (np.where chains, the keyword constructors)."""
+    from stack.msgs import Header, LaserScan, Time
+    s = lidar.spec
+    n = s.beam_count
+    finite = np.isfinite(true)
+    sigma = s.noise_sigma(np.where(finite, true, 0.0)) * lidar.noise_scale
+    noise = lidar.rng.normal(0.0, 1.0, n) * sigma
+    ranges = np.where(finite, true + lidar.bias + noise, np.inf)
+    if s.dropout_prob > 0:
+        ranges = np.where(lidar.rng.random(n) < s.dropout_prob, np.inf, ranges)
+    ranges = np.where(ranges > s.range_max, np.inf, ranges)
+    ranges = np.where(ranges < s.range_min, -np.inf, ranges)
+    intensities = np.where(np.isfinite(ranges), s.intensity, 0.0).astype(np.float32)
+    scalars = {name: float(np.float32(getattr(s, name))) for name in (
+        "angle_min", "angle_max", "angle_increment", "time_increment", "scan_time", "range_min", "range_max")}
+    return LaserScan(header=Header(stamp=Time.from_seconds(lidar._scan_start), frame_id=s.frame_id),
+                     ranges=ranges.astype(np.float32), intensities=intensities, **scalars)
+
+
+@pytest.mark.parametrize("robot, overrides, noise_scale", [
+    ("kobuki", {}, 1.0), ("kobuki", {"dropout_prob": 0.2}, 1.0), ("kobuki", {"noise_scale": 2.5}, 4.0),
+    ("kara", {}, 1.0), ("kara", {"dropout_prob": 0.05, "range_max": 6.0}, 0.5)])
+def test_scans_noise_and_message_are_the_old_computation_s(robot, overrides, noise_scale):
+    """The scan's noise, bias, dropout, range limits, intensities and message against the code
+    before the trims, from the same noise stream, on true ranges near, far, past range_max,
+    below range_min, zero and without return; the stream left where the old code left it."""
+    import copy
+    from twin.lidar import SimulatedLidar
+    from twin.robots import with_lidar
+    profile = with_lidar(robot_profile(robot), **overrides)
+    spec = profile.lidar
+    lidar = SimulatedLidar(0, spec, np.random.default_rng(21), first_scan_at=0.37)
+    assert (lidar.bias != 0.0) == (spec.systematic_error > 0)
+    lidar.noise_scale = noise_scale
+    rng = np.random.default_rng(9)
+    n = spec.beam_count
+    for k in range(12):
+        true = rng.uniform(0.0, spec.range_max + 0.05, n)
+        true[rng.random(n) < 0.3] = np.inf
+        true[:6] = [0.0, spec.range_min, spec.noise_near_limit, spec.range_max, spec.range_max + 0.05, np.inf]
+        true[6:20] = rng.uniform(0.0, spec.range_min, 14)
+        state = copy.deepcopy(lidar.rng.bit_generator.state)
+        new = lidar._finish_scan(true.copy())
+        after = lidar.rng.bit_generator.state
+        lidar.rng.bit_generator.state = state
+        old = _old_finish_scan(lidar, true.copy())
+        assert lidar.rng.bit_generator.state == after
+        assert _fields(new) == _fields(old) and repr(new) == repr(old)
+        assert np.isinf(new.ranges).any() and (new.ranges == -np.inf).any() and np.isfinite(new.ranges).sum() > n / 3
+        lidar._scan_start += spec.scan_time
+
+
+def _old_wheel_speeds(controller, v_cmd, w_cmd, dt):
+    """DiffDriveController.wheel_speeds before the trims (the builtins min and max)."""
+    d = controller.drive
+    v_cmd = min(max(v_cmd, -d.max_linear), d.max_linear)
+    w_cmd = min(max(w_cmd, -d.max_angular), d.max_angular)
+    controller.v += min(max(v_cmd - controller.v, -d.max_linear_accel * dt), d.max_linear_accel * dt)
+    controller.w += min(max(w_cmd - controller.w, -d.max_angular_accel * dt), d.max_angular_accel * dt)
+    half_track = controller.nominal.wheel_separation / 2.0
+    r = controller.nominal.wheel_radius
+    return (controller.v - controller.w * half_track) / r, (controller.v + controller.w * half_track) / r
+
+
+def test_wheel_speeds_are_the_min_max_clamps():
+    """The smoother's clamps as conditionals against min(max(...)) on commands inside, at and past
+    the limits, signed zeros, infinities and NaN: the same floats step after step."""
+    import dataclasses
+    from twin.drive import DiffDriveController
+    from twin.robots import nominal_geometry
+    profile = robot_profile("kobuki")
+    d = profile.drive
+    new = DiffDriveController(d, nominal_geometry(profile.urdf))
+    old = dataclasses.replace(new)
+    rng = np.random.default_rng(4)
+    special = [0.0, -0.0, d.max_linear, -d.max_linear, d.max_angular, -d.max_angular, math.inf, -math.inf]
+    commands = [(a, b) for a in special for b in special]
+    commands += [tuple(row) for row in rng.normal(0, 1.5, (3000, 2)).tolist()]
+    commands[-500:-490] = [(math.nan, 0.1)] + [(0.3, 0.2)] * 9
+    dts = [0.01, 0.0, 1e-9, 10.0]
+    for i, (v, w) in enumerate(commands):
+        if i == len(commands) - 490:  # NaN taken as the builtins take it; restart both from rest
+            assert math.isnan(new.v) and math.isnan(old.v)
+            new.stop()
+            old.stop()
+        dt = dts[i % 4]
+        got, expected = new.wheel_speeds(v, w, dt), _old_wheel_speeds(old, v, w, dt)
+        assert repr(got) == repr(expected) and repr((new.v, new.w)) == repr((old.v, old.w))
+    assert new.v != 0.0
+
+
 def test_trimmed_array_helpers_are_numpy_s_bit_for_bit():
-    from twin.lidar import _rotate, _rotation_matrix, _unwrap
+    from twin.lidar import _COLUMNS_01, _rotate_planar, _rotation_matrix, _unwrap
 
     rng = np.random.default_rng(8)
     q = rng.normal(size=(5000, 4))
@@ -277,7 +393,11 @@ def test_trimmed_array_helpers_are_numpy_s_bit_for_bit():
     v[:20] = [0.0, -0.0, 0.0]
     v[20:40, 2] = -0.0
     which = rng.integers(0, len(r), 3000)
-    assert _rotate(r, which, v[:3000].T.copy()).T.tobytes() == np.einsum("bij,bj->bi", r[which], v[:3000]).tobytes()
+    columns = np.array([_COLUMNS_01(_rotation_matrix(tuple(row))) for row in q.tolist()]).T
+    assert columns.tobytes() == _old_rotation_matrices(q)[:, :, :2].transpose(2, 1, 0).reshape(6, -1).tobytes()
+    v[:, 2] = 0.0  # a beam's local direction (x, y, 0)
+    assert _rotate_planar(columns, which, v[:3000, :2].T.copy()).T.tobytes() == \
+        np.einsum("bij,bj->bi", r[which], v[:3000]).tobytes()
     for spread in (0.01, 1.0, 4.0):  # 4.0: steps past pi, np.unwrap's own path
         a = np.concatenate([[-0.0], np.cumsum(rng.normal(0, spread, 30))])
         a[5] = -0.0

@@ -23,10 +23,23 @@ class DiffDriveController:
     def wheel_speeds(self, v_cmd: float, w_cmd: float, dt: float) -> tuple[float, float]:
         """Advance the smoother by dt and return (left, right) wheel speeds in rad/s."""
         d = self.drive
-        v_cmd = min(max(v_cmd, -d.max_linear), d.max_linear)
-        w_cmd = min(max(w_cmd, -d.max_angular), d.max_angular)
-        self.v += min(max(v_cmd - self.v, -d.max_linear_accel * dt), d.max_linear_accel * dt)
-        self.w += min(max(w_cmd - self.w, -d.max_angular_accel * dt), d.max_angular_accel * dt)
+        # each min(max(x, lo), hi) written out as the builtins decide it (max keeps x unless
+        # lo > x, min keeps that unless hi < it; -(a * dt) is (-a) * dt): the same floats,
+        # without eight calls a step
+        lo, hi = -d.max_linear, d.max_linear
+        v_cmd = lo if lo > v_cmd else v_cmd
+        v_cmd = hi if hi < v_cmd else v_cmd
+        lo, hi = -d.max_angular, d.max_angular
+        w_cmd = lo if lo > w_cmd else w_cmd
+        w_cmd = hi if hi < w_cmd else w_cmd
+        hi = d.max_linear_accel * dt
+        dv = v_cmd - self.v
+        dv = -hi if -hi > dv else dv
+        self.v += hi if hi < dv else dv
+        hi = d.max_angular_accel * dt
+        dw = w_cmd - self.w
+        dw = -hi if -hi > dw else dw
+        self.w += hi if hi < dw else dw
         half_track = self.nominal.wheel_separation / 2.0
         r = self.nominal.wheel_radius
         return (self.v - self.w * half_track) / r, (self.v + self.w * half_track) / r

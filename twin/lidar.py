@@ -18,12 +18,15 @@ import operator
 import numpy as np
 from twin.bullet import pybullet as p
 
-from stack.msgs import Header, LaserScan, Time
+from stack.msgs import Header, LaserScan, Time, positional
 from twin.bullet_rays import BoxRays
 from twin.collision import RAY_MASK
 from twin.robots import LidarSpec
 
 _UID, _FRACTION = operator.itemgetter(0), operator.itemgetter(2)  # of a rayTestBatch result
+_laser_scan, _header = positional(LaserScan), positional(Header)
+_SCAN_SCALARS = ("angle_min", "angle_max", "angle_increment", "time_increment", "scan_time", "range_min", "range_max")
+_FLOAT32_ZERO = np.float32(0.0)
 RAY_EXTRA = 0.05  # cast a little past range_max so noise can push a return past it
 
 
@@ -45,14 +48,19 @@ def _unwrap(angles: np.ndarray) -> np.ndarray:
     return np.unwrap(angles)
 
 
-def _rotate(rotations: np.ndarray, which: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """np.einsum("bij,bj->bi", rotations[which], vectors.T).T for (k, 3, 3) rotations and
-    vectors given as their x, y and z rows (3, n), out as rows too: each sum taken as einsum
-    takes it, 0 + r0 v0 + r1 v1 + r2 v2 from left to right (rows: contiguous operands)."""
-    chosen = np.take(rotations.reshape(len(rotations), 9).T, which, axis=1).reshape(3, 3, -1)  # (i, j, beam)
-    out = 0.0 + chosen[:, 0] * vectors[0]
-    out += chosen[:, 1] * vectors[1]
-    out += chosen[:, 2] * vectors[2]
+_COLUMNS_01 = operator.itemgetter(0, 3, 6, 1, 4, 7)  # of a row-by-row 3 x 3 matrix: its first two columns
+
+
+def _rotate_planar(columns: np.ndarray, which: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """np.einsum("bij,bj->bi", rotations[which], vectors.T).T for vectors (x, y, 0) given as
+    their x and y rows `local` (2, n), the rotations as their first two columns (6, k): R00, R10,
+    R20, R01, R11, R21 (rows). Out as rows x, y, z: each sum as einsum takes it, 0 + r0 x + r1 y
+    + r2 0 from left to right, whose last term is +-0 (r2 finite) and so leaves 0 + r0 x + r1 y
+    as it is (that sum is never -0: 0 + (-0) is +0)."""
+    chosen = columns.take(which, axis=1)  # (6, beam)
+    out = np.multiply(chosen[:3], local[0])
+    out += 0.0
+    out += np.multiply(chosen[3:], local[1], out=chosen[3:])
     return out
 
 
@@ -69,6 +77,7 @@ class SimulatedLidar:
         n = spec.beam_count
         self.angles = spec.angle_min + spec.angle_increment * np.arange(n)
         self._local_dirs = np.stack([np.cos(self.angles), np.sin(self.angles), np.zeros(n)])  # rows x, y, z
+        self._local_xy = self._local_dirs[:2].copy()  # z = 0: see _rotate_planar
         self.bias = rng.uniform(-spec.systematic_error, spec.systematic_error) if spec.systematic_error > 0 else 0.0
         self.enabled = True
         self.noise_scale = 1.0  # >1 during a scripted noise burst
@@ -80,8 +89,8 @@ class SimulatedLidar:
         self._true = np.full(n, np.inf)  # true ranges cast so far in this scan (moving_world)
         self._cast_upto = 0  # beams of this scan cast so far (moving_world)
         # sensor_msgs/LaserScan's scalars are float32: what a recorded scan carries (the same every scan)
-        self._scalars = {name: _float32(getattr(spec, name)) for name in (
-            "angle_min", "angle_max", "angle_increment", "time_increment", "scan_time", "range_min", "range_max")}
+        self._scalars = tuple(_float32(getattr(spec, name)) for name in _SCAN_SCALARS)  # in LaserScan's order
+        self._intensity = np.float32(spec.intensity)
 
     def beam_time(self, i) -> np.ndarray:
         return self._scan_start + np.asarray(i) * self.spec.time_increment
@@ -130,25 +139,33 @@ class SimulatedLidar:
         own moment interpolated on `track` (default: the scan's whole track)."""
         track = self._track if track is None else track
         times = np.array([t for t, _ in track])
-        positions = np.array([pose[0] for _, pose in track])
-        rotations = np.array([_rotation_matrix(pose[1]) for _, pose in track]).reshape(-1, 3, 3)
-        yaws = _unwrap(np.arctan2(rotations[:, 1, 0], rotations[:, 0, 0]))
+        positions = np.array([pose[0] for _, pose in track]).T  # rows x, y, z
+        columns = np.array([_COLUMNS_01(_rotation_matrix(pose[1])) for _, pose in track]).T
+        yaws = _unwrap(np.arctan2(columns[1], columns[0]))
         if beams is None:
-            beam_t, local = self._scan_start + self._beam_offsets, self._local_dirs
+            beam_t, local = self._scan_start + self._beam_offsets, self._local_xy
         else:
-            beam_t, local = self.beam_time(beams), self._local_dirs[:, beams]
-        origins = np.empty((len(beam_t), 3))
+            beam_t, local = self.beam_time(beams), self._local_xy[:, beams]
+        n = len(beam_t)
+        rays = np.empty((2, n, 3))  # origins, ends: each C-contiguous (n, 3) as the ray cast takes them
+        origins, ends = rays.transpose(0, 2, 1)  # rows x, y, z of each
         for k in range(3):
-            origins[:, k] = np.interp(beam_t, times, positions[:, k])
+            origins[k] = np.interp(beam_t, times, positions[k])
         # Roll and pitch (the robot rocking on its casters) from the step nearest each beam,
         # the yaw interpolated to the beam's moment.
-        nearest = np.minimum(np.searchsorted(times, beam_t), len(times) - 1)
-        dirs = _rotate(rotations, nearest, local)  # rows x, y, z
-        back = np.interp(beam_t, times, yaws) - np.take(yaws, nearest)
-        c, s = np.cos(back), np.sin(back)
-        dirs[0], dirs[1] = c * dirs[0] - s * dirs[1], s * dirs[0] + c * dirs[1]
+        nearest = times.searchsorted(beam_t)
+        if beams is not None or nearest[-1] == len(times):  # beams past the track's end (a whole scan's: rising)
+            nearest = np.minimum(nearest, len(times) - 1)
+        dirs = _rotate_planar(columns, nearest, local)  # rows x, y, z
+        back = np.interp(beam_t, times, yaws)
+        back -= yaws.take(nearest)
+        cos_dirs, sin_dirs = np.cos(back) * dirs[:2], np.sin(back) * dirs[:2]  # c x, c y; s x, s y
+        np.subtract(cos_dirs[0], sin_dirs[1], out=dirs[0])
+        np.add(sin_dirs[0], cos_dirs[1], out=dirs[1])
         length = self.spec.range_max + RAY_EXTRA
-        ends = origins + dirs.T * length
+        dirs *= length
+        np.add(origins, dirs, out=ends)
+        origins, ends = rays
         if self.static_rays is not None and not self.moving_world:  # what moves is only in the world's client
             ranges = self.static_rays.ranges(origins, ends, length, RAY_MASK)
             if ranges is not None:  # None: a ray spans a box's top or bottom (the world's mesh has them)
@@ -158,18 +175,23 @@ class SimulatedLidar:
 
     def _finish_scan(self, true: np.ndarray) -> LaserScan:
         s = self.spec
-        n = s.beam_count
         finite = np.isfinite(true)
-        sigma = s.noise_sigma(np.where(finite, true, 0.0)) * self.noise_scale
-        noise = self.rng.normal(0.0, 1.0, n) * sigma
-        ranges = np.where(finite, true + self.bias + noise, np.inf)
+        sigma = s.noise_sigma(np.where(finite, true, 0.0))
+        if self.noise_scale != 1.0:  # x * 1.0 is x
+            sigma *= self.noise_scale
+        noise = self.rng.normal(0.0, 1.0, s.beam_count)
+        noise *= sigma
+        ranges = true + self.bias
+        ranges += noise
+        np.copyto(ranges, np.inf, where=~finite)
         if s.dropout_prob > 0:
-            ranges = np.where(self.rng.random(n) < s.dropout_prob, np.inf, ranges)
-        ranges = np.where(ranges > s.range_max, np.inf, ranges)
-        ranges = np.where(ranges < s.range_min, -np.inf, ranges)
-        intensities = np.where(np.isfinite(ranges), s.intensity, 0.0).astype(np.float32)
-        return LaserScan(header=Header(stamp=Time.from_seconds(self._scan_start), frame_id=s.frame_id),
-                         ranges=ranges.astype(np.float32), intensities=intensities, **self._scalars)
+            np.copyto(ranges, np.inf, where=self.rng.random(s.beam_count) < s.dropout_prob)
+        np.copyto(ranges, np.inf, where=ranges > s.range_max)
+        np.copyto(ranges, -np.inf, where=ranges < s.range_min)
+        ranges = ranges.astype(np.float32)  # a float64 within range_max, or +-inf, keeps finite or not
+        intensities = np.where(np.isfinite(ranges), self._intensity, _FLOAT32_ZERO)
+        return _laser_scan(_header(Time.from_seconds(self._scan_start), s.frame_id), *self._scalars,
+                           ranges, intensities)
 
 
 def ranges_from_hits(hits: list, length: float) -> np.ndarray:
