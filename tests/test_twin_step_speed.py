@@ -269,8 +269,13 @@ def test_beam_subsets_rays_are_the_old_computation_s():
                     with_plates=False) as sim:
         lidar = sim.lidar
         cast = []
-        lidar.static_rays = type("Spy", (), {"ranges": lambda self, o, e, length, mask: cast.append(
-            (o.tobytes(), e.tobytes())) or np.full(len(o), np.inf)})()
+
+        class Spy:  # the static ray cast, recording the rays it is given
+            def ranges(self, origins, ends, length, mask):
+                cast.append((origins.tobytes(), ends.tobytes()))
+                return np.full(len(origins), np.inf)
+
+        lidar.static_rays = Spy()
         compared = 0
         for i in range(120):
             sim.step(0.5, 0.9 if i > 40 else 0.0)
@@ -323,7 +328,7 @@ def test_scans_noise_and_message_are_the_old_computation_s(robot, overrides, noi
     lidar.noise_scale = noise_scale
     rng = np.random.default_rng(9)
     n = spec.beam_count
-    for k in range(12):
+    for _ in range(12):
         true = rng.uniform(0.0, spec.range_max + 0.05, n)
         true[rng.random(n) < 0.3] = np.inf
         true[:6] = [0.0, spec.range_min, spec.noise_near_limit, spec.range_max, spec.range_max + 0.05, np.inf]
