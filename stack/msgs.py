@@ -21,6 +21,8 @@ def positional(cls):
     without the frozen __init__'s object.__setattr__ per field (a third of the time; the
     twin builds an 11-object Odometry 50 times a simulated second). The same fields, the
     same types; for the hot paths that always pass every field."""
+    if hasattr(cls, "__post_init__"):  # it would be skipped: such a class needs its own __init__
+        raise TypeError(f"positional({cls.__name__}): the class has a __post_init__")
     names = [f.name for f in fields(cls)]
     # the function's own names cannot be a field's (a field is never a dunder here)
     body = "".join(f"    __d__[{name!r}] = {name}\n" for name in names)

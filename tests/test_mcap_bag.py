@@ -98,8 +98,8 @@ def test_log_times_going_back_across_chunks_come_in_rosbags_order(tmp_path):
         for k, t in enumerate([5, 3, 3, 9, 1, 3, 7, 7, 2, 8, 0, 3]):
             w.write(a if k % 3 else b, t * 1000, ts.serialize_cdr(String(data=f"m{k}"), String.__msgtype__))
     fast, slow = read_mcap_bag(path), _rosbags(path)
-    if fast is None:
-        pytest.skip("rosbags wrote this bag in a form the reader leaves to rosbags")
+    # one indexed, chunked MCAP file is what rosbags writes by default: the reader must take it
+    assert fast is not None, "read_mcap_bag left a plain rosbags-written MCAP bag to rosbags"
     got = [(m.topic, m.log_time_ns, m.ros_msg.data) for m in fast.messages]
     assert got == [(m.topic, m.log_time_ns, m.ros_msg.data) for m in slow.messages]
     assert [t for _, t, _ in got] == sorted(t for _, t, _ in got)
