@@ -90,6 +90,8 @@ def _profile_with(tmp_path: Path, old: str, new: str) -> tuple[Path, int]:
     ("caster_link: caster_back_link", "caster_link: caster_front_link", "caster_link", "not in"),
     ("  use_gyro_heading: true", "  use_gyro_heading: 1", "odometry.use_gyro_heading", "true or false"),
     ("  range_min: 0.12 ", "  range_min: 4.0 ", "lidar.range_max", "above range_min"),
+    ("  wheel_max_torque: 1.4 ", "  wheel_max_torque: 1.4\n  wheel_armature: -1.0e-3\n", "drive.wheel_armature",
+     "from 0 to 10"),
 ])
 def test_a_profile_mistake_is_refused_with_file_line_field(tmp_path, old, new, field, fragment):
     path, line = _profile_with(tmp_path, old, new)

@@ -65,6 +65,9 @@ class SimRobot:
         p.changeDynamics(self.body, -1, physicsClientId=client, **base_dynamics)
         for link in [-1] + list(self.joints.values()):
             p.setCollisionFilterGroupMask(self.body, link, ROBOT_GROUP, ROBOT_MASK, physicsClientId=client)
+        if profile.drive.wheel_armature > 0:
+            for w in self.wheels:
+                _add_armature(client, self.body, w, profile.drive.wheel_armature, profile.urdf)
         for w in self.wheels:
             p.setJointMotorControl2(self.body, w, p.VELOCITY_CONTROL, targetVelocity=0.0,
                                     force=profile.drive.wheel_max_torque, physicsClientId=client)
@@ -124,3 +127,23 @@ class SimRobot:
 
 def wrap_angle(a: float) -> float:
     return math.atan2(math.sin(a), math.cos(a))
+
+
+def _add_armature(client: int, body: int, joint: int, armature: float, urdf) -> None:
+    """Add `armature` (kg m^2) to the wheel link's inertia about its joint axis.
+
+    PyBullet has no joint armature; a wheel's axle is a principal axis of its inertia (PyBullet
+    keeps a link's inertia diagonal in the frame its joint axis is given in), so the axial term
+    of the diagonal is the joint-space inertia. What differs from a true rotor: the base's
+    inertia about axes parallel to the axle (pitch) grows by the same amount, and the wheel's
+    gyroscopic moment is the full armature's, not the rotor's (a gear ratio smaller): both
+    negligible for a robot on a floor (docs/physics.md)."""
+    axis = p.getJointInfo(body, joint, physicsClientId=client)[13]
+    principal = [k for k in range(3) if abs(abs(axis[k]) - 1.0) < 1e-6]
+    if not principal:
+        name = p.getJointInfo(body, joint, physicsClientId=client)[1].decode()
+        raise RobotProfileError(f"{urdf}: drive.wheel_armature needs joint {name!r}'s axis {tuple(axis)} along an "
+                                f"axis of the wheel link's inertial frame")
+    inertia = list(p.getDynamicsInfo(body, joint, physicsClientId=client)[2])
+    inertia[principal[0]] += armature
+    p.changeDynamics(body, joint, localInertiaDiagonal=inertia, physicsClientId=client)

@@ -153,6 +153,9 @@ class DriveSpec:
     max_linear_accel: float  # m/s^2
     max_angular_accel: float  # rad/s^2
     wheel_max_torque: float  # N m per wheel motor
+    # kg m^2 about each wheel's axle: the drive train's inertia reflected there (rotor inertia x
+    # gear ratio^2, MuJoCo's joint `armature`), added to the URDF wheel's (docs/physics.md)
+    wheel_armature: float = 0.0
 
 
 @dataclass(frozen=True)
