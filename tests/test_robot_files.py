@@ -38,7 +38,7 @@ def _kobuki_before() -> RobotProfile:
         camera=CameraSpec(frame_id="camera_optical_frame", width=1280, height=960,
                           horizontal_fov=math.radians(70.0), rate_hz=30.0),
         drive=DriveSpec(max_linear=0.7, max_angular=math.pi, max_linear_accel=1.0,
-                        max_angular_accel=2.0, wheel_max_torque=1.0),
+                        max_angular_accel=2.0, wheel_max_torque=1.0, wheel_armature=2.5e-4),
         odometry=OdometrySpec(ticks_per_revolution=2578.33, encoder_bits=16, rate_hz=50.0,
                               use_gyro_heading=True, gyro_noise_density=math.radians(0.03),
                               gyro_bias_sigma=math.radians(0.005)),
@@ -90,8 +90,7 @@ def _profile_with(tmp_path: Path, old: str, new: str) -> tuple[Path, int]:
     ("caster_link: caster_back_link", "caster_link: caster_front_link", "caster_link", "not in"),
     ("  use_gyro_heading: true", "  use_gyro_heading: 1", "odometry.use_gyro_heading", "true or false"),
     ("  range_min: 0.12 ", "  range_min: 4.0 ", "lidar.range_max", "above range_min"),
-    ("  wheel_max_torque: 1.4 ", "  wheel_max_torque: 1.4\n  wheel_armature: -1.0e-3\n", "drive.wheel_armature",
-     "from 0 to 10"),
+    ("  wheel_armature: 6.7e-4 ", "  wheel_armature: -1.0e-3 ", "drive.wheel_armature", "from 0 to 10"),
 ])
 def test_a_profile_mistake_is_refused_with_file_line_field(tmp_path, old, new, field, fragment):
     path, line = _profile_with(tmp_path, old, new)

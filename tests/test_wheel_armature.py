@@ -14,7 +14,7 @@ from twin.bullet import pybullet as p
 from twin.presets import preset
 from twin.robot import SimRobot
 from twin.robots import robot_profile
-from twin.sim import Simulation
+from twin.sim import SOLVER_RESIDUAL_THRESHOLD, Simulation
 
 
 def _kobuki(armature: float):
@@ -38,10 +38,11 @@ def test_the_armature_is_added_about_the_wheel_axle_only():
         p.disconnect(client)
 
 
-def _drive_end(armature: float, iterations: int):
+def _drive_end(armature: float, iterations: int, threshold: float = SOLVER_RESIDUAL_THRESHOLD):
     """Where the Kobuki ends after 20 m at 0.5 m/s down paper 001's corridor (physics only)."""
     with Simulation(preset("paper001_corridor"), _kobuki(armature), (1.0, 0.925, 0.0), with_plates=False) as sim:
-        p.setPhysicsEngineParameter(numSolverIterations=iterations, physicsClientId=sim.client)
+        p.setPhysicsEngineParameter(numSolverIterations=iterations, solverResidualThreshold=threshold,
+                                    physicsClientId=sim.client)
         for _ in range(4000):
             sim.robot.set_wheel_speeds(*sim.controller.wheel_speeds(0.5, 0.0, sim.dt))
             p.stepSimulation(sim.client)
@@ -50,10 +51,13 @@ def _drive_end(armature: float, iterations: int):
     return pose.x, pose.y
 
 
-def test_with_the_armature_50_solver_iterations_converge_a_drive():
-    """docs/physics.md: without it the 50-iteration drive ends ~140 mm from a converged one (11 cm of
-    sideways drift that is the solver's); with 2.5e-4 kg m^2 it ends within a millimetre."""
-    geared = math.dist(_drive_end(2.5e-4, 50), _drive_end(2.5e-4, 200))
-    plain = math.dist(_drive_end(0.0, 50), _drive_end(0.0, 200))
-    assert geared < 1e-3, geared
-    assert plain > 0.05, plain  # the effect the field exists for (if Bullet converges anyway, revisit the docs)
+def test_with_the_armature_the_twins_solver_settings_converge_a_drive():
+    """docs/physics.md: the twin's settings (50 iterations at most, SOLVER_RESIDUAL_THRESHOLD) end a
+    20 m drive ~4 mm from a tightly converged run (400 iterations, residual 1e-10) with the Kobuki's
+    armature, ~140 mm without it. Goal (the issue-14 rule, with margin): within a centimetre, and
+    at least ten times closer than without."""
+    converged = _drive_end(2.5e-4, 400, 1e-10)
+    geared = math.dist(_drive_end(2.5e-4, 50), converged)
+    plain = math.dist(_drive_end(0.0, 50), _drive_end(0.0, 400, 1e-10))
+    assert geared < 0.01, geared
+    assert geared < plain / 10, (geared, plain)

@@ -27,6 +27,9 @@ from twin.world_builder import BuiltWorld, build_world
 from twin.world_spec import WorldSpec
 
 DEFAULT_PHYSICS_HZ = 100.0  # 10 ms steps: Kobuki's 50 Hz odometry on every 2nd, KARA's 20 Hz on every 5th
+# Bullet's solver stops before its 50 iterations once a pass changes the impulses by less than
+# this (a squared-impulse sum; PyBullet's own default is 1e-7). docs/physics.md has the study.
+SOLVER_RESIDUAL_THRESHOLD = 1e-5
 GRAVITY = 9.81
 
 
@@ -89,7 +92,8 @@ class Simulation:
     def _build(self, world, with_plates, swinging_doors) -> BuiltWorld:
         c = self.client
         p.resetSimulation(physicsClientId=c)
-        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, deterministicOverlappingPairs=1, physicsClientId=c)
+        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, deterministicOverlappingPairs=1,
+                                    solverResidualThreshold=SOLVER_RESIDUAL_THRESHOLD, physicsClientId=c)
         p.setGravity(0, 0, -GRAVITY, physicsClientId=c)
         return build_world(c, world, with_plates=with_plates, swinging=frozenset(swinging_doors))
 

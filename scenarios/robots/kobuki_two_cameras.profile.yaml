@@ -13,6 +13,7 @@ drive:
   max_linear_accel: 1.0           # m/s^2
   max_angular_accel: 2.0          # rad/s^2
   wheel_max_torque: 1.0           # N m per wheel motor
+  wheel_armature: 2.5e-4          # kg m^2 at the axle, as twin/urdf/kobuki.profile.yaml
 
 # Kobuki: 2578.33 ticks per wheel revolution, 16-bit counters, core sensors at 50 Hz, and
 # kobuki_node takes the heading from the on-board gyro. Gyro (L3G4200D class): noise

@@ -15,6 +15,9 @@ drive:
   max_angular_accel: 3.2          # rad/s^2
   # DYNAMIXEL XL430-W250-T e-Manual: stall torque 1.4 N m at 11.1 V.
   wheel_max_torque: 1.4           # N m per wheel motor
+  # the servo's gear train at the axle, ours: XL430 gear ratio 258.5 squared x a ~1e-8 kg m^2
+  # coreless rotor (not published); docs/physics.md
+  wheel_armature: 6.7e-4          # kg m^2
   # e-Manual: wheel radius 0.033 m, wheel separation 0.160 m (checked against the URDF).
   wheel_radius: 0.033             # m
   wheel_separation: 0.160         # m

@@ -12,6 +12,10 @@ drive:
   max_linear_accel: 1.0           # m/s^2
   max_angular_accel: 2.0          # rad/s^2
   wheel_max_torque: 1.0           # N m per wheel motor
+  # the drive train's inertia at the axle, ours: gear ratio 6545:132 (49.6) squared x a small
+  # brushed DC motor's rotor, ~1e-7 kg m^2 (not published); the URDF wheel alone (6e-6) leaves
+  # Bullet's solver unconverged (docs/physics.md)
+  wheel_armature: 2.5e-4          # kg m^2
 
 # Kobuki: 2578.33 ticks per wheel revolution, 16-bit counters, core sensors at 50 Hz, and
 # kobuki_node takes the heading from the on-board gyro. Gyro (L3G4200D class): noise
