@@ -2,12 +2,12 @@
 # the Kobuki drives 20 m on dead reckoning (the cheapest stack, so the run is the twin's) and
 # the twin's stepping is timed against reference work interleaved with it (docs/timing.md).
 #
-# Tagged long (kept out of the default suite) because it FAILS today: on the nominal machine
-# the twin runs about 48-52 x real time here (median of a gate run; 35-40 before the
-# bit-identical trims of 2026-12-23 evening), and 25 of 60 gate runs after round 5 were below
-# the issue's 50 x goal (docs/timing.md, "Measured"; the physics left is the solver's,
-# docs/physics.md). Remove the tag when the twin meets the goal reliably; never lower the
-# goal to pass.
+# Tagged long (kept out of the default suite) because it still fails now and then: on the
+# nominal machine the twin runs about 55-58 x real time here (median of a gate run, since the
+# Kobuki's wheel armature let the solver stop early, docs/physics.md; 48-52 before it), and 1
+# of 40 gate runs was below the issue's 50 x goal (44.6, with a core burning; 19 of 40 before
+# it; docs/timing.md, "Measured"). Remove the tag when the twin meets the goal reliably;
+# never lower the goal to pass.
 name: corridor_twin_speed
 description: >
   Dead reckoning 20 m down paper 001's corridor (8 m lidar, 10 Hz scans, 100 Hz physics):
