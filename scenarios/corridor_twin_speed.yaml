@@ -3,10 +3,10 @@
 # the twin's stepping is timed against reference work interleaved with it (docs/timing.md).
 #
 # Tagged long (kept out of the default suite) because it still fails now and then: on the
-# nominal machine the twin runs about 55-58 x real time here (median of a gate run, since the
-# Kobuki's wheel armature let the solver stop early, docs/physics.md; 48-52 before it), and 1
-# of 40 gate runs was below the issue's 50 x goal (44.6, with a core burning; 19 of 40 before
-# it; docs/timing.md, "Measured"). Remove the tag when the twin meets the goal reliably;
+# nominal machine the twin runs about 54-58 x real time here (median of a gate run, since the
+# Kobuki's wheel armature let the solver stop early, docs/physics.md; 48-52 before it), and 2
+# of 80 gate runs were below the issue's 50 x goal (44.6 and 48.0, with a core burning; 19 of
+# 40 before it; docs/timing.md, "Measured"). Remove the tag when the twin meets the goal reliably;
 # never lower the goal to pass.
 name: corridor_twin_speed
 description: >
