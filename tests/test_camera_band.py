@@ -79,13 +79,20 @@ def test_bad_band_refused(band):
         with_camera_band(robot_profile("kobuki"), *band)
 
 
-@pytest.mark.parametrize("value, message", [("[0.0, 0.5, 0.7]", "two fractions"), ("[0.6, 0.5]", "render_band"),
-                                            ("0.5", "a list")])
-def test_scenario_field_checked(tmp_path, value, message):
-    text = open(SCENARIO).read().replace("camera_band: [0.0, 0.5]", f"camera_band: {value}")
+@pytest.mark.parametrize("field, shipped, value, message", [
+    ("camera_band", "[0.0, 0.5]", "[0.0, 0.5, 0.7]", "two fractions"),
+    ("camera_band", "[0.0, 0.5]", "[0.6, 0.5]", "render_band"),
+    ("camera_band", "[0.0, 0.5]", "0.5", "a list"),
+    ("camera_columns", "[0.25, 0.75]", "[0.25]", "two fractions"),
+    ("camera_columns", "[0.25, 0.75]", "[0.75, 0.25]", "render_columns"),
+    ("camera_columns", "[0.25, 0.75]", "[0.0, 1.5]", "render_columns"),
+])
+def test_scenario_field_checked(tmp_path, field, shipped, value, message):
+    text = open(SCENARIO).read()
+    assert f"{field}: {shipped}" in text
     path = tmp_path / "s.yaml"
-    path.write_text(text)
-    with pytest.raises(ScenarioError, match=rf"robot\.camera_band.*{message}"):
+    path.write_text(text.replace(f"{field}: {shipped}", f"{field}: {value}"))
+    with pytest.raises(ScenarioError, match=rf"robot\.{field}.*{message}"):
         load_scenario(path)
 
 
@@ -138,16 +145,6 @@ def test_table3_files_declare_one_window_to_the_twin_and_the_reader():
         assert sc.robot.camera_band == (reader.band_top, reader.band_bottom)
         assert sc.robot.camera_columns == COLUMNS
         assert tuple(sc.variant("Text-MCL 100").stack.params["reader_columns"]) == COLUMNS
-
-
-@pytest.mark.parametrize("value, message", [("[0.25]", "two fractions"), ("[0.75, 0.25]", "render_columns"),
-                                            ("[0.0, 1.5]", "render_columns")])
-def test_scenario_columns_checked(tmp_path, value, message):
-    text = open(SCENARIO).read().replace("camera_columns: [0.25, 0.75]", f"camera_columns: {value}")
-    path = tmp_path / "s.yaml"
-    path.write_text(text)
-    with pytest.raises(ScenarioError, match=rf"robot\.camera_columns.*{message}"):
-        load_scenario(path)
 
 
 @pytest.mark.parametrize("value", [[0.5], [0.7, 0.2], [0.0, 1.2], ["a", 0.5], [True, 0.5]])
