@@ -82,8 +82,9 @@ def test_scan_scalars_are_the_specs_in_float32():
 
 
 def test_static_rays_cast_in_the_ray_world_as_pybullet_casts_them_in_the_world():
-    """The ray world (twin/bullet_rays.py: its own server, PyBullet's C API) against the old
-    computation: pybullet.rayTestBatch in the world's client, every body in the rays' broadphase."""
+    """The ray world (twin/wall_rays.py: Bullet's triangle test on a grid of our own) against
+    the old computation: pybullet.rayTestBatch in the world's client, every body in the rays'
+    broadphase."""
     profile = robot_profile("kobuki")
     with Simulation(preset("paper001_corridor"), profile, (3.0, 0.925, 0.2), seed=2, with_plates=False) as sim:
         lidar = sim.lidar
@@ -100,43 +101,85 @@ def test_static_rays_cast_in_the_ray_world_as_pybullet_casts_them_in_the_world()
                 assert np.isfinite(got).sum() > 100
                 compared += 1
         assert compared >= 8
-    assert not sim.world.ray_world.connected  # closed with the world
 
 
-def test_ray_world_hits_are_rayTestBatch_s_on_random_rays_between_the_planes():
-    """Every field pybullet reports (hit or not, fraction, position, normal) against the whole
-    boxes in the world's client, on rays from anywhere in the corridor in any direction that
-    keep between the floor and the lintels; a batch with one ray outside is not taken."""
-    with Simulation(preset("paper001_corridor"), robot_profile("kobuki"), (3.0, 0.925, 0.0), seed=0,
-                    with_plates=False) as sim:
+def _their_fractions(sim, origins, ends):
+    theirs = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=RAY_MASK, physicsClientId=sim.client)
+    return [t[2] if t[0] >= 0 else 1.0 for t in theirs]
+
+
+def test_ray_world_fractions_are_rayTestBatch_s_on_random_rays_between_the_planes():
+    """Hit or not and the hit fraction, against the whole boxes in the world's client, on rays
+    from anywhere in the corridor (both floors) in any direction that keep between the floor
+    and the lintels; a batch with one ray outside is not taken."""
+    world = preset("paper001_corridor")
+    with Simulation(world, robot_profile("kobuki"), (3.0, 0.925, 0.0), seed=0, with_plates=False) as sim:
         rays = sim.world.ray_world
-        z0 = sim.world_spec.floor_z(sim.floor)
-        assert sorted(set(np.round(rays.planes - z0, 9).tolist())) == [0.0, 2.05, 2.1, 2.6]  # floor, lintels, tops
         rng = np.random.default_rng(5)
         n = 3000
-        origins = np.column_stack([rng.uniform(-2, 56, n), rng.uniform(-3, 5, n), z0 + rng.uniform(0.05, 1.95, n)])
-        a = rng.uniform(-np.pi, np.pi, n)
-        ends = origins + np.column_stack([9.0 * np.cos(a), 9.0 * np.sin(a), rng.uniform(-0.004, 0.004, n)])
-        theirs = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=RAY_MASK, physicsClientId=sim.client)
-        ours = rays.hits(origins, ends, RAY_MASK)
-        assert len(ours) == n
-        hit = np.array([t[0] >= 0 for t in theirs])
-        assert 0.2 * n < hit.sum() < 0.95 * n  # both kinds compared
-        assert np.array_equal(ours["uid"] >= 0, hit)
-        assert ours["fraction"].tolist() == [t[2] for t in theirs]
-        assert ours["position"][hit].tolist() == [list(t[3]) for t in theirs if t[0] >= 0]
-        assert ours["normal"][hit].tolist() == [list(t[4]) for t in theirs if t[0] >= 0]
-        for i, z in ((7, z0 - 1e-9), (8, z0 + 2.05), (9, z0 + 2.3)):  # below the floor, onto a lintel, past one
-            spanning = ends.copy()
-            spanning[i, 2] = z
-            assert rays.hits(origins, spanning, RAY_MASK) is None
-            assert rays.ranges(origins, spanning, 9.0, RAY_MASK) is None
+        for floor in world.floors:
+            z0 = world.floor_z(floor)
+            assert {0.0, 2.05, 2.1, 2.6} <= set(np.round(rays.planes - z0, 9).tolist())  # floor, lintels, tops
+            origins = np.column_stack([rng.uniform(-2, 56, n), rng.uniform(-3, 5, n), z0 + rng.uniform(0.05, 1.95, n)])
+            a = rng.uniform(-np.pi, np.pi, n)
+            ends = origins + np.column_stack([9.0 * np.cos(a), 9.0 * np.sin(a), rng.uniform(-0.004, 0.004, n)])
+            ours = rays.fractions(origins, ends)
+            theirs = _their_fractions(sim, origins, ends)
+            hit = np.array(theirs) < 1.0
+            assert 0.2 * n < hit.sum() < 0.95 * n  # both kinds compared
+            assert ours.tolist() == theirs
+            assert rays.ranges(origins, ends, 9.0).tolist() == np.where(hit, np.array(theirs) * 9.0, np.inf).tolist()
+            for i, z in ((7, z0 - 1e-9), (8, z0 + 2.05), (9, z0 + 2.3)):  # below the floor, onto a lintel, past one
+                spanning = ends.copy()
+                spanning[i, 2] = z
+                assert rays.fractions(origins, spanning) is None
+                assert rays.ranges(origins, spanning, 9.0) is None
+            bad = origins.copy()
+            bad[3, 0] = np.nan  # a broken pose: pybullet's cast decides
+            assert rays.fractions(bad, ends) is None
+
+
+def test_ray_world_on_rays_that_graze_corners_run_along_faces_and_start_on_them():
+    """Where a grid of our own could part from Bullet's BVH: rays aimed at every box corner of
+    the corridor and passing it 1e-9 to 1 mm to either side (inside Bullet's edge tolerance and
+    past it), rays along a face's plane, rays that start or end on a face, and very short
+    and axis-parallel rays."""
+    world = preset("paper001_corridor")
+    with Simulation(world, robot_profile("kobuki"), (3.0, 0.925, 0.0), seed=0, with_plates=False) as sim:
+        rays = sim.world.ray_world
+        z = world.floor_z(sim.floor) + 0.3
+        corners = np.array([c for b in sim.world.floors[sim.floor].boxes if b.kind != "slab" for c in b.corners_xy()])
+        rng = np.random.default_rng(3)
+        corners = corners[rng.choice(len(corners), min(len(corners), 400), replace=False)]
+        origins, ends = [], []
+        for cx, cy in corners:
+            a = rng.uniform(-np.pi, np.pi)
+            d = np.array([np.cos(a), np.sin(a)])
+            side = np.array([-d[1], d[0]])
+            for offset in (0.0, 1e-9, -1e-9, 1e-6, -1e-6, 1e-4, -1e-4, 3e-4, -3e-4, 1e-3, -1e-3):
+                target = np.array([cx, cy]) + side * offset
+                start = target - d * rng.uniform(0.2, 4.0)
+                origins.append((*start, z))
+                ends.append((*(start + d * 8.0), z))
+        for b in sim.world.floors[sim.floor].boxes[:80]:  # along a face, from on a face, ending on one
+            (x0, y0), (x1, y1) = b.corners_xy()[:2]
+            origins += [(x0, y0, z), (x0 - (x1 - x0), y0 - (y1 - y0), z), ((x0 + x1) / 2, (y0 + y1) / 2, z)]
+            ends += [(x1 + (x1 - x0), y1 + (y1 - y0), z), (x0, y0, z), ((x0 + x1) / 2 + 0.7, (y0 + y1) / 2 + 0.4, z)]
+        for x, y in rng.uniform((-1, -2), (50, 4), (200, 2)):  # short, and parallel to the axes
+            for dx, dy in ((1e-7, 0.0), (0.0, 3.0), (-3.0, 0.0), (0.0, -1e-5)):
+                origins.append((x, y, z))
+                ends.append((x + dx, y + dy, z))
+        origins, ends = np.array(origins), np.array(ends)
+        ours = rays.fractions(origins, ends)
+        theirs = _their_fractions(sim, origins, ends)
+        assert 0.2 * len(theirs) < sum(f < 1.0 for f in theirs) < 0.95 * len(theirs)
+        assert ours.tolist() == theirs
 
 
 def test_a_scan_that_spans_a_plane_is_cast_in_the_world(monkeypatch):
     """The lidar casts a batch the ray world does not take (here: all of them) in the world's
     client, pybullet's own cast, with the same ranges."""
-    from twin import bullet_rays
+    from twin import wall_rays
 
     with Simulation(preset("paper001_corridor"), robot_profile("kobuki"), (3.0, 0.925, 0.2), seed=2,
                     with_plates=False) as sim:
@@ -144,7 +187,7 @@ def test_a_scan_that_spans_a_plane_is_cast_in_the_world(monkeypatch):
             sim.step(0.3, 0.2)
         lidar = sim.lidar
         taken = lidar._cast_scan()
-        monkeypatch.setattr(bullet_rays.BoxRays, "between", lambda self, origins, ends: False)
+        monkeypatch.setattr(wall_rays.WallRays, "_slab", lambda self, origins, ends: None)
         assert lidar._cast_scan().tobytes() == taken.tobytes()
 
 
@@ -174,32 +217,34 @@ def _scan_without_ray_world(monkeypatch, breaks):
 
 
 def test_a_ray_world_that_casts_differently_is_dropped_for_pybullet_s_cast(monkeypatch):
-    """world_builder checks the ray world against pybullet's cast: a C API that casts wrongly
+    """world_builder checks the ray world against pybullet's cast: a caster that casts wrongly
     (here: every fraction nudged) is not used; the lidar casts through pybullet.rayTestBatch,
     with a warning giving the reason, never a silently wrong lidar."""
-    from twin import bullet_rays
+    from twin import wall_rays
 
-    real = bullet_rays.RayWorld.hits
+    real = wall_rays.WallRays.fractions
 
-    def nudged(self, origins, ends, mask):
-        out = real(self, origins, ends, mask).copy()
-        out["fraction"] = np.nextafter(out["fraction"], 2.0)
-        return out
+    def nudged(self, origins, ends):
+        out = real(self, origins, ends)
+        return None if out is None else np.nextafter(out, 2.0)
 
     scan, expected, caught = _scan_without_ray_world(
-        monkeypatch, lambda m: m.setattr(bullet_rays.RayWorld, "hits", nudged))
-    assert "differ from pybullet.rayTestBatch" in str(caught[0].message)
+        monkeypatch, lambda m: m.setattr(wall_rays.WallRays, "fractions", nudged))
+    assert "hit differently from pybullet.rayTestBatch" in str(caught[0].message)
     assert scan.tobytes() == expected.tobytes()
 
 
-def test_a_pybullet_without_the_c_api_casts_through_rayTestBatch(monkeypatch):
-    """A pybullet whose extension does not export the C functions (e.g. a Windows .pyd) still
-    gives the same scans, through pybullet.rayTestBatch."""
-    from twin import bullet_rays
+def test_boxes_the_ray_world_refuses_are_cast_through_rayTestBatch(monkeypatch):
+    """Triangles the ray world does not take (here: it refuses all) still give the same scans,
+    through pybullet.rayTestBatch, with the reason in a warning."""
+    from twin import wall_rays
+
+    def refuse(self, vertices, indices, horizontal):
+        raise wall_rays.WallRaysError("a triangle not flagged horizontal is not vertical")
 
     scan, expected, caught = _scan_without_ray_world(
-        monkeypatch, lambda m: m.setattr(bullet_rays, "_UNAVAILABLE", "pybullet's extension does not export x"))
-    assert "does not export x" in str(caught[0].message)
+        monkeypatch, lambda m: m.setattr(wall_rays.WallRays, "add_boxes", refuse))
+    assert "is not vertical" in str(caught[0].message)
     assert scan.tobytes() == expected.tobytes()
 
 
@@ -234,16 +279,16 @@ def _old_cast_beams(lidar, beams, track=None):
 def test_beam_rays_are_the_old_computation_s(monkeypatch):
     """Every scan's ray origins and ends of a drive with turns, a spin past +-pi and a kidnap,
     bit for bit against the code before the trims."""
-    from twin import bullet_rays
+    from twin import wall_rays
 
     cast = []
-    real = bullet_rays.RayWorld.ranges
+    real = wall_rays.WallRays.ranges
 
-    def spy(self, origins, ends, length, mask):
+    def spy(self, origins, ends, length):
         cast.append((origins.tobytes(), ends.tobytes()))
-        return real(self, origins, ends, length, mask)
+        return real(self, origins, ends, length)
 
-    monkeypatch.setattr(bullet_rays.RayWorld, "ranges", spy)
+    monkeypatch.setattr(wall_rays.WallRays, "ranges", spy)
     old = []
     with Simulation(preset("paper001_corridor"), robot_profile("kobuki"), (3.0, 0.925, 3.1), seed=4,
                     with_plates=False) as sim:
@@ -271,7 +316,7 @@ def test_beam_subsets_rays_are_the_old_computation_s():
         cast = []
 
         class Spy:  # the static ray cast, recording the rays it is given
-            def ranges(self, origins, ends, length, mask):
+            def ranges(self, origins, ends, length):
                 cast.append((origins.tobytes(), ends.tobytes()))
                 return np.full(len(origins), np.inf)
 

@@ -19,7 +19,7 @@ import numpy as np
 from twin.bullet import pybullet as p
 
 from stack.msgs import Header, LaserScan, Time, positional
-from twin.bullet_rays import BoxRays
+from twin.wall_rays import WallRays
 from twin.collision import RAY_MASK
 from twin.robots import LidarSpec
 
@@ -66,10 +66,10 @@ def _rotate_planar(columns: np.ndarray, which: np.ndarray, local: np.ndarray) ->
 
 class SimulatedLidar:
     def __init__(self, client: int, spec: LidarSpec, rng: np.random.Generator, first_scan_at: float = 0.0,
-                 static_rays: BoxRays | None = None):
-        """`static_rays`: the world's static walls for rays in a server of their own, where beams
-        are cast while nothing moves (twin/world_builder.py, twin/bullet_rays.py BoxRays; None,
-        or a batch it does not take: in `client`)."""
+                 static_rays: WallRays | None = None):
+        """`static_rays`: the world's static walls, where beams are cast while nothing moves
+        (twin/world_builder.py, twin/wall_rays.py WallRays; None, or a batch it does not take:
+        in `client`, by pybullet.rayTestBatch)."""
         self.client = client
         self.static_rays = static_rays
         self.spec = spec
@@ -167,7 +167,7 @@ class SimulatedLidar:
         np.add(origins, dirs, out=ends)
         origins, ends = rays
         if self.static_rays is not None and not self.moving_world:  # what moves is only in the world's client
-            ranges = self.static_rays.ranges(origins, ends, length, RAY_MASK)
+            ranges = self.static_rays.ranges(origins, ends, length)
             if ranges is not None:  # None: a ray spans a box's top or bottom (the world's mesh has them)
                 return ranges
         hits = p.rayTestBatch(origins, ends, numThreads=1, collisionFilterMask=RAY_MASK, physicsClientId=self.client)

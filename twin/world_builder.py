@@ -5,12 +5,11 @@ every body on every step (measured in the corridor: 73 us per step with a body p
 6 us with these):
 - compounds of boxes that the robot collides with (no visual);
 - one triangle mesh that only the lidar's rays hit (see twin/collision.py), built in the
-  world's client, and again without the boxes' tops and bottoms in a physics server of its
-  own (`BuiltWorld.ray_world`, a twin/bullet_rays.py BoxRays driven through PyBullet's C
-  API) that holds nothing else, where the lidar casts while nothing moves and its rays keep
-  between those tops and bottoms: the same hits, bit for bit (checked on every build,
-  `_check_ray_world`), without the world's other bodies in the rays' broadphase and without
-  a Python tuple per ray (docs/timing.md);
+  world's client, and again its vertical faces alone (`BuiltWorld.ray_world`, a
+  twin/wall_rays.py WallRays), where the lidar casts while nothing moves and its rays keep
+  between the boxes' tops and bottoms: Bullet's triangle test on a grid of our own, the same
+  hits (checked on every build, `_check_ray_world`) at about a third of pybullet's cost
+  (docs/timing.md);
 - one visual-only mesh per colour (walls, doors, elevator, furniture, each kind of clutter, slabs) for
   the camera;
 - one visual-only quad per doorplate (twin/doorplate.py).
@@ -27,7 +26,7 @@ from pathlib import Path
 import numpy as np
 from twin.bullet import pybullet as p
 
-from twin.bullet_rays import BoxRays, RayWorldError
+from twin.wall_rays import WallRays, WallRaysError
 
 from twin.collision import RAY_MASK, RAY_TARGET_GROUP, RAY_TARGET_MASK, SOLID_GROUP, SOLID_MASK
 from twin.doorplate import add_plate
@@ -60,14 +59,12 @@ class BuiltWorld:
     floors: dict[int, FloorGeometry]
     body_ids: list[int]
     plate_ids: dict[tuple[int, str], int]  # (floor, text) -> body
-    ray_world: BoxRays | None = None  # a server holding only the floors' walls for rays (None: not built)
+    ray_world: WallRays | None = None  # the floors' walls for the lidar's rays (None: pybullet casts them)
 
     def disconnect(self) -> None:
-        """Disconnect the world's client and its ray world."""
+        """Disconnect the world's client."""
         if p.isConnected(self.client):
             p.disconnect(self.client)
-        if self.ray_world is not None:
-            self.ray_world.disconnect()
 
     def texts(self) -> list[tuple[TextRegion, float]]:
         """Every text region with its floor's z offset."""
@@ -83,33 +80,18 @@ def build_world(client: int, spec: WorldSpec, *, with_plates: bool = True,
     plates: dict[tuple[int, str], int] = {}
     floors = {}
     cache = asset_cache or default_asset_cache()
-    ray_world = _start_ray_world()
-    try:
-        ray_world = _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies, plates, floors)
-        ray_world = _checked(ray_world, client, spec)
-    except Exception:
-        if ray_world is not None:
-            ray_world.disconnect()
-        raise
+    ray_world = _build_floors(client, WallRays(), spec, with_plates, cache, swinging, bodies, plates, floors)
+    ray_world = _checked(ray_world, client, spec)
     return BuiltWorld(spec=spec, client=client, floors=floors, body_ids=bodies, plate_ids=plates,
                       ray_world=ray_world)
-
-
-def _start_ray_world() -> BoxRays | None:
-    try:
-        return BoxRays()
-    except RayWorldError as e:
-        return _without_ray_world(None, e)
 
 
 _RAY_WORLD_WARNED = False
 
 
-def _without_ray_world(ray_world: BoxRays | None, reason: RayWorldError) -> None:
+def _without_ray_world(reason: WallRaysError) -> None:
     """The lidar then casts in the world's client, as pybullet.rayTestBatch (same ranges, slower)."""
     global _RAY_WORLD_WARNED
-    if ray_world is not None:
-        ray_world.disconnect()
     if not _RAY_WORLD_WARNED:
         _RAY_WORLD_WARNED = True
         warnings.warn(f"twin: lidar rays cast through pybullet.rayTestBatch, not the faster ray world: {reason}",
@@ -117,17 +99,17 @@ def _without_ray_world(ray_world: BoxRays | None, reason: RayWorldError) -> None
     return None
 
 
-def _checked(ray_world: BoxRays | None, client: int, spec: WorldSpec) -> BoxRays | None:
+def _checked(ray_world: WallRays | None, client: int, spec: WorldSpec) -> WallRays | None:
     if ray_world is None:
         return None
     try:
         _check_ray_world(ray_world, client, spec)
-    except RayWorldError as e:
-        return _without_ray_world(ray_world, e)
+    except WallRaysError as e:
+        return _without_ray_world(e)
     return ray_world
 
 
-def _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies, plates, floors) -> BoxRays | None:
+def _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies, plates, floors) -> WallRays | None:
     """Returns the ray world, or None once it refused the floors' walls."""
     for floor in spec.floors:
         geom = floor_geometry(spec, floor)
@@ -145,10 +127,9 @@ def _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies,
         vertices, indices = _box_triangles(ray_boxes, z0)
         if ray_world is not None:
             try:
-                ray_world.add_boxes(vertices, indices, np.tile(_HORIZONTAL, len(ray_boxes)), RAY_TARGET_GROUP,
-                                    RAY_TARGET_MASK)
-            except RayWorldError as e:
-                ray_world = _without_ray_world(ray_world, e)
+                ray_world.add_boxes(vertices, indices, np.tile(_HORIZONTAL, len(ray_boxes)))
+            except WallRaysError as e:
+                ray_world = _without_ray_world(e)
         for rgba in sorted({b.rgba for b in static}):
             bodies.append(_add_visual_mesh(client, [b for b in static if b.rgba == rgba], z0, rgba))
         if with_plates:
@@ -160,10 +141,10 @@ def _build_floors(client, ray_world, spec, with_plates, cache, swinging, bodies,
     return ray_world
 
 
-def _check_ray_world(ray_world: BoxRays, client: int, spec: WorldSpec) -> None:
+def _check_ray_world(ray_world: WallRays, client: int, spec: WorldSpec) -> None:
     """Rays fanned out level from five places on each floor, 0.3 m up (between the planes of
     the boxes' tops and bottoms), must hit the ray world exactly as pybullet casts them in the
-    world's client (RayWorldError if not)."""
+    world's client (WallRaysError if not)."""
     directions = np.array([(np.cos(a), np.sin(a), 0.0) for a in np.linspace(0.0, 2 * np.pi, 96, endpoint=False)])
     for floor in spec.floors:
         corners = np.array([c for b in floor_geometry(spec, floor).boxes for c in b.corners_xy()])
