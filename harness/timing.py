@@ -44,16 +44,20 @@ REFERENCE_BUDGET = 0.10  # the reference's share of the updates' time, at most (
 # the budget: the ratio of an early update is over the median of the runs so far, and one
 # slow run must not be a third or half of it (a fast method's 10 % buys a run every ~30 updates)
 REFERENCE_RUNS_MIN = 5
-# The twin's steps: a smaller share than the updates' (a live run spends much of its time
-# stepping the twin): a 5 ms reference runs about every 10 simulated s at 27 ms a simulated s
-# (2 %: its CPU time barely moves, so few runs suffice; twin figures and the Table 3 sweep's
-# cost measured at 10 % and 2 %: docs/timing.md)
-TWIN_REFERENCE_BUDGET = 0.02
-# ... but never fewer than TWIN_REFERENCE_RUNS_MIN reference runs, one every
-# TWIN_REFERENCE_SPACING timed calls until there are: at 2 % a corridor drive timed 4-5
-# runs, and one slow run among them raised the normalised factor from ~40 to 55-76, a
-# false pass of the 50 x gate in 4 of 32 runs (docs/timing.md, "Few reference runs").
-TWIN_REFERENCE_RUNS_MIN, TWIN_REFERENCE_SPACING = 12, 50
+# The twin's steps: reference runs spread over the whole run, each stretch of stepping
+# divided by the median of the reference runs within TWIN_REFERENCE_NEIGHBOURS of it (a
+# median: one slow run must not move the figure). The stretch after the k-th run lasts
+# min(k + 1, TWIN_REFERENCE_EVERY_MAX) x the reference's median CPU time: dense at first, so a
+# run of 0.25 s of stepping has its TWIN_REFERENCE_RUNS_MIN, then sparser, so a long run pays
+# at most 1 / (1 + TWIN_REFERENCE_EVERY_MAX) (the corridor gate ~13 %, a Table 3 run ~6 %).
+# Before, 12 runs all in a drive's first 600 steps normalised the rest too, and a machine
+# slowed later in the run (the twin 1.3-1.4 x: a busy sibling core) went unnormalised: 2 of 100
+# corridor gate runs with a core burning read 46-48 against a median of 69 (docs/timing.md,
+# "Spread reference runs").
+TWIN_REFERENCE_EVERY_MAX = 27
+TWIN_REFERENCE_NEIGHBOURS = 2
+# ... and a run that timed fewer than TWIN_REFERENCE_RUNS_MIN reference runs gives no figure.
+TWIN_REFERENCE_RUNS_MIN = 8
 # The CPU time of one run of ReferenceWork on twin_reference_grid() on the nominal machine:
 # the CI kind, a 2-core AMD EPYC VM (this project's machine), one thread per numeric
 # library. Measured 2026-12-23 14:04 UTC at load average 2.6-3.3 with `python -m
@@ -144,29 +148,41 @@ class TwinStepTimer:
     same kind of reference work, on twin_reference_grid(); `speed(sim_seconds)` is
     twin_speed of what it timed.
 
-    Both sides are CPU time (process_time), not wall time, and each call is divided by the
-    mean CPU time of the last REFERENCE_WINDOW reference runs. The twin's figure is a sum
-    over every step and capture, and a competing load mostly preempts: a preemption lands
-    in the sum in full but in a few of ~50 reference runs or none, so wall-time ratios
-    swung from 36 to 76 with a neighbour burning a core (docs/timing.md, "Design"). CPU
-    time leaves preemption out of both sides; what a load still does to the CPU (shared
-    caches, a busy sibling core, the clock) the reference timed at the same moments shares.
-    The reference runs while its CPU time is within TWIN_REFERENCE_BUDGET of the twin's, and
-    every TWIN_REFERENCE_SPACING calls while fewer than TWIN_REFERENCE_RUNS_MIN have run;
-    each call is divided by the median of the last REFERENCE_WINDOW runs (a median: one slow
-    run must not move the figure), and `speed` gives no figure from fewer than
-    TWIN_REFERENCE_RUNS_MIN runs."""
+    Both sides are CPU time (process_time), not wall time. The twin's figure is a sum over
+    every step and capture, and a competing load mostly preempts: a preemption lands in the
+    sum in full but in a few reference runs or none, so wall-time ratios swung from 36 to 76
+    with a neighbour burning a core (docs/timing.md, "Design"). CPU time leaves preemption
+    out of both sides; what a load still does to the CPU (shared caches, a busy sibling core,
+    the clock) the reference shares when it is timed at the same moments: the k-th reference
+    run is followed by min(k + 1, TWIN_REFERENCE_EVERY_MAX) x the reference's median CPU time
+    of stepping before the next, and each stretch of stepping between two runs is divided by
+    the median of the runs within TWIN_REFERENCE_NEIGHBOURS of it. `speed` gives no figure
+    from fewer than TWIN_REFERENCE_RUNS_MIN runs."""
 
     def __init__(self) -> None:
         self.work = ReferenceWork(twin_reference_grid())
         self.work.seconds()  # first call: caches warm, not timed
-        self.recent: collections.deque[float] = collections.deque(maxlen=REFERENCE_WINDOW)  # CPU s per run
+        self.runs: list[float] = []  # CPU s of each reference run, in order
+        self.stretches: list[float] = []  # the twin's CPU s after each reference run (until the next)
         self.wall_seconds = self.cpu_seconds = 0.0  # of the twin's calls
         self.reference_cpu_seconds = 0.0  # of every reference run
-        self.reference_units = 0.0  # the twin's CPU time in reference runs
-        self.reference_runs = 0
-        self._since = 0  # timed calls since the last reference run
-        self._median = float("nan")
+        self._recent = float("nan")  # median of the last few runs: when the next one falls due
+
+    @property
+    def reference_runs(self) -> int:
+        return len(self.runs)
+
+    @property
+    def reference_units(self) -> float:
+        """The twin's CPU time in reference runs: each stretch over its neighbours' median."""
+        runs = np.asarray(self.runs)
+        k = TWIN_REFERENCE_NEIGHBOURS
+        units = 0.0
+        for i, spent in enumerate(self.stretches):
+            median = float(np.median(runs[max(0, i - k):i + k + 1]))
+            if median > 0:  # a reference run shorter than the CPU clock's tick (none measured) adds nothing
+                units += spent / median
+        return units
 
     def timed(self, fn, *args):
         c0, t0 = wallclock.process_time(), wallclock.perf_counter()
@@ -174,19 +190,18 @@ class TwinStepTimer:
         self.wall_seconds += wallclock.perf_counter() - t0
         cpu = wallclock.process_time() - c0
         self.cpu_seconds += cpu
-        self._since += 1
-        if (not self.recent or self.reference_cpu_seconds <= TWIN_REFERENCE_BUDGET * self.cpu_seconds
-                or (self.reference_runs < TWIN_REFERENCE_RUNS_MIN and self._since >= TWIN_REFERENCE_SPACING)):
+        if not self.runs or self.stretches[-1] + cpu >= self._stretch():
+            if self.runs:
+                self.stretches[-1] += cpu
             c0 = wallclock.process_time()
             self.work.seconds()
             spent = wallclock.process_time() - c0
             self.reference_cpu_seconds += spent
-            self.reference_runs += 1
-            self._since = 0
-            self.recent.append(spent)
-            self._median = float(np.median(self.recent))
-        if self._median > 0:  # a reference run shorter than the CPU clock's tick (none measured) adds nothing
-            self.reference_units += cpu / self._median
+            self.runs.append(spent)
+            self.stretches.append(0.0 if len(self.runs) > 1 else cpu)
+            self._recent = float(np.median(self.runs[-2 * TWIN_REFERENCE_NEIGHBOURS - 1:]))
+        else:
+            self.stretches[-1] += cpu
         return out
 
     def speed(self, sim_seconds: float) -> dict[str, float]:
@@ -195,6 +210,10 @@ class TwinStepTimer:
         if self.reference_runs < TWIN_REFERENCE_RUNS_MIN:
             return {}
         return twin_speed(sim_seconds, self.wall_seconds, self.reference_units)
+
+    def _stretch(self) -> float:
+        """CPU s of stepping after the latest reference run before the next falls due."""
+        return min(len(self.runs) + 1, TWIN_REFERENCE_EVERY_MAX) * self._recent
 
 
 def measure_nominal(runs: int = 400) -> dict[str, float]:

@@ -1,19 +1,16 @@
 # The twin's speed on paper 001's corridor, as a ratio a noisy shared machine cannot break:
 # the Kobuki drives 20 m on dead reckoning (the cheapest stack, so the run is the twin's) and
-# the twin's stepping is timed against reference work interleaved with it (docs/timing.md).
+# the twin's stepping is timed against reference work spread over the run (docs/timing.md).
 #
-# Tagged long (kept out of the default suite) because it still fails now and then: on the
-# nominal machine the twin runs about 54-58 x real time here (median of a gate run, since the
-# Kobuki's wheel armature let the solver stop early, docs/physics.md; 48-52 before it), and 2
-# of 80 gate runs were below the issue's 50 x goal (44.6 and 48.0, with a core burning; 19 of
-# 40 before it; docs/timing.md, "Measured"). Remove the tag when the twin meets the goal reliably;
-# never lower the goal to pass.
+# In the default suite since the lidar's wall rays were compiled (twin/wall_rays.py) and the
+# reference runs spread over the whole run: on the nominal machine the twin runs about 70 x
+# real time here (gate medians 68-70), and 0 of 200 gate runs were below the issue's 50 x goal,
+# the lowest 61 with a core burning (docs/timing.md, "Measured"). Never lower the goal to pass.
 name: corridor_twin_speed
 description: >
   Dead reckoning 20 m down paper 001's corridor (8 m lidar, 10 Hz scans, 100 Hz physics):
   the twin's real-time factor on the nominal machine, from its stepping over interleaved
   reference work, must be at least 50.
-tags: [long]
 world:
   preset: paper001_corridor
   overrides: {floors: [5]}

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 import pytest
 
 from harness.replay import replay
@@ -15,7 +17,7 @@ from harness.scenario.metrics import TIMING_METRICS
 from harness.scenario.model import BETTER, RUN_METRICS
 from harness.scenario.runner import evaluate, run_scenario, unmeasured
 import harness.timing
-from harness.timing import (NOMINAL_REFERENCE_SECONDS, TWIN_REFERENCE_RUNS_MIN, TWIN_REFERENCE_SPACING,
+from harness.timing import (NOMINAL_REFERENCE_SECONDS, TWIN_REFERENCE_EVERY_MAX, TWIN_REFERENCE_RUNS_MIN,
                             TwinStepTimer, twin_reference_grid, twin_speed)
 
 TWIN = ("twin_real_time_factor", "twin_step_time_ratio", "twin_real_time_factor_normalised")
@@ -27,7 +29,7 @@ robot: {name: kobuki, lidar: {range_max: 8.0}}
 stack: {method: dead_reckoning}
 start: {pose: {x: 1.0, y: 0.925, yaw_deg: 0}, initial_pose_known: true}
 script:
-  - drive: {distance: 3.5, speed: 0.5}   # > 600 steps: the twin's figure needs 12 reference runs
+  - drive: {distance: 9.0, speed: 0.5}   # ~0.25 s of stepping: the twin's figure needs 8 reference runs
 expect:
   run:
     - {metric: twin_real_time_factor_normalised, ">=": 0.001, source: "test: measured at all"}
@@ -65,19 +67,22 @@ def test_the_timer_divides_each_step_by_the_reference_next_to_it(monkeypatch):
     timer.work = _Work(clock, set())
     assert timer.speed(1.0) == {}
 
-    def step():  # 0.2 ms of wall time, 1 us of it CPU time: the budget never calls for the reference
-        clock.now += 1e-6
-        clock.wall_extra += 0.0002 - 1e-6
+    def step():  # 0.2 ms of wall time, 0.1 ms of it CPU time
+        clock.now += 1e-4
+        clock.wall_extra += 0.0002 - 1e-4
 
-    calls = TWIN_REFERENCE_RUNS_MIN * TWIN_REFERENCE_SPACING + 10
+    # a reference run (5 ms) at the first call; after the k-th, (k + 1) x 5 ms of stepping (50 (k + 1)
+    # calls) before the next
+    calls = 1 + sum(50 * (k + 1) for k in range(1, TWIN_REFERENCE_RUNS_MIN)) + 10
     for i in range(calls):
         timer.timed(step)
-        if i == TWIN_REFERENCE_SPACING:
+        if i == calls - 20:
             assert timer.speed(1.0) == {}  # too few reference runs for a figure yet
-    # the reference ran at the first call and then every TWIN_REFERENCE_SPACING calls up to the minimum
     assert timer.reference_runs == TWIN_REFERENCE_RUNS_MIN
     assert timer.wall_seconds == pytest.approx(calls * 0.0002)
-    assert timer.cpu_seconds == pytest.approx(calls * 1e-6)
+    assert timer.cpu_seconds == pytest.approx(calls * 1e-4)
+    assert timer.reference_cpu_seconds == pytest.approx(timer.reference_runs * 0.005)
+    assert sum(timer.stretches) == pytest.approx(timer.cpu_seconds)
     assert timer.reference_units == pytest.approx(timer.cpu_seconds / 0.005)
     m = timer.speed(2.0)
     assert m["twin_step_time_ratio"] == pytest.approx(timer.reference_units / 2.0)
@@ -86,19 +91,37 @@ def test_the_timer_divides_each_step_by_the_reference_next_to_it(monkeypatch):
                         1.0 / (m["twin_step_time_ratio"] * NOMINAL_REFERENCE_SECONDS))
 
 
-def test_the_reference_costs_at_most_its_budget_of_the_twins_cpu_time(monkeypatch):
-    monkeypatch.setattr(harness.timing, "TWIN_REFERENCE_BUDGET", 0.5)  # a large share: the budget rules soon
+def test_the_reference_runs_are_spread_over_the_run_and_cost_little_in_a_long_one(monkeypatch):
+    clock = _Clock()
+    monkeypatch.setattr(harness.timing, "wallclock", clock)
     timer = TwinStepTimer()
-    busy = lambda: sum(range(20_000))  # noqa: E731  (CPU-bound, a few hundred us)
-    while timer.reference_runs < TWIN_REFERENCE_RUNS_MIN:
-        timer.timed(busy)
-    # enough stepping for the budget to allow about three more reference runs
-    target = (timer.reference_cpu_seconds + 3.5 * max(timer.recent)) / 0.5
-    while timer.cpu_seconds < target:
-        timer.timed(busy)
-    assert timer.reference_runs > TWIN_REFERENCE_RUNS_MIN
-    # within the budget, give or take the one run that crossed it
-    assert timer.reference_cpu_seconds <= 0.5 * timer.cpu_seconds + max(timer.recent)
+    timer.work = _Work(clock, set())
+    for _ in range(40_000):  # 12 s of 0.3 ms steps
+        timer.timed(lambda: setattr(clock, "now", clock.now + 0.0003))
+    k = np.arange(1, timer.reference_runs)
+    expected = np.minimum(k + 1, TWIN_REFERENCE_EVERY_MAX) * 0.005  # each stretch as long as the rule says
+    assert np.allclose(timer.stretches[:-1], expected, atol=0.0003 + 1e-12)
+    assert timer.stretches[-1] <= expected[-1] + 0.0003
+    # a long run: the reference's share falls towards 1 / (1 + EVERY_MAX)
+    assert timer.reference_cpu_seconds / timer.cpu_seconds < 1.5 / (1 + TWIN_REFERENCE_EVERY_MAX)
+
+
+def test_a_machine_slowed_late_in_the_run_is_normalised_where_it_was_slow(monkeypatch):
+    # the twin and the reference both 2 x slower for the second half of the run: the figure
+    # is the unslowed one (the old timer, whose runs were all in the first 600 steps, read
+    # the second half at the first half's reference and gave 0.67 x the figure)
+    clock = _Clock()
+    monkeypatch.setattr(harness.timing, "wallclock", clock)
+    figures = []
+    for slowdown in (1.0, 2.0):
+        timer = TwinStepTimer()
+        work = timer.work = _Work(clock, set())
+        for i in range(4000):
+            factor = slowdown if i >= 2000 else 1.0
+            work.factor = factor
+            timer.timed(lambda f=factor: setattr(clock, "now", clock.now + 0.0003 * f))  # noqa: B023
+        figures.append(timer.speed(40.0)["twin_real_time_factor_normalised"])
+    assert figures[1] == pytest.approx(figures[0], rel=0.05)  # the stretches at the change mix both
 
 
 class _Clock:
@@ -116,20 +139,22 @@ class _Clock:
 
 
 class _Work:
-    """Reference work of a set CPU cost on `clock`: the runs numbered in `slow` cost three times."""
+    """Reference work of a set CPU cost on `clock` (x `factor`): the runs numbered in `slow` cost
+    three times."""
 
     def __init__(self, clock: _Clock, slow: set[int]) -> None:
-        self.clock, self.runs, self.slow = clock, 0, slow
+        self.clock, self.runs, self.slow, self.factor = clock, 0, slow, 1.0
 
     def seconds(self) -> float:
-        self.clock.now += 0.015 if self.runs in self.slow else 0.005
+        self.clock.now += (0.015 if self.runs in self.slow else 0.005) * self.factor
         self.runs += 1
         return 0.0
 
 
 def test_one_slow_reference_run_does_not_move_the_figure(monkeypatch):
     # 4 of 32 corridor runs read 55-76 x against ~40 when one of their 4-5 reference runs was
-    # slow and the figure divided by a mean: the median of 12 is not moved by one slow run
+    # slow and the figure divided by a mean: the median of a stretch's neighbours is not moved
+    # by one slow run among them
     clock = _Clock()
     monkeypatch.setattr(harness.timing, "wallclock", clock)
     figures = []

@@ -88,10 +88,10 @@ def unmeasured(checks: list[Check], timing_off: bool = False) -> list[str]:
         if timing_off and metric in TIMING_METRICS:
             return "timing is off (--no-timing): no reference work was timed beside the updates"
         if metric.startswith("twin_"):
-            from harness.timing import TWIN_REFERENCE_RUNS_MIN, TWIN_REFERENCE_SPACING
-            return (f"the twin's speed needs {TWIN_REFERENCE_RUNS_MIN} reference runs between its steps, at most one "
-                    f"per {TWIN_REFERENCE_SPACING} steps until then: a replay steps no twin, and a run of fewer "
-                    f"than {TWIN_REFERENCE_RUNS_MIN * TWIN_REFERENCE_SPACING} steps is too short; docs/timing.md")
+            from harness.timing import TWIN_REFERENCE_RUNS_MIN
+            return (f"the twin's speed needs {TWIN_REFERENCE_RUNS_MIN} reference runs between its steps, spread over "
+                    "about 0.25 s of its CPU time: a replay steps no twin, and a shorter run is too short; "
+                    "docs/timing.md")
         return "a metric only some runs have: docs/scenarios.md, Metrics"
     return [f"expect.run: {c.metric} was not measured in this run ({why(c.metric)}), so the expectation "
             f"{c.op} {c.expected:g} cannot hold" for c in checks if c.measured is None]
