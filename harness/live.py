@@ -73,11 +73,13 @@ class TwinSource:
 
     def __init__(self, scenario, seed: int, pose, floor: int, world, profile, calibration, grid,
                  mounts: list[SensorMount], initial: PoseWithCovariance | None, rng_strategy, worlds=None,
-                 timing: bool = True) -> None:
+                 timing: bool = True, tapes=None) -> None:
         """`worlds`: a twin.sim.WorldCache whose built world the run may reuse (None: its own).
         `timing`: False times no reference work beside the steps (--no-timing): no twin_*
-        metrics."""
-        self.worlds = worlds
+        metrics. `tapes`: a twin.tape.DriveTapes (a sweep worker's): a run whose commands
+        cannot depend on its sensors (`tape_key`) replays its drive from there when another
+        seed recorded it, and records it there when none did."""
+        self.worlds, self.tapes = worlds, tapes
         self.scenario, self.seed, self.pose, self.floor = scenario, seed, pose, floor
         self.world, self.profile, self.calibration, self.grid = world, profile, calibration, grid
         self.mounts, self.initial = mounts, initial
@@ -106,14 +108,24 @@ class TwinSource:
     def __iter__(self) -> Iterator[Delivery]:
         from twin.people import PeopleError
         from twin.sim import Simulation  # the simulator loads only for a live run
+        from twin.tape import TapedSimulation, TapeRecorder
 
         sc = self.scenario
         camera_hz = CAMERA_STREAM_HZ if sc.robot.camera else None
+        key = self.tape_key() if self.tapes is not None else None
+        tape = self.tapes.get(key) if key is not None else None
+        recorder = None
         try:
-            swinging = frozenset(e.door(self.world) for e in sc.events if e.kind == "door_open")
-            sim = Simulation(self.world, self.profile, self.pose, floor=self.floor, seed=self.seed,
-                             calibration=self.calibration, camera_rate_hz=camera_hz, people=sc.people,
-                             swinging_doors=swinging, worlds=self.worlds)
+            if tape is not None:  # this drive, recorded under another seed: its noise is this seed's
+                sim = TapedSimulation(tape, self.profile, self.seed, self.calibration)
+                self.timer = None  # nothing is stepped: no twin figures, as in a replay
+            else:
+                swinging = frozenset(e.door(self.world) for e in sc.events if e.kind == "door_open")
+                sim = Simulation(self.world, self.profile, self.pose, floor=self.floor, seed=self.seed,
+                                 calibration=self.calibration, camera_rate_hz=camera_hz, people=sc.people,
+                                 swinging_doors=swinging, worlds=self.worlds)
+                if key is not None:
+                    sim = recorder = TapeRecorder(sim)
         except PeopleError as err:  # random walkers that found no free place at this seed
             raise sc.error(err.field, str(err)) from None
         with sim:
@@ -133,6 +145,21 @@ class TwinSource:
                     break
                 yield from self._step(sim, cmd)
             self.unfired = pending
+            if recorder is not None:  # the drive ran to its own end: other seeds may replay it
+                self.tapes.keep(key, recorder.tape)
+
+    def tape_key(self) -> tuple | None:
+        """What this run's drive is made of when nothing of it depends on the seed but the
+        sensors' noise, so that another seed's run replays it (twin/tape.py): no behaviour (it
+        answers the sensors), no event, no people, no camera stream, no twin timing asserted
+        (a replay steps no twin); None otherwise. The scenario without its stack, expectations
+        and label, the start pose and floor."""
+        from harness.scenario.model import Expectations, StackRef, StrategyStep
+        sc = self.scenario
+        if (sc.events or sc.people or sc.robot.camera or any(isinstance(s, StrategyStep) for s in sc.script)
+                or any(e.metric.startswith("twin_") for e in sc.expect.run)):
+            return None
+        return replace(sc, stack=StackRef(), expect=Expectations(), label=""), tuple(self.pose), self.floor
 
     def speed(self) -> dict[str, float]:
         """The twin's speed metrics (harness.timing.twin_speed); empty before a step."""

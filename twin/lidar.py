@@ -91,6 +91,7 @@ class SimulatedLidar:
         # sensor_msgs/LaserScan's scalars are float32: what a recorded scan carries (the same every scan)
         self._scalars = tuple(_float32(getattr(spec, name)) for name in _SCAN_SCALARS)  # in LaserScan's order
         self._intensity = np.float32(spec.intensity)
+        self.on_true_ranges = None  # called (scan start, true ranges) before each scan's noise (twin/tape.py)
 
     def beam_time(self, i) -> np.ndarray:
         return self._scan_start + np.asarray(i) * self.spec.time_increment
@@ -119,6 +120,8 @@ class SimulatedLidar:
             if self._scan_start + self._last_beam_offset > t1:
                 break
             true = self._true.copy() if self.moving_world else self._cast_scan()
+            if self.on_true_ranges is not None:
+                self.on_true_ranges(self._scan_start, true)
             scan = self._finish_scan(true)
             if self.enabled:  # a lidar that dropped out publishes nothing, as its driver does
                 scans.append(scan)

@@ -110,17 +110,20 @@ def start_locations(scenario: Scenario, seed: int) -> list[tuple[str, tuple[floa
 
 
 def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None, record: Path | None = None,
-                 progress: bool = False, stop_on_signal: bool = False, worlds=None, timing: bool = True) -> RunResult:
+                 progress: bool = False, stop_on_signal: bool = False, worlds=None, timing: bool = True,
+                 tapes=None) -> RunResult:
     """One run of a scenario (one of `scenario.expand()` when it compares stacks).
     `worlds`: a twin.sim.WorldCache to take the built world from and leave it in (a sweep
     worker's, so its runs of one scenario build it once); None: the run builds its own.
     `stop_on_signal`: SIGINT / SIGTERM end the run after the message in hand and the result
     is of the run so far (`interrupted` names the signal; a failure says it was cut short).
     `timing`: False times no reference work beside the updates (harness/timing.py), so the
-    update time ratios are not measured; an expectation on one fails, saying why."""
+    update time ratios are not measured; an expectation on one fails, saying why. `tapes`: a
+    twin.tape.DriveTapes to replay the drive from, or record it in (a sweep worker's; see
+    harness.live.TwinSource.tape_key)."""
     run = _Run(scenario, seed, start)
     lane = _Lane(run, scenario, seed, timing)
-    source = run.source(lane.grid, worlds, timing)
+    source = run.source(lane.grid, worlds, timing, tapes)
     scorer = lane.scorer
     line = ProgressLine(scenario.name, scorer) if progress and sys.stderr.isatty() else None
     subscribers = lane.subscribers + ([line] if line else [])
@@ -153,7 +156,7 @@ def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None,
 
 
 def run_shared(scenarios: list[Scenario], *, seed: int = 0, start: str | None = None, worlds=None,
-               timing: bool = True) -> list[RunResult | Exception]:
+               timing: bool = True, tapes=None) -> list[RunResult | Exception]:
     """The runs of `scenarios` (expanded, each `may_share` with the first) at one seed and start,
     on ONE simulation: the twin's stream, a function of the world, robot, script, start and
     seed only (no behaviour, event or stack can steer it: `may_share`), goes message by
@@ -177,7 +180,7 @@ def run_shared(scenarios: list[Scenario], *, seed: int = 0, start: str | None = 
     live = [lane for lane in lanes if isinstance(lane, _Lane)]
     if not live:  # no stack started: nothing to simulate for
         return lanes
-    source = run.source(live[0].grid, worlds, timing)
+    source = run.source(live[0].grid, worlds, timing, tapes)
     feeds = [lane.feed for lane in live]
     failed: Exception | None = None
     with contextlib.closing(iter(source)) as messages:
@@ -252,12 +255,12 @@ class _Run:
         self.profile, self.calibration = scenario.robot.build()
         self.laser_height = scan_height(self.profile, scenario.stack.scan_topic)
 
-    def source(self, grid, worlds, timing: bool) -> TwinSource:
+    def source(self, grid, worlds, timing: bool, tapes=None) -> TwinSource:
         sc = self.scenario
         initial = initial_pose(self.pose, sc.start.initial_covariance) if sc.start.initial_pose_known else None
         simulated = apply_changes(self.world, sc.changes)  # the twin runs the world as it is now
         return TwinSource(sc, self.seed, self.pose, self.floor, simulated, self.profile, self.calibration, grid,
-                          sensor_mounts(self.profile), initial, stream(self.seed, "strategy"), worlds, timing)
+                          sensor_mounts(self.profile), initial, stream(self.seed, "strategy"), worlds, timing, tapes)
 
 
 class _Lane:

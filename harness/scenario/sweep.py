@@ -96,26 +96,29 @@ def _load(path: str, loaded: dict | None):
     return loaded[path]
 
 
-def _one(path: str, label: str, start: str, seed: int, worlds=None, loaded: dict | None = None) -> SweepRun:
+def _one(path: str, label: str, start: str, seed: int, worlds=None, loaded: dict | None = None,
+         tapes=None) -> SweepRun:
     """One run; `worlds` (twin.sim.WorldCache): the worker's built world, reused run to run;
-    `loaded`: the worker's parsed scenario files (path -> Scenario), for this sweep."""
+    `loaded`: the worker's parsed scenario files (path -> Scenario), for this sweep; `tapes`
+    (twin.tape.DriveTapes): the worker's recorded drives, replayed under other seeds."""
     try:
         scenario = _load(path, loaded)
         return _sweep_run(start, seed, run_scenario(scenario.variant(label) if label else scenario, seed=seed,
-                                                    start=start, worlds=worlds))
+                                                    start=start, worlds=worlds, tapes=tapes))
     except Exception as err:  # a crashed run is data, not the end of the sweep
         return _crashed(start, seed, err)
 
 
 def _group(path: str, labels: tuple[str, ...], start: str, seed: int, worlds=None,
-           loaded: dict | None = None) -> list[SweepRun]:
+           loaded: dict | None = None, tapes=None) -> list[SweepRun]:
     """The runs of the stacks `labels` at one start and seed, one per label: on one simulation
     when there are several (they share it: `share_groups`, runner.run_shared), else `_one`."""
     if len(labels) == 1:
-        return [_one(path, labels[0], start, seed, worlds, loaded)]
+        return [_one(path, labels[0], start, seed, worlds, loaded, tapes)]
     try:
         scenario = _load(path, loaded)
-        results = run_shared([scenario.variant(label) for label in labels], seed=seed, start=start, worlds=worlds)
+        results = run_shared([scenario.variant(label) for label in labels], seed=seed, start=start, worlds=worlds,
+                             tapes=tapes)
     except Exception as err:  # before any stack ran (or the twin failed): every run crashed on it
         return [_crashed(start, seed, err) for _ in labels]
     return [_crashed(start, seed, r) if isinstance(r, Exception) else _sweep_run(start, seed, r) for r in results]
@@ -255,11 +258,13 @@ class LocalPool:
     def run(self, scenario, work: list, finished, stop: _StopSignals) -> None:
         if self.in_process:
             from twin.sim import WorldCache
+            from twin.tape import DriveTapes
             with WorldCache() as worlds:
                 loaded: dict = {}
+                tapes = DriveTapes()
                 for labels, start, seed in work:
-                    for label, run in zip(labels, _group(str(scenario.path), labels, start, seed, worlds, loaded),
-                                          strict=True):
+                    for label, run in zip(labels, _group(str(scenario.path), labels, start, seed, worlds, loaded,
+                                                         tapes), strict=True):
                         finished(label, run)
         else:
             _run_in_workers(str(scenario.path), work, self.jobs, finished, stop)
@@ -385,14 +390,16 @@ def _worker(conn, parent_pid: int) -> None:
     die_with_parent(parent_pid)
     limit_threads()  # one worker per core, one thread each
     from twin.sim import WorldCache
+    from twin.tape import DriveTapes
     loaded: dict = {}  # the scenario file is parsed once, not every run
+    tapes = DriveTapes()  # a scripted drive is simulated once, its other seeds replay it
     with WorldCache() as worlds:  # the world is built once, not every run
         while True:
             try:
                 job = conn.recv()
             except EOFError:
                 return
-            conn.send(_group(*job, worlds, loaded))
+            conn.send(_group(*job, worlds, loaded, tapes))
 
 
 @dataclass
