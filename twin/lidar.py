@@ -154,8 +154,8 @@ class SimulatedLidar:
         origins, ends = rays.transpose(0, 2, 1)  # rows x, y, z of each
         for k in range(3):
             origins[k] = np.interp(beam_t, times, positions[k])
-        # Roll and pitch (the robot rocking on its casters) from the step nearest each beam,
-        # the yaw interpolated to the beam's moment.
+        # Roll and pitch (the robot rocking on its casters) from the first step at or after each
+        # beam's moment (within one physics step of it), the yaw interpolated to that moment.
         nearest = times.searchsorted(beam_t)
         if beams is not None or nearest[-1] == len(times):  # beams past the track's end (a whole scan's: rising)
             nearest = np.minimum(nearest, len(times) - 1)
