@@ -155,9 +155,10 @@ class TwinSource:
         (a replay steps no twin); None otherwise. The scenario without its stack, expectations
         and label, the start pose and floor."""
         from harness.scenario.model import Expectations, StackRef, StrategyStep
+        from harness.scenario.runner import asserts_twin_timing
         sc = self.scenario
         if (sc.events or sc.people or sc.robot.camera or any(isinstance(s, StrategyStep) for s in sc.script)
-                or any(e.metric.startswith("twin_") for e in sc.expect.run)):
+                or asserts_twin_timing(sc)):
             return None
         return replace(sc, stack=StackRef(), expect=Expectations(), label=""), tuple(self.pose), self.floor
 

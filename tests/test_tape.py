@@ -9,7 +9,7 @@ import pytest
 
 from harness.scenario.loader import load_scenario
 from harness.scenario.metrics import TIMING_METRICS
-from harness.scenario.runner import _Lane, _Run, run_scenario
+from harness.scenario.runner import _Lane, _Run, run_scenario, run_shared
 from twin.tape import DriveTapes, TapeDiverged
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -97,6 +97,26 @@ def test_only_drives_that_cannot_depend_on_the_seed_are_taped(tmp_path):
     behaviour = load_scenario(ROOT / "scenarios" / "paper001_table3_global_smoke.yaml").variant("Text-MCL 100")
     run = _Run(behaviour, 0, "L01")
     assert run.source(None, None, False, DriveTapes()).tape_key() is None  # a strategy answers the sensors
+
+
+def test_stacks_sharing_a_drive_with_one_asserting_the_twins_timing_step_the_twin(tmp_path):
+    """run_shared: when any of the stacks asserts a twin_* figure, every run steps the twin."""
+    text = DRIVE.replace("stack: {method: dead_reckoning}\n", "") + """compare:
+  - label: plain
+    stack: {method: dead_reckoning}
+  - label: timed
+    stack: {method: dead_reckoning}
+    expect:
+      run:
+        - {metric: twin_step_time_ratio, ">": 0, source: "test: the twin was timed"}
+"""
+    scenario = _scenario(tmp_path, text)
+    tapes = DriveTapes()
+    for seed in (0, 1):
+        results = run_shared(scenario.expand(), seed=seed, start="A", tapes=tapes)
+        assert all("twin_step_time_ratio" in r.metrics for r in results)
+        assert results[1].checks and all(c.ok for c in results[1].checks)
+    assert not tapes._kept
 
 
 def test_a_replay_asked_for_another_step_fails_loudly(tmp_path):
