@@ -49,7 +49,7 @@ REFERENCE_RUNS_MIN = 5
 # median: one slow run must not move the figure). The stretch after the k-th run lasts
 # min(k + 1, TWIN_REFERENCE_EVERY_MAX) x the reference's median CPU time: dense at first, so a
 # run of 0.25 s of stepping has its TWIN_REFERENCE_RUNS_MIN, then sparser, so a long run pays
-# at most 1 / (1 + TWIN_REFERENCE_EVERY_MAX) (the corridor gate ~13 %, a Table 3 run ~6 %).
+# at most 1 / (1 + TWIN_REFERENCE_EVERY_MAX) (the corridor gate ~13 %, a Table 3 Text-MCL run ~7 %).
 # Before, 12 runs all in a drive's first 600 steps normalised the rest too, and a machine
 # slowed later in the run (the twin 1.3-1.4 x: a busy sibling core) went unnormalised: 2 of 100
 # corridor gate runs with a core burning read 46-48 against a median of 69 (docs/timing.md,
