@@ -101,8 +101,10 @@ class TwinSource:
         self._touching = False
         self.stalls: list[str] = []  # steps that stopped making progress
         self._progress = (-1, 0.0, 0.0)  # (step index, time, metres) of the last progress
-        # the twin's steps and captures, against interleaved reference work (None: not timed)
-        self.timer = TwinStepTimer() if timing else None
+        # the twin's steps and captures, against interleaved reference work (None: not timed;
+        # made in __iter__, once it is known whether the run steps a twin or replays a tape)
+        self.timer = None
+        self._timing = timing
         self.simulated = 0.0  # s of simulated time stepped
 
     def __iter__(self) -> Iterator[Delivery]:
@@ -117,9 +119,9 @@ class TwinSource:
         recorder = None
         try:
             if tape is not None:  # this drive, recorded under another seed: its noise is this seed's
-                sim = TapedSimulation(tape, self.profile, self.seed, self.calibration)
-                self.timer = None  # nothing is stepped: no twin figures, as in a replay
+                sim = TapedSimulation(tape, self.profile, self.seed, self.calibration)  # nothing to time
             else:
+                self.timer = TwinStepTimer() if self._timing else None
                 swinging = frozenset(e.door(self.world) for e in sc.events if e.kind == "door_open")
                 sim = Simulation(self.world, self.profile, self.pose, floor=self.floor, seed=self.seed,
                                  calibration=self.calibration, camera_rate_hz=camera_hz, people=sc.people,
@@ -155,10 +157,9 @@ class TwinSource:
         (a replay steps no twin); None otherwise. The scenario without its stack, expectations
         and label, the start pose and floor."""
         from harness.scenario.model import Expectations, StackRef, StrategyStep
-        from harness.scenario.runner import asserts_twin_timing
         sc = self.scenario
         if (sc.events or sc.people or sc.robot.camera or any(isinstance(s, StrategyStep) for s in sc.script)
-                or asserts_twin_timing(sc)):
+                or sc.asserts_twin_timing()):
             return None
         return replace(sc, stack=StackRef(), expect=Expectations(), label=""), tuple(self.pose), self.floor
 

@@ -449,6 +449,11 @@ class Scenario:
                         expect=v.expect if v.expect is not None else self.expect, variants=(), label=v.label)
                 for v in self.variants]
 
+    def asserts_twin_timing(self) -> bool:
+        """Whether an expectation of each run reads the twin's timing (twin_*): such runs step
+        the twin, never replay a recorded drive (twin/tape.py; a replay steps nothing)."""
+        return any(e.metric.startswith("twin_") for e in self.expect.run)
+
     def variant(self, label: str) -> Scenario:
         """The expanded scenario of one compared stack, by its label."""
         for s in self.expand():

@@ -180,7 +180,7 @@ def run_shared(scenarios: list[Scenario], *, seed: int = 0, start: str | None = 
     live = [lane for lane in lanes if isinstance(lane, _Lane)]
     if not live:  # no stack started: nothing to simulate for
         return lanes
-    if any(asserts_twin_timing(s) for s in scenarios):  # each stack's runs must time the twin then
+    if any(s.asserts_twin_timing() for s in scenarios):  # each stack's runs must time the twin then
         tapes = None
     source = run.source(live[0].grid, worlds, timing, tapes)
     feeds = [lane.feed for lane in live]
@@ -200,12 +200,6 @@ def run_shared(scenarios: list[Scenario], *, seed: int = 0, start: str | None = 
         except Exception as err:  # the twin's: every stack still running crashed on it
             failed = err
     return [lane if isinstance(lane, Exception) else lane.error or failed or lane.result(source) for lane in lanes]
-
-
-def asserts_twin_timing(scenario: Scenario) -> bool:
-    """Whether an expectation of each run reads the twin's timing (twin_*): such runs step the
-    twin, never replay a tape (twin/tape.py; a replay steps nothing)."""
-    return any(e.metric.startswith("twin_") for e in scenario.expect.run)
 
 
 # Event kinds whose trigger and action read nothing of the stack: a time or a true distance
