@@ -136,8 +136,13 @@ def test_runs_with_tapes_are_the_runs_without(tmp_path):
     for seed in range(3):
         for start in ("A", "B"):
             alone = run_scenario(scenario, seed=seed, start=start)
+            kept = len(tapes._kept)
             taped = run_scenario(scenario, seed=seed, start=start, tapes=tapes)
             strip = lambda m: {k: v for k, v in m.items() if k not in TIMING_METRICS}  # noqa: E731
             assert strip(taped.metrics) == strip(alone.metrics) and taped.failures == alone.failures
-            assert ("twin_step_time_ratio" in taped.metrics) == (seed == 0)  # recorded at seed 0, replayed after
+            # recorded at seed 0 (a stepped run: timed, though this drive is too short to be sure of
+            # the 8 reference runs a twin figure needs), replayed after: no twin figure at all
+            assert len(tapes._kept) == kept + (seed == 0)
+            if seed > 0:
+                assert not [k for k in taped.metrics if k.startswith("twin_")]
     assert len(tapes._kept) == 2

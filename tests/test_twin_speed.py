@@ -29,7 +29,7 @@ robot: {name: kobuki, lidar: {range_max: 8.0}}
 stack: {method: dead_reckoning}
 start: {pose: {x: 1.0, y: 0.925, yaw_deg: 0}, initial_pose_known: true}
 script:
-  - drive: {distance: 9.0, speed: 0.5}   # ~0.25 s of stepping: the twin's figure needs 8 reference runs
+  - drive: {distance: 14.0, speed: 0.5}  # ~0.4 s of stepping: the twin's figure needs 8 reference runs (~0.25 s)
 expect:
   run:
     - {metric: twin_real_time_factor_normalised, ">=": 0.001, source: "test: measured at all"}
