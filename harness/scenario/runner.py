@@ -111,19 +111,21 @@ def start_locations(scenario: Scenario, seed: int) -> list[tuple[str, tuple[floa
 
 def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None, record: Path | None = None,
                  progress: bool = False, stop_on_signal: bool = False, worlds=None, timing: bool = True,
-                 tapes=None) -> RunResult:
+                 twin_timing: bool | None = None, tapes=None) -> RunResult:
     """One run of a scenario (one of `scenario.expand()` when it compares stacks).
     `worlds`: a twin.sim.WorldCache to take the built world from and leave it in (a sweep
     worker's, so its runs of one scenario build it once); None: the run builds its own.
     `stop_on_signal`: SIGINT / SIGTERM end the run after the message in hand and the result
     is of the run so far (`interrupted` names the signal; a failure says it was cut short).
     `timing`: False times no reference work beside the updates (harness/timing.py), so the
-    update time ratios are not measured; an expectation on one fails, saying why. `tapes`: a
-    twin.tape.DriveTapes to replay the drive from, or record it in (a sweep worker's; see
-    harness.live.TwinSource.tape_key)."""
+    update time ratios are not measured; an expectation on one fails, saying why.
+    `twin_timing`: whether the twin's steps are timed against reference work (the twin_*
+    metrics); None: as `timing` (a sweep times them only where an expectation reads one:
+    `Scenario.asserts_twin_timing`). `tapes`: a twin.tape.DriveTapes to replay the drive
+    from, or record it in (a sweep worker's; see harness.live.TwinSource.tape_key)."""
     run = _Run(scenario, seed, start)
     lane = _Lane(run, scenario, seed, timing)
-    source = run.source(lane.grid, worlds, timing, tapes)
+    source = run.source(lane.grid, worlds, timing if twin_timing is None else twin_timing, tapes)
     scorer = lane.scorer
     line = ProgressLine(scenario.name, scorer) if progress and sys.stderr.isatty() else None
     subscribers = lane.subscribers + ([line] if line else [])
@@ -156,7 +158,7 @@ def run_scenario(scenario: Scenario, *, seed: int = 0, start: str | None = None,
 
 
 def run_shared(scenarios: list[Scenario], *, seed: int = 0, start: str | None = None, worlds=None,
-               timing: bool = True, tapes=None) -> list[RunResult | Exception]:
+               timing: bool = True, twin_timing: bool | None = None, tapes=None) -> list[RunResult | Exception]:
     """The runs of `scenarios` (expanded, each `may_share` with the first) at one seed and start,
     on ONE simulation: the twin's stream, a function of the world, robot, script, start and
     seed only (no behaviour, event or stack can steer it: `may_share`), goes message by
@@ -164,7 +166,7 @@ def run_shared(scenarios: list[Scenario], *, seed: int = 0, start: str | None = 
     work. Each result is the one run_scenario gives for its scenario (timing metrics aside;
     the twin's are the one simulation's, each stack's update times its own). A stack that
     raises gets its exception in its place and the others run on; an error of the twin is the
-    exception of every stack still running."""
+    exception of every stack still running. `timing`, `twin_timing`, `tapes`: as run_scenario's."""
     first = scenarios[0]
     refused = [s.label for s in scenarios[1:] if not may_share(first, s)]
     if refused:
@@ -182,7 +184,7 @@ def run_shared(scenarios: list[Scenario], *, seed: int = 0, start: str | None = 
         return lanes
     if any(s.asserts_twin_timing() for s in scenarios):  # each stack's runs must time the twin then
         tapes = None
-    source = run.source(live[0].grid, worlds, timing, tapes)
+    source = run.source(live[0].grid, worlds, timing if twin_timing is None else twin_timing, tapes)
     feeds = [lane.feed for lane in live]
     failed: Exception | None = None
     with contextlib.closing(iter(source)) as messages:

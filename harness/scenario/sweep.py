@@ -100,11 +100,14 @@ def _one(path: str, label: str, start: str, seed: int, worlds=None, loaded: dict
          tapes=None) -> SweepRun:
     """One run; `worlds` (twin.sim.WorldCache): the worker's built world, reused run to run;
     `loaded`: the worker's parsed scenario files (path -> Scenario), for this sweep; `tapes`
-    (twin.tape.DriveTapes): the worker's recorded drives, replayed under other seeds."""
+    (twin.tape.DriveTapes): the worker's recorded drives, replayed under other seeds. The
+    twin's steps are timed only in a run that asserts a twin_* figure (its reference work
+    costs 7-13 % of the stepping, for a figure nothing reads)."""
     try:
         scenario = _load(path, loaded)
-        return _sweep_run(start, seed, run_scenario(scenario.variant(label) if label else scenario, seed=seed,
-                                                    start=start, worlds=worlds, tapes=tapes))
+        scenario = scenario.variant(label) if label else scenario
+        return _sweep_run(start, seed, run_scenario(scenario, seed=seed, start=start, worlds=worlds,
+                                                    twin_timing=scenario.asserts_twin_timing(), tapes=tapes))
     except Exception as err:  # a crashed run is data, not the end of the sweep
         return _crashed(start, seed, err)
 
@@ -117,8 +120,9 @@ def _group(path: str, labels: tuple[str, ...], start: str, seed: int, worlds=Non
         return [_one(path, labels[0], start, seed, worlds, loaded, tapes)]
     try:
         scenario = _load(path, loaded)
-        results = run_shared([scenario.variant(label) for label in labels], seed=seed, start=start, worlds=worlds,
-                             tapes=tapes)
+        variants = [scenario.variant(label) for label in labels]
+        results = run_shared(variants, seed=seed, start=start, worlds=worlds,
+                             twin_timing=any(v.asserts_twin_timing() for v in variants), tapes=tapes)
     except Exception as err:  # before any stack ran (or the twin failed): every run crashed on it
         return [_crashed(start, seed, err) for _ in labels]
     return [_crashed(start, seed, r) if isinstance(r, Exception) else _sweep_run(start, seed, r) for r in results]
@@ -407,6 +411,7 @@ class _Worker:
     proc: multiprocessing.process.BaseProcess
     conn: multiprocessing.connection.Connection
     job: tuple[tuple[str, ...], str, int] | None = None  # (labels, start, seed) it is running
+    ran: set = field(default_factory=set)  # the (labels, start) of the jobs it was given
 
 
 def _start_worker(ctx) -> _Worker:
@@ -429,13 +434,18 @@ def _death(proc) -> str:
 def _run_in_workers(path: str, work: list, jobs: int, finished, stop: _StopSignals) -> None:
     """Hand the jobs to at most `jobs` spawned workers, one at a time each, until all are done
     or `stop` has a signal. A worker that dies fails only the runs it held; a fresh one
-    replaces it while jobs remain."""
+    replaces it while jobs remain. Jobs go in the queue's order (seed by seed), but of the
+    first seed still queued a worker is given a job at a start it has run those stacks from
+    before, if there is one: what it keeps between the runs of a start (a recorded drive,
+    twin/tape.py) is then used, not made again, and what it keeps between the runs of a seed
+    (a capture's noise, twin/camera.py) still is."""
     ctx = multiprocessing.get_context("spawn")
     queue = list(work)
     workers: list[_Worker] = []
 
     def give(w: _Worker) -> None:
-        w.job = queue.pop(0)
+        w.job = queue.pop(_pick(queue, w.ran))
+        w.ran.add(w.job[:2])
         try:
             w.conn.send((path, *w.job))
         except OSError:  # it died idle: the job goes back, the death shows up as EOF below
@@ -469,6 +479,16 @@ def _run_in_workers(path: str, work: list, jobs: int, finished, stop: _StopSigna
                     finished(label, run)
     finally:
         _stop_workers(workers)
+
+
+def _pick(queue: list, ran: set) -> int:
+    """The index of the first job of the queue's first seed at a (labels, start) in `ran`, else 0."""
+    for i, (labels, start, seed) in enumerate(queue):
+        if seed != queue[0][2]:
+            break
+        if (labels, start) in ran:
+            return i
+    return 0
 
 
 def _stop_workers(workers: list[_Worker]) -> None:
