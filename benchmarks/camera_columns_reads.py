@@ -57,7 +57,7 @@ def main() -> None:
     readers = {w: shared_reader(ReaderParams(band_left=w[0], band_right=w[1])) for w in windows}
     whole = shared_reader()
     totals = {w: {"pixels": 0, "reading": 0, "text": 0} for w in windows}
-    captures, columns = [], []
+    captures, columns, rows = [], [], []
     original = camera.SimulatedCamera.capture
 
     def capture(cam, optical_pose, stamp):
@@ -68,6 +68,7 @@ def main() -> None:
         expected = whole.read(shot[0])
         if expected.box is not None:
             columns.append((expected.box.x, expected.box.x + expected.box.w))
+            rows.append((expected.box.y, expected.box.y + expected.box.h))
         record = {}
         for w in windows:
             left, right = int(w[0] * s.width), int(w[1] * s.width)
@@ -94,7 +95,8 @@ def main() -> None:
                       + "; ".join(f"{w[0]:g}-{w[1]:g}: pixels differ {sum(r[w][0] for r in new)}, text differs "
                                   f"{sum(r[w][2] for r in new)}" for w in windows), flush=True)
     print(f"{len(captures)} captures; the read text in columns {min(c[0] for c in columns)}-"
-          f"{max(c[1] for c in columns)}" if columns else f"{len(captures)} captures; nothing read")
+          f"{max(c[1] for c in columns)}, rows {min(r[0] for r in rows)}-{max(r[1] for r in rows)}" if columns
+          else f"{len(captures)} captures; nothing read")
     for w in windows:
         t = totals[w]
         print(f"columns {w[0]:g}-{w[1]:g}: render differs in {t['pixels']}, reading in {t['reading']}, "

@@ -18,10 +18,11 @@ robot:
   # the twin renders only the rows Text-MCL's doorplate reader searches (ReaderParams band_top 0 /
   # band_bottom 0.5), pixel for pixel the full frame's; the other rows are flat (docs/scenarios.md)
   camera_band: [0.0, 0.5]
-  # ... and of them the centred half of the columns, the reader's reader_columns below: the moving
-  # strategy stops facing the door, so the plate lands mid-image (columns 572-745 of 1280 in every
-  # capture of Table 3's runs sampled, docs/sweeps.md); what the reader reads is the full render's
-  camera_columns: [0.25, 0.75]
+  # ... and of them the centred 30 % of the columns (448-832 of 1280), the reader's reader_columns
+  # below: the moving strategy stops facing the door, so the plate lands mid-image (its text in
+  # columns 539-744 in all 1200 captures of seeds 0-9, every start; docs/sweeps.md); what the
+  # reader reads from them is what it reads from the full render (1200 of 1200 captures)
+  camera_columns: [0.35, 0.65]
 compare:
   - label: AMCL 500
     stack:
@@ -48,7 +49,7 @@ compare:
       params:
         landmarks: maps/paper001_text_landmarks.yaml
         particles: 100                    # paper 001
-        reader_columns: [0.25, 0.75]      # the plate lands mid-image (robot.camera_columns above)
+        reader_columns: [0.35, 0.65]      # the plate lands mid-image (robot.camera_columns above)
         amcl:                             # AMCL between plates: the Kobuki's tuned nav2 file
           params_file: params/nav2_amcl_kobuki.yaml
           likelihood_field_subdivision: 5

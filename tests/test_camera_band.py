@@ -83,9 +83,9 @@ def test_bad_band_refused(band):
     ("camera_band", "[0.0, 0.5]", "[0.0, 0.5, 0.7]", "two fractions"),
     ("camera_band", "[0.0, 0.5]", "[0.6, 0.5]", "render_band"),
     ("camera_band", "[0.0, 0.5]", "0.5", "a list"),
-    ("camera_columns", "[0.25, 0.75]", "[0.25]", "two fractions"),
-    ("camera_columns", "[0.25, 0.75]", "[0.75, 0.25]", "render_columns"),
-    ("camera_columns", "[0.25, 0.75]", "[0.0, 1.5]", "render_columns"),
+    ("camera_columns", "[0.35, 0.65]", "[0.25]", "two fractions"),
+    ("camera_columns", "[0.35, 0.65]", "[0.75, 0.25]", "render_columns"),
+    ("camera_columns", "[0.35, 0.65]", "[0.0, 1.5]", "render_columns"),
 ])
 def test_scenario_field_checked(tmp_path, field, shipped, value, message):
     text = open(SCENARIO).read()
@@ -96,12 +96,12 @@ def test_scenario_field_checked(tmp_path, field, shipped, value, message):
         load_scenario(path)
 
 
-COLUMNS = (0.25, 0.75)  # Table 3's robot.camera_columns and Text-MCL's reader_columns
+COLUMNS = (0.35, 0.65)  # Table 3's robot.camera_columns and Text-MCL's reader_columns
 
 
 @pytest.fixture(scope="module")
 def full_and_window():
-    """Full frames and (rows 0-0.5, the centred half of the columns) windows of two doors, off centre
+    """Full frames and (rows 0-0.5, the centred 30 % of the columns) windows of two doors, off centre
     and turned by a capture offset (3 deg) as the moving strategy's captures are."""
     full = robot_profile("kobuki")
     window = with_camera_band(full, 0.0, 0.5, columns=COLUMNS)
@@ -113,12 +113,12 @@ def full_and_window():
 def test_column_window_is_the_full_render_but_for_edge_pixels(full_and_window):
     fulls, windows, spec = full_and_window
     (first, end), (left, right) = spec.rendered_rows, spec.rendered_columns
-    assert (first, end, left, right) == (0, 480, 320, 960)
+    assert (first, end, left, right) == (0, 480, 448, 832)
     for full, window in zip(fulls, windows, strict=True):
         assert window.data.shape == full.data.shape
         inside = window.data[first:end, left:right]
         differ = np.count_nonzero(np.any(inside != full.data[first:end, left:right], axis=2))
-        assert differ <= 8, differ  # of 307 200 pixels: TinyRenderer's edge rounding, noise aligned
+        assert differ <= 8, differ  # of 184 320 pixels: TinyRenderer's edge rounding, noise aligned
         assert np.ptp(inside) > 100  # the plate is in the window
         outside = window.data.copy()
         outside[first:end, left:right] = RENDER_FILL
