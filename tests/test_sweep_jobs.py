@@ -26,18 +26,18 @@ start:
   named: [{name: A, x: 1.0, y: 0.925, yaw_deg: 0}]
   initial_pose_known: true
 script:
-  - drive: {distance: 10.0, speed: 0.5}
-duration_limit: 60
+  - drive: {distance: 20.0, speed: 0.5}
+duration_limit: 90
 compare:
   - label: plain
     stack: {method: dead_reckoning}
     expect:
       run:
-        - {metric: distance_travelled, ">=": 9.5, unit: m, source: "test: the drive ran"}
+        - {metric: distance_travelled, ">=": 19.5, unit: m, source: "test: the drive ran"}
   - label: timed
     stack: {method: dead_reckoning, params: {}}
-    script:
-      - drive: {distance: 10.0, speed: 0.5}
+    script:  # ~40 simulated s: sure of the 8 reference runs a twin figure needs, under load too
+      - drive: {distance: 20.0, speed: 0.5}
       - wait: {duration: 0.1}
     expect:
       run:
@@ -52,3 +52,19 @@ def test_a_sweep_times_the_twin_only_in_runs_that_assert_a_twin_figure(tmp_path)
     assert plain.runs[0].verdict and not [k for k in plain.runs[0].metrics if k.startswith("twin_")]
     assert timed.runs[0].verdict, timed.runs[0].failures
     assert timed.runs[0].metrics["twin_real_time_factor_normalised"] > 0
+
+
+def test_stacks_sharing_a_drive_that_assert_no_twin_figure_time_no_twin(tmp_path):
+    """The shared job's rule (`_group`): the twin is timed when any of its stacks asserts a
+    twin_* figure (tests/test_tape.py); here none does."""
+    path = tmp_path / "s.yaml"
+    text = DRIVE.replace('    stack: {method: dead_reckoning, params: {}}\n    script:  # ~40 simulated s: sure of the 8 '
+                         'reference runs a twin figure needs, under load too\n      - drive: {distance: 20.0, speed: 0.5}\n'
+                         '      - wait: {duration: 0.1}\n', '    stack: {method: dead_reckoning, params: {}}\n')
+    path.write_text(text.replace("twin_real_time_factor_normalised, \">\": 0", "distance_travelled, \">=\": 19.5"))
+    scenario = load_scenario(path)
+    from harness.scenario.sweep import share_groups
+    assert share_groups(scenario.expand()) == [("plain", "timed")]  # one job, one simulation
+    for result in run_comparison(scenario, seeds=1, jobs=1):
+        assert result.runs[0].verdict, result.runs[0].failures
+        assert not [k for k in result.runs[0].metrics if k.startswith("twin_")]

@@ -101,7 +101,10 @@ def test_only_drives_that_cannot_depend_on_the_seed_are_taped(tmp_path):
 
 def test_stacks_sharing_a_drive_with_one_asserting_the_twins_timing_step_the_twin(tmp_path):
     """run_shared: when any of the stacks asserts a twin_* figure, every run steps the twin."""
-    text = DRIVE.replace("stack: {method: dead_reckoning}\n", "") + """compare:
+    # a drive long enough to be sure of the 8 reference runs a twin figure needs (~0.25 s of
+    # stepping), even with the suite's other worker busy: the module's drive is ~0.2 s
+    text = DRIVE.replace("stack: {method: dead_reckoning}\n", "").replace(
+        "drive: {distance: 2.0, speed: 0.5}", "drive: {distance: 12.0, speed: 0.5}") + """compare:
   - label: plain
     stack: {method: dead_reckoning}
   - label: timed
