@@ -54,3 +54,51 @@ def test_off_centre_robot_still_reads_the_corridor_width():
 def test_near_an_end_wall_one_invalid_area_is_left():
     areas = invalid_areas(scan_at(2.0))  # the west end wall is 2 m away: no invalid area that way
     assert len(areas) == 1
+
+
+def _invalid_areas_walked(scan):
+    """The former invalid_areas, the oracle: the mask rolled to start at a returning beam, edges walked."""
+    import numpy as np
+
+    from stack.text.laser_areas import MIN_AREA_BEAMS, InvalidArea
+    r = np.asarray(scan.ranges, dtype=float)
+    none = np.isposinf(r)
+    n = len(r)
+    if n == 0 or not none.any():
+        return []
+    full_circle = abs(n * scan.angle_increment - 2 * math.pi) < 1.5 * scan.angle_increment
+    if none.all():
+        return [InvalidArea(scan.angle_min, n * scan.angle_increment)]
+    shift = int(np.argmin(none)) if full_circle and none[0] and none[-1] else 0
+    edges = np.diff(np.concatenate([[0], np.roll(none, -shift).astype(int), [0]]))
+    starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
+    return [InvalidArea(scan.angle_min + ((s + shift) % n) * scan.angle_increment, (e - s) * scan.angle_increment)
+            for s, e in zip(starts, ends, strict=True) if e - s >= MIN_AREA_BEAMS]
+
+
+def test_invalid_areas_are_the_walked_runs_bit_for_bit():
+    """Random no-return masks over full-circle and partial scans, runs at either end and across
+    the wrap included: the same areas, values and types, in the same order, as the oracle."""
+    from dataclasses import replace
+
+    import numpy as np
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    base = scan_at(12.0)
+
+    @settings(max_examples=300, deadline=None)
+    @given(st.lists(st.booleans(), min_size=1, max_size=60), st.integers(1, 20), st.booleans(),
+           st.floats(-math.pi, math.pi))
+    def check(pattern, stretch, full, angle_min):
+        mask = np.repeat(np.array(pattern), stretch)
+        n = len(mask)
+        inc = 2 * math.pi / n if full else math.radians(0.45)
+        ranges = np.where(mask, np.inf, 3.0).astype(np.float32)
+        scan = replace(base, ranges=ranges, angle_min=angle_min, angle_increment=inc)
+        got, want = invalid_areas(scan), _invalid_areas_walked(scan)
+        assert got == want
+        assert [(type(a.start), type(a.width)) for a in got] == [(type(a.start), type(a.width)) for a in want]
+
+    check()
+    assert invalid_areas(base) == _invalid_areas_walked(base) and invalid_areas(base)

@@ -85,18 +85,22 @@ def invalid_areas(scan: LaserScan) -> list[InvalidArea]:
     full_circle = abs(n * scan.angle_increment - 2 * math.pi) < 1.5 * scan.angle_increment
     if none.all():
         return [InvalidArea(scan.angle_min, n * scan.angle_increment)]
-    shift = 0
-    if full_circle and none[0] and none[-1]:
-        shift = int(np.argmin(none))  # start the walk at a beam with a return
-    order = np.roll(none, -shift)
-    edges = np.diff(np.concatenate([[0], order.astype(int), [0]]))
-    starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
-    areas = []
-    for s, e in zip(starts, ends, strict=True):  # every rising edge has its falling edge
-        if e - s >= MIN_AREA_BEAMS:
-            first = (s + shift) % n
-            areas.append(InvalidArea(scan.angle_min + first * scan.angle_increment, (e - s) * scan.angle_increment))
-    return areas
+    # each run's first beam and its length, in beam order (this runs on every scan: no roll,
+    # no per-beam Python; tests/test_laser_areas.py keeps the walk from the first returning beam
+    # as the oracle)
+    change = np.flatnonzero(none[1:] != none[:-1]) + 1
+    starts, ends = change[none[change]], change[~none[change]]
+    if none[0]:
+        starts = np.concatenate((np.zeros(1, dtype=starts.dtype), starts))
+    if none[-1]:
+        ends = np.concatenate((ends, np.full(1, n, dtype=ends.dtype)))
+    lengths = ends - starts
+    if full_circle and none[0] and none[-1]:  # the last run goes on over the wrap into the first
+        lengths = np.concatenate((lengths[1:-1], lengths[-1:] + lengths[0]))
+        starts = starts[1:]
+    keep = lengths >= MIN_AREA_BEAMS
+    return [InvalidArea(scan.angle_min + first * scan.angle_increment, length * scan.angle_increment)
+            for first, length in zip(starts[keep], lengths[keep], strict=True)]
 
 
 def width_bounds(model: CorridorModel, max_range: float, recesses: bool = False) -> tuple[float, float]:
