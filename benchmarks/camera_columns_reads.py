@@ -1,15 +1,15 @@
-"""Does a camera column window change what Table 3's doorplate reader reads? Over Text-MCL runs of
-paper001_table3_global.yaml, every capture is rendered as the full-width band (as the run
-uses it) and, from the same pose, again through each column window; the window's pixels (with
-the capture's own noise) are read by a reader searching those columns and compared with the
-full-width reader on the full band. Prints, per run and in total, the captures whose window
+"""Does a camera window change what Table 3's doorplate reader reads? Over Text-MCL runs of
+paper001_table3_global.yaml, every capture is rendered as the reader's default band (the upper
+half, full width) and, from the same pose, again through each window (its columns, and the rows
+of --rows); the window's pixels (with the capture's own noise) are read by a reader searching
+that window and compared with the default reader on the default band. Prints, per run and in total, the captures whose window
 render differs from the full render in any pixel, whose reading differs, and whose text differs
 (a run uses the text alone: `TextMcl.on_image`), and the columns the read text lay in.
 
     PYTHONPATH=. python benchmarks/camera_columns_reads.py --seeds 0,1,2,3,4 [--starts L01,L05] \
-        [--columns 0.25:0.75,0.375:0.625]
+        [--columns 0.25:0.75,0.375:0.625] [--rows 0.05:0.4]
 
-(benchmarks/results/table3.md, round 4: 600 captures of 100 runs, seeds 0-4.)
+(benchmarks/results/table3.md, round 4: 600 captures of 100 runs, seeds 0-4; round 8: the rows.)
 """
 
 import argparse
@@ -47,15 +47,23 @@ def main() -> None:
     ap.add_argument("--seeds", default="0")
     ap.add_argument("--starts", help="comma-separated start names (default: all of the file's)")
     ap.add_argument("--columns", default="0.25:0.75,0.375:0.625", help="windows, left:right fractions")
+    ap.add_argument("--rows", default="0:0.5", help="the windows' rows, top:bottom fractions (default: the "
+                                                   "reader's default band)")
     args = ap.parse_args()
     windows = [tuple(float(x) for x in w.split(":")) for w in args.columns.split(",")]
+    top, bottom = (float(x) for x in args.rows.split(":"))
+    whole = shared_reader()
+    default = (whole.params.band_top, whole.params.band_bottom)
+    if not default[0] <= top < bottom <= default[1]:
+        ap.error(f"--rows {args.rows}: must lie within the reader's default band {default[0]:g}:{default[1]:g}")
     sc = load_scenario(SCENARIO)
     row = sc.variant("Text-MCL 100")
-    row = replace(row, robot=replace(row.robot, camera_columns=None))  # the full-width band, as the reference
+    # the reference: the reader's default band, full width (whatever the file renders)
+    row = replace(row, robot=replace(row.robot, camera_band=default, camera_columns=None))
     camera.NOISE_CACHE_BYTES = 0  # each capture draws its noise into the camera's buffer (read back below)
     starts = args.starts.split(",") if args.starts else [s.name for s in sc.start.poses]
-    readers = {w: shared_reader(ReaderParams(band_left=w[0], band_right=w[1])) for w in windows}
-    whole = shared_reader()
+    readers = {w: shared_reader(ReaderParams(band_top=top, band_bottom=bottom, band_left=w[0], band_right=w[1]))
+               for w in windows}
     totals = {w: {"pixels": 0, "reading": 0, "text": 0} for w in windows}
     captures, columns, rows = [], [], []
     original = camera.SimulatedCamera.capture
@@ -70,14 +78,16 @@ def main() -> None:
             columns.append((expected.box.x, expected.box.x + expected.box.w))
             rows.append((expected.box.y, expected.box.y + expected.box.h))
         record = {}
+        wf, we = int(np.floor(top * s.height)), int(np.ceil(bottom * s.height))  # the window's rows, as rendered
         for w in windows:
             left, right = int(w[0] * s.width), int(w[1] * s.width)
-            pixels = render(cam, optical_pose, first, end, left, right)
-            noise = cam._noise[first:end, left:right].astype(np.float32)  # sigma * z, as the capture drew it
-            data = shot[0].data.copy()
-            data[first:end, left:right] = np.clip(np.rint(noise + pixels), 0, 255).astype(np.uint8)
+            pixels = render(cam, optical_pose, wf, we, left, right)
+            noise = cam._noise[wf:we, left:right].astype(np.float32)  # sigma * z, as the capture drew it
+            data = np.full_like(shot[0].data, camera.RENDER_FILL)  # what a run rendering the window ships
+            data[wf:we, left:right] = np.clip(np.rint(noise + pixels), 0, 255).astype(np.uint8)
             got = readers[w].read(replace(shot[0], data=data))
-            record[w] = (bool(np.any(pixels != full[:, left:right])), got != expected, got.text != expected.text)
+            record[w] = (bool(np.any(pixels != full[wf - first:we - first, left:right])), got != expected,
+                         got.text != expected.text)
         captures.append(record)
         return shot
 
@@ -99,7 +109,7 @@ def main() -> None:
           else f"{len(captures)} captures; nothing read")
     for w in windows:
         t = totals[w]
-        print(f"columns {w[0]:g}-{w[1]:g}: render differs in {t['pixels']}, reading in {t['reading']}, "
+        print(f"columns {w[0]:g}-{w[1]:g}, rows {top:g}-{bottom:g}: render differs in {t['pixels']}, reading in {t['reading']}, "
               f"text in {t['text']} of {len(captures)} captures")
 
 

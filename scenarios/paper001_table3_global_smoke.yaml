@@ -15,13 +15,14 @@ world: {preset: paper001_corridor, overrides: {floors: [5, 6]}, floor: 5}
 robot:
   name: kobuki
   lidar: {range_max: 8.0}   # paper 001: 8 m
-  # the twin renders only the rows Text-MCL's doorplate reader searches (ReaderParams band_top 0 /
-  # band_bottom 0.5), pixel for pixel the full frame's; the other rows are flat (docs/scenarios.md)
-  camera_band: [0.0, 0.5]
-  # ... and of them the centred 30 % of the columns (448-832 of 1280), the reader's reader_columns
-  # below: the moving strategy stops facing the door, so the plate lands mid-image (its text in
-  # columns 539-744 in all 1200 captures of seeds 0-9, every start; docs/sweeps.md); what the
-  # reader reads from them is what it reads from the full render (1200 of 1200 captures)
+  # the twin renders only the window Text-MCL's doorplate reader searches (its reader_rows and
+  # reader_columns below): the moving strategy stops facing the door at the corridor's middle, so
+  # the plate lands mid-image, its text in rows 91-331 and columns 539-744 of 1280 x 960 in all
+  # 1200 captures of seeds 0-9, every start (docs/sweeps.md). The rows 48-384 are pixel for pixel
+  # the full frame's; the centred 30 % of the columns (448-832) all but a pixel or two on an edge;
+  # the rest of the image is flat. What the reader reads from the window is what the default
+  # reader (the upper half, full width) reads from the full render: 1200 of 1200 captures.
+  camera_band: [0.05, 0.4]
   camera_columns: [0.35, 0.65]
 compare:
   - label: AMCL 500
@@ -49,7 +50,8 @@ compare:
       params:
         landmarks: maps/paper001_text_landmarks.yaml
         particles: 100                    # paper 001
-        reader_columns: [0.35, 0.65]      # the plate lands mid-image (robot.camera_columns above)
+        reader_rows: [0.05, 0.4]          # the plate lands mid-image (robot.camera_band above)
+        reader_columns: [0.35, 0.65]      # (robot.camera_columns above)
         amcl:                             # AMCL between plates: the Kobuki's tuned nav2 file
           params_file: params/nav2_amcl_kobuki.yaml
           likelihood_field_subdivision: 5

@@ -2,8 +2,9 @@
 included, so the doorplate reader (which reads only its band) reads the same; the rows left
 out are flat; the scenario field robot.camera_band is checked at load. A column window
 (render_columns) is the full render's but for a pixel or two on a triangle's edge, and the
-doorplate reader searching those columns reads what it reads in the full render; Table 3's
-files declare the same window to the twin and to the reader."""
+doorplate reader searching that window (its rows and columns) reads what the default reader
+(the upper half, full width) reads in the full render; Table 3's files declare the same window
+to the twin and to the reader."""
 
 import math
 from dataclasses import replace
@@ -80,9 +81,9 @@ def test_bad_band_refused(band):
 
 
 @pytest.mark.parametrize("field, shipped, value, message", [
-    ("camera_band", "[0.0, 0.5]", "[0.0, 0.5, 0.7]", "two fractions"),
-    ("camera_band", "[0.0, 0.5]", "[0.6, 0.5]", "render_band"),
-    ("camera_band", "[0.0, 0.5]", "0.5", "a list"),
+    ("camera_band", "[0.05, 0.4]", "[0.0, 0.5, 0.7]", "two fractions"),
+    ("camera_band", "[0.05, 0.4]", "[0.6, 0.5]", "render_band"),
+    ("camera_band", "[0.05, 0.4]", "0.5", "a list"),
     ("camera_columns", "[0.35, 0.65]", "[0.25]", "two fractions"),
     ("camera_columns", "[0.35, 0.65]", "[0.75, 0.25]", "render_columns"),
     ("camera_columns", "[0.35, 0.65]", "[0.0, 1.5]", "render_columns"),
@@ -97,14 +98,15 @@ def test_scenario_field_checked(tmp_path, field, shipped, value, message):
 
 
 COLUMNS = (0.35, 0.65)  # Table 3's robot.camera_columns and Text-MCL's reader_columns
+ROWS = (0.05, 0.4)  # ... and its robot.camera_band and Text-MCL's reader_rows
 
 
 @pytest.fixture(scope="module")
 def full_and_window():
-    """Full frames and (rows 0-0.5, the centred 30 % of the columns) windows of two doors, off centre
-    and turned by a capture offset (3 deg) as the moving strategy's captures are."""
+    """Full frames and (Table 3's rows, the centred 30 % of the columns) windows of two doors, off
+    centre and turned by a capture offset (3 deg) as the moving strategy's captures are."""
     full = robot_profile("kobuki")
-    window = with_camera_band(full, 0.0, 0.5, columns=COLUMNS)
+    window = with_camera_band(full, *ROWS, columns=COLUMNS)
     poses = [dict(door=0), dict(door=3, dx=0.02, dyaw=math.radians(3.0))]
     return ([_shots(full, captures=1, **pose)[0] for pose in poses],
             [_shots(window, captures=1, **pose)[0] for pose in poses], window.camera)
@@ -113,12 +115,12 @@ def full_and_window():
 def test_column_window_is_the_full_render_but_for_edge_pixels(full_and_window):
     fulls, windows, spec = full_and_window
     (first, end), (left, right) = spec.rendered_rows, spec.rendered_columns
-    assert (first, end, left, right) == (0, 480, 448, 832)
+    assert (first, end, left, right) == (48, 384, 448, 832)
     for full, window in zip(fulls, windows, strict=True):
         assert window.data.shape == full.data.shape
         inside = window.data[first:end, left:right]
         differ = np.count_nonzero(np.any(inside != full.data[first:end, left:right], axis=2))
-        assert differ <= 8, differ  # of 184 320 pixels: TinyRenderer's edge rounding, noise aligned
+        assert differ <= 8, differ  # of 129 024 pixels: TinyRenderer's edge rounding, noise aligned
         assert np.ptp(inside) > 100  # the plate is in the window
         outside = window.data.copy()
         outside[first:end, left:right] = RENDER_FILL
@@ -128,23 +130,25 @@ def test_column_window_is_the_full_render_but_for_edge_pixels(full_and_window):
 def test_reader_of_the_window_reads_as_in_the_full_render(full_and_window):
     from stack.text.doorplate_reader import shared_reader
     fulls, windows, _ = full_and_window
-    whole, windowed = shared_reader(), shared_reader(ReaderParams(band_left=COLUMNS[0], band_right=COLUMNS[1]))
+    whole = shared_reader()
+    windowed = shared_reader(ReaderParams(band_top=ROWS[0], band_bottom=ROWS[1], band_left=COLUMNS[0],
+                                          band_right=COLUMNS[1]))
     texts = []
     for full, window in zip(fulls, windows, strict=True):
         expected = whole.read(full)
-        assert windowed.read(full) == expected  # the reader's columns alone change nothing
+        assert windowed.read(full) == expected  # the reader's window alone changes nothing
         assert windowed.read(window).text == expected.text  # nor the window's render
         texts.append(expected.text)
     assert texts == ["501", "504"]
 
 
 def test_table3_files_declare_one_window_to_the_twin_and_the_reader():
-    reader = ReaderParams()
     for path in (SCENARIO, "scenarios/paper001_table3_global.yaml"):
         sc = load_scenario(path)
-        assert sc.robot.camera_band == (reader.band_top, reader.band_bottom)
+        assert sc.robot.camera_band == ROWS
         assert sc.robot.camera_columns == COLUMNS
-        assert tuple(sc.variant("Text-MCL 100").stack.params["reader_columns"]) == COLUMNS
+        params = sc.variant("Text-MCL 100").stack.params
+        assert tuple(params["reader_columns"]) == COLUMNS and tuple(params["reader_rows"]) == ROWS
 
 
 @pytest.mark.parametrize("value", [[0.5], [0.7, 0.2], [0.0, 1.2], ["a", 0.5], [True, 0.5]])
@@ -156,3 +160,28 @@ def test_reader_columns_checked(value):
         resolve("text_mcl", PARAMS, {"landmarks": "x.yaml", "reader_columns": value})
     assert resolve("text_mcl", PARAMS, {"landmarks": "x.yaml", "reader_columns": [0.25, 0.75]})["reader_columns"] \
         == (0.25, 0.75)
+
+
+@pytest.mark.parametrize("value", [[0.5], [0.7, 0.2], [0.0, 1.2], ["a", 0.5], [True, 0.5], [float("nan"), 0.5]])
+def test_reader_rows_checked(value):
+    from stack.core.params import resolve
+    from stack.localizer import StackConfigError
+    from stack.text.text_mcl import PARAMS
+    with pytest.raises(StackConfigError, match=r"stack\.params\.reader_rows: must be \[top, bottom\], fractions of "
+                                               r"the image height"):
+        resolve("text_mcl", PARAMS, {"landmarks": "x.yaml", "reader_rows": value})
+    resolved = resolve("text_mcl", PARAMS, {"landmarks": "x.yaml"})
+    assert resolved["reader_rows"] == (ReaderParams.band_top, ReaderParams.band_bottom) == (0.0, 0.5)
+    assert resolve("text_mcl", PARAMS, {"landmarks": "x.yaml", "reader_rows": [0.1, 0.4]})["reader_rows"] == (0.1, 0.4)
+
+
+def test_text_mcl_reads_its_reader_window(tmp_path):
+    """The params reach the doorplate reader Text-MCL reads with."""
+    from stack.maps import OccupancyGrid
+    from stack.text.text_mcl import create
+    landmarks = "scenarios/maps/paper001_text_landmarks.yaml"
+    grid = OccupancyGrid(np.zeros((20, 20), dtype=np.int8), 0.05)
+    mcl = create(grid, {"landmarks": landmarks, "reader_rows": list(ROWS), "reader_columns": list(COLUMNS)},
+                 np.random.default_rng(0))
+    assert mcl.reader_params == ReaderParams(band_top=ROWS[0], band_bottom=ROWS[1], band_left=COLUMNS[0],
+                                             band_right=COLUMNS[1])

@@ -213,6 +213,23 @@ def test_scenarios_name_a_robot_by_its_files_or_a_shipped_name(tmp_path):
     assert f"{tmp_path / 'b.profile.yaml'}:11: field 'drive.max_linear': must be above 0" in str(err.value)
 
 
+def test_a_loaded_scenario_runs_the_robot_it_read_at_load(tmp_path, monkeypatch):
+    """The loader keeps the robot it read (a sweep's runs do not read the files again); a robot
+    reference naming other files reads those."""
+    import twin.robot_files
+    shutil.copy(BURGER_URDF, tmp_path / "b.urdf")
+    shutil.copy(BURGER_PROFILE, tmp_path / "b.profile.yaml")
+    s = load_scenario(_scenario(tmp_path, "{urdf: b.urdf, profile: b.profile.yaml}"))
+    expected_kara = kara()
+    reads = []
+    real = twin.robot_files.load_robot
+    monkeypatch.setattr(twin.robot_files, "load_robot", lambda *a: reads.append(a) or real(*a))
+    assert s.robot.build()[0] == s.robot.build()[0] and not reads
+    assert replace(s.robot, camera_band=None).build()[0] == s.robot.build()[0] and not reads
+    kara_ref = replace(s.robot, name="kara", urdf=None, profile=None, package_path=())
+    assert kara_ref.build()[0] == expected_kara and len(reads) == 1
+
+
 def test_the_turtlebot3_scenario_passes_with_amcl():
     from harness.scenario.runner import run_scenario
 

@@ -268,7 +268,7 @@ class _Parser:
             if "camera_columns" in f and not f["camera_columns"].is_null else None
         self.robot_profile = profile  # before the overrides: the drive limits and camera the script is checked against
         return replace(ref, name=profile.name, lidar=lidar, calibration=calibration, camera=camera, camera_band=band,
-                       camera_columns=columns)
+                       camera_columns=columns, loaded=(ref.files(), profile))
 
     @staticmethod
     def _camera_window(node: Field, profile, of: str) -> tuple[float, float]:

@@ -223,17 +223,30 @@ class RobotRef:
     urdf: Path | None = None  # the robot's URDF (or .xacro) and profile file; None: the shipped pair of `name`
     profile: Path | None = None
     package_path: tuple[Path, ...] = ()  # where package:// URIs are looked for first (twin.urdf_source)
+    # the base profile as the loader read it, with the files it read it from: taken instead of
+    # reading them again (every run of a sweep, `twin run`) while the fields name those files
+    loaded: tuple | None = field(default=None, compare=False, repr=False)
 
     def base_profile(self):
         """The twin.robots.RobotProfile of the robot's files, before the overrides."""
         from twin.robot_files import load_robot
-        from twin.robots import RobotProfileError, shipped_files
+        from twin.robots import RobotProfileError
 
-        urdf, profile = (self.urdf, self.profile) if self.profile is not None else shipped_files(self.name)
+        files = self.files()
+        if self.loaded is not None and self.loaded[0] == files:
+            return self.loaded[1]
+        urdf, profile, package_path = files
         try:
-            return load_robot(profile, urdf, self.package_path)
+            return load_robot(profile, urdf, package_path)
         except RobotProfileError as err:
             raise ScenarioError(str(err), path=str(profile), field="robot") from None
+
+    def files(self) -> tuple:
+        """(urdf, profile file, package_path) the robot is read from."""
+        from twin.robots import shipped_files
+
+        urdf, profile = (self.urdf, self.profile) if self.profile is not None else shipped_files(self.name)
+        return urdf, profile, self.package_path
 
     def build(self):
         """(twin.robots.RobotProfile with the lidar overrides applied, twin.odometry.Calibration)."""

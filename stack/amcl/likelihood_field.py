@@ -46,8 +46,10 @@ from stack.amcl.scan import ScanBeams
 REMAP_ROWS = 16384  # cv2.remap takes at most SHRT_MAX rows
 BLOCK_ELEMENTS = 65536  # particles x beams per block: the block's intermediates stay in cache
 FIELD_CACHE_SIZE = 4  # distance fields kept per process: a sweep worker builds a filter on the same map every run
+TABLE_CACHE_BYTES = 256 * 2 ** 20  # per-cell tables kept per process (the least recently used dropped past this)
 DISK_CACHE_MIN_CELLS = 250_000  # fields (and their tables) this large are also kept on disk
 _FIELDS: OrderedDict[tuple, np.ndarray] = OrderedDict()
+_TABLES: OrderedDict[tuple, tuple[np.ndarray, float]] = OrderedDict()  # (field, table, dtype) -> table, outside
 _CODE: list[str] = []  # this module's code version, once
 
 
@@ -132,6 +134,25 @@ def _cached_field(grid: OccupancyGrid, max_dist: float, subdivision: int) -> np.
     return field
 
 
+def _cached_table(key: tuple, distance: np.ndarray, max_dist: float, fn, dtype) -> tuple[np.ndarray, float]:
+    """(fn(distance) as `dtype`, read-only; fn's value off the map) for `key` (the field's key,
+    the table's, the dtype): made once per process (the last TABLE_CACHE_BYTES of them), and
+    kept on disk for a large field (module docstring)."""
+    kept = _TABLES.get(key)
+    if kept is None:
+        def build():
+            return fn(distance).astype(dtype)
+        table = _on_disk(("table", *key[:2], key[2]), distance.shape, dtype, build) \
+            if distance.size >= DISK_CACHE_MIN_CELLS else build()
+        table.setflags(write=False)
+        kept = (table, float(fn(np.float32(max_dist))))
+        _TABLES[key] = kept
+        while len(_TABLES) > 1 and sum(t.nbytes for t, _ in _TABLES.values()) > TABLE_CACHE_BYTES:
+            _TABLES.popitem(last=False)
+    _TABLES.move_to_end(key)
+    return kept
+
+
 class LikelihoodField:
     """The distance field of one map and the lookup of beam end points in it."""
 
@@ -148,11 +169,8 @@ class LikelihoodField:
         """A per-cell table fn(distance) (cached under `key`, which names fn and its parameters:
         also on disk for a large field) and its value off the map."""
         if key not in self._tables:
-            def build():
-                return fn(self.distance).astype(dtype)
-            table = (_on_disk(("table", self._key, key, np.dtype(dtype).str), self.distance.shape, dtype, build)
-                     if self.distance.size >= DISK_CACHE_MIN_CELLS else build())
-            self._tables[key] = (table, float(fn(np.float32(self.max_dist))))
+            self._tables[key] = _cached_table((self._key, key, np.dtype(dtype).str), self.distance, self.max_dist,
+                                              fn, dtype)
         return self._tables[key]
 
     def lookup(self, table: np.ndarray, outside: float, particles: np.ndarray, ex: np.ndarray, ey: np.ndarray,

@@ -42,14 +42,16 @@ CAPTURES_PER_VISIT = 3
 UNKNOWN_VARIANCE = 1e4  # m^2 reported before the first plate
 
 
-def _columns(value, name: str, where: str) -> tuple[float, float]:
-    """[left, right]: fractions of the image width, 0 <= left < right <= 1."""
-    ok = len(value) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                                 for v in value)
-    if not ok or not 0.0 <= value[0] < value[1] <= 1.0:
-        raise param_error(name, f"must be [left, right], fractions of the image width with 0 <= left < right <= 1, "
-                                f"got {value!r}", where)
-    return float(value[0]), float(value[1])
+def _fractions(across: str, ends: str):
+    """A parser of [start, end]: fractions of the image's `across` (width or height), 0 <= start < end <= 1."""
+    def parse(value, name: str, where: str) -> tuple[float, float]:
+        ok = len(value) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                                     for v in value)
+        if not ok or not 0.0 <= value[0] < value[1] <= 1.0:
+            raise param_error(name, f"must be [{ends}], fractions of the image {across} with 0 <= "
+                                    f"{ends.replace(', ', ' < ')} <= 1, got {value!r}", where)
+        return float(value[0]), float(value[1])
+    return parse
 
 
 PARAMS: dict[str, Param] = {
@@ -67,9 +69,13 @@ PARAMS: dict[str, Param] = {
     "confirmation_tolerance": Param(CONFIRMATION_TOLERANCE, unit="m", doc="second_plate: how well two plates' "
                                     "displacement must match the odometry's", check=POSITIVE),
     "reader_columns": Param((0.0, 1.0), list, doc="the image columns the doorplate reader searches, [left, "
-                            "right] fractions of the width (its rows: the upper half); narrower only where the "
+                            "right] fractions of the width (its rows: reader_rows); narrower only where the "
                             "plates are known to land there (the moving strategy stops facing the door)",
-                            parse=_columns),
+                            parse=_fractions("width", "left, right")),
+    "reader_rows": Param((ReaderParams.band_top, ReaderParams.band_bottom), list,
+                         doc="the image rows the doorplate reader searches, [top, bottom] fractions of the height "
+                             "(default: the upper half, where plates land on the shipped robots); narrower only "
+                             "where the plates are known to land there", parse=_fractions("height", "top, bottom")),
     "amcl": Param({}, dict, doc="AMCL's own parameters (stack.amcl.params; min_particles and max_particles "
                                "default to `particles`)"),
     **params_table(SeedingParams),
@@ -91,9 +97,11 @@ def create(grid: OccupancyGrid, params: dict, rng: np.random.Generator) -> TextM
     resolved = resolve_params(amcl_params, where="stack.params.amcl.")
     confirmation = PlateConfirmation(p["plate_confirmation"], p["contradiction_distance"], p["confirmation_tolerance"])
     left, right = p["reader_columns"]
+    top, bottom = p["reader_rows"]
     return TextMcl(grid, landmarks, seeding, resolved, rng, visit_gap=p["visit_gap"],
                    captures_per_visit=p["captures_per_visit"], mount_given="base_to_laser" in amcl_params,
-                   confirmation=confirmation, reader=ReaderParams(band_left=left, band_right=right))
+                   confirmation=confirmation,
+                   reader=ReaderParams(band_top=top, band_bottom=bottom, band_left=left, band_right=right))
 
 
 class TextMcl(LocalizerBase):
