@@ -140,7 +140,8 @@ class TwinSource:
                 yield Delivery(0.0, EVENT, Event(WORLD_CHANGE, change.describe()))
             pending, active = list(sc.events), []
             while sim.time < sc.duration_limit:
-                pending = yield from self._fire_events(run, pending, active)
+                if pending or active:
+                    pending = yield from self._fire_events(run, pending, active)
                 cmd = self.operator.command(sim.true_pose(), sim.time, self.path.metres)
                 if cmd is None:
                     self.script_finished = True
@@ -193,20 +194,28 @@ class TwinSource:
         out = self.timer.timed(sim.step, *cmd) if self.timer else sim.step(*cmd)
         t = self.simulated = sim.time
         yield Delivery(t, GROUND_TRUTH, self._truth(sim))
-        yield from self._contact(sim, t)
-        yield from self._stall(t)
+        contact = self._contact(sim, t)
+        if contact is not None:
+            yield contact
+        stall = self._stall(t)
+        if stall is not None:
+            yield stall
         for odom in out.odometry:
             yield Delivery(t, ODOM, odom)
         for shot in out.images:
             yield Delivery(t, self._image_topics[shot[0].header.frame_id], shot)
-        for scan in out.scans:
-            yield Delivery(t, self._topics[scan.header.frame_id], scan)
-        # a behaviour is the robot's software: it drives on the lidar the stack localizes on
-        mine = [s for s in out.scans if s.header.frame_id == self._stack_frame]
-        self.operator.observe(out if len(mine) == len(out.scans) else replace(out, scans=mine))  # it only reads
-        for note in self.operator.notes:
-            yield Delivery(t, EVENT, Event(BEHAVIOUR, note))
-        self.operator.notes.clear()
+        if out.scans:
+            for scan in out.scans:
+                yield Delivery(t, self._topics[scan.header.frame_id], scan)
+            # a behaviour is the robot's software: it drives on the lidar the stack localizes on
+            mine = [s for s in out.scans if s.header.frame_id == self._stack_frame]
+            if len(mine) != len(out.scans):
+                out = replace(out, scans=mine)
+        self.operator.observe(out)  # it only reads
+        if self.operator.notes:
+            for note in self.operator.notes:
+                yield Delivery(t, EVENT, Event(BEHAVIOUR, note))
+            self.operator.notes.clear()
         if self.operator.capture_requested:  # the behaviour stopped to read a doorplate
             self.operator.capture_requested = False
             shot = (self.timer.timed(sim.capture_image, self._stack_camera) if self.timer
@@ -215,34 +224,33 @@ class TwinSource:
                 self.captures.append((shot, sim.true_pose()))
                 yield Delivery(t, image_topic(self._stack_camera), shot)
 
-    def _contact(self, sim, t: float) -> Iterator[Delivery]:
+    def _contact(self, sim, t: float) -> Delivery | None:
         """A contact with a wall or obstacle begins or ends: an event (the robot's bumper)."""
         where = sim.bumper_contact()
         if (where is not None) == self._touching:
-            return
+            return None
         self._touching = where is not None
         if where is not None:
             self.contacts.append((t, *where))
-            yield Delivery(t, EVENT, Event(CONTACT, f"against a wall or obstacle at x={where[0]:.2f} y={where[1]:.2f}"))
-        else:
-            yield Delivery(t, EVENT, Event(CONTACT, "end"))
+            return Delivery(t, EVENT, Event(CONTACT, f"against a wall or obstacle at x={where[0]:.2f} y={where[1]:.2f}"))
+        return Delivery(t, EVENT, Event(CONTACT, "end"))
 
-    def _stall(self, t: float) -> Iterator[Delivery]:
+    def _stall(self, t: float) -> Delivery | None:
         """A moving step that has not moved STALL_DISTANCE in STALL_WINDOW s: once per step."""
         index, since, metres = self._progress
         if index != self.operator.index or self.path.metres - metres >= STALL_DISTANCE:
             self._progress = (self.operator.index, t, self.path.metres)
-            return
+            return None
         steps = self.operator.steps
         if t - since < STALL_WINDOW or index >= len(steps) or steps[index].kind not in MOVING_STEPS:
-            return
+            return None
         step = steps[index]
         what = f"script[{index}] ({step.kind}{' ' + step.name if step.kind == 'strategy' else ''})"
         detail = (f"{what} made no progress: {self.path.metres - metres:.3f} m in the last "
                   f"{t - since:.0f} s")
         self.stalls.append(f"stalled at t={t:.1f} s: {detail}")
         self._progress = (index, float("inf"), metres)  # reported: not again for this step
-        yield Delivery(t, EVENT, Event("stall", detail))
+        return Delivery(t, EVENT, Event("stall", detail))
 
     def _truth(self, sim) -> TruePose:
         p = sim.true_pose()

@@ -28,6 +28,7 @@ import numpy as np
 from stack.core.se2 import wrap_angle
 from stack.msgs import LaserScan
 from stack.text import beams
+from stack.text.scan_kernels import no_return_runs
 
 SIDE_WINDOW = math.radians(3.0)  # beams within this of +-90 deg from the axis measure a side
 AREA_TOLERANCE_BEAMS = 2  # an invalid area's width is known to about a beam at each edge
@@ -78,26 +79,17 @@ class AreaReading:
 def invalid_areas(scan: LaserScan) -> list[InvalidArea]:
     """Runs of no-return beams (+inf), joined across the wrap of a 360-degree scan."""
     r = np.asarray(scan.ranges, dtype=float)
-    none = np.isposinf(r)
     n = len(r)
-    if n == 0 or not none.any():
+    if n == 0:
         return []
     full_circle = abs(n * scan.angle_increment - 2 * math.pi) < 1.5 * scan.angle_increment
-    if none.all():
+    # each run's first beam and its length, in beam order, compiled (this runs on every scan;
+    # tests/test_laser_areas.py keeps the walk from the first returning beam as the oracle)
+    starts, lengths, count = no_return_runs(r, full_circle)
+    if count == 0:
+        return []
+    if count == n:
         return [InvalidArea(scan.angle_min, n * scan.angle_increment)]
-    # each run's first beam and its length, in beam order (this runs on every scan: no roll,
-    # no per-beam Python; tests/test_laser_areas.py keeps the walk from the first returning beam
-    # as the oracle)
-    change = np.flatnonzero(none[1:] != none[:-1]) + 1
-    starts, ends = change[none[change]], change[~none[change]]
-    if none[0]:
-        starts = np.concatenate((np.zeros(1, dtype=starts.dtype), starts))
-    if none[-1]:
-        ends = np.concatenate((ends, np.full(1, n, dtype=ends.dtype)))
-    lengths = ends - starts
-    if full_circle and none[0] and none[-1]:  # the last run goes on over the wrap into the first
-        lengths = np.concatenate((lengths[1:-1], lengths[-1:] + lengths[0]))
-        starts = starts[1:]
     keep = lengths >= MIN_AREA_BEAMS
     return [InvalidArea(scan.angle_min + first * scan.angle_increment, length * scan.angle_increment)
             for first, length in zip(starts[keep], lengths[keep], strict=True)]

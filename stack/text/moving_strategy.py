@@ -29,6 +29,7 @@ from stack.msgs import LaserScan, Odometry
 from stack.text import beams
 from stack.text.corridor_gauge import CorridorGauge
 from stack.text.laser_areas import AreaReading, CorridorModel, analyse
+from stack.text.scan_kernels import wall_level_index
 
 ALONG_WINDOW = 1.2  # m either side of the robot in which recess points are looked for
 WALL_REACH = 1.4  # m beyond ALONG_WINDOW over which the plain wall's level is found
@@ -404,13 +405,10 @@ def _wall_level(along: np.ndarray, lateral: np.ndarray) -> float:
     between doors and past objects, while a bench, a cart or a person beside it spans only
     its own length, and a door surface behind the wall line is farther away."""
     levels = np.unique(np.round(lateral / WALL_TOLERANCE)) * WALL_TOLERANCE
-    member = np.abs(lateral[None, :] - levels[:, None]) <= 1.5 * WALL_TOLERANCE
-    enough = np.count_nonzero(member, axis=1) >= max(MIN_RECESS_BEAMS, WALL_SHARE * len(lateral))
-    # along is finite (_beside), so a level's members' extent is the spread of the members alone
-    extent = np.where(enough, np.where(member, along, -np.inf).max(axis=1) - np.where(member, along, np.inf).min(axis=1),
-                      0.0)
-    wide = extent >= WALL_EXTENT * extent.max()
-    return float(levels[np.argmax(wide)])
+    # a level's members: the beams within 1.5 tolerances of it; along is finite (_beside), so
+    # their extent is their spread along (compiled: tests/test_table3_speed.py has the numpy table)
+    need = float(max(MIN_RECESS_BEAMS, WALL_SHARE * len(lateral)))
+    return float(levels[wall_level_index(along, lateral, levels, 1.5 * WALL_TOLERANCE, need, WALL_EXTENT)])
 
 
 def _beam_runs(mask: np.ndarray) -> list[np.ndarray]:
