@@ -402,3 +402,33 @@ def test_the_gauge_wants_a_width_only_where_it_keeps_one():
             asked.add(travelled, width)
     assert list(asked.samples) == list(every.samples) and asked.width == every.width
     assert len(every.samples) > 50 and measured < 300  # scans measured for nothing are skipped
+
+
+def test_the_front_wall_fitted_when_read_is_the_newest_scans(corridor_scans, monkeypatch):
+    """Text-MCL fits the wall ahead only when it reads it (at a plate): the value is the one
+    fitting every scan gives, the newest scan with a wall ahead, also past the candidates it
+    keeps (FRONT_WALL_CANDIDATES) and across scans without one."""
+    import stack.text.text_mcl as tm
+    from stack.maps import OccupancyGrid
+    from stack.text.landmark_map import front_wall
+    monkeypatch.setattr(tm, "FRONT_WALL_CANDIDATES", 3)
+    grid = OccupancyGrid(np.zeros((20, 20), dtype=np.int8), 0.05)
+    mcl = tm.create(grid, {"landmarks": "scenarios/maps/paper001_text_landmarks.yaml"}, np.random.default_rng(0))
+    scans = list(corridor_scans)
+    walls = []  # the same scans facing a wall 1.2 m ahead: a line across the front beams
+    for scan in scans[::10]:
+        angles = scan.angle_min + scan.angle_increment * np.arange(len(scan.ranges))
+        ahead = np.abs(np.cos(angles)) > 0.9
+        ranges = np.where(ahead & (np.cos(angles) > 0), 1.2 / np.maximum(np.cos(angles), 1e-9), scan.ranges)
+        walls.append(replace(scan, ranges=ranges.astype(np.float32)))
+    sequence = [s for pair in zip(scans[::10], walls, strict=True) for s in pair] + scans[:40] + walls[:7] + scans[40:60]
+    expected, expected_scan, fitted = None, None, 0
+    for i, scan in enumerate(sequence):
+        mcl.on_scan(scan)
+        wall = front_wall(scan.counter_clockwise())
+        if wall is not None:
+            expected, expected_scan, fitted = wall, scan.counter_clockwise(), fitted + 1
+        if i % 5 == 0 or i == len(sequence) - 1:
+            assert mcl.last_front_wall == expected
+            assert mcl.last_scan is expected_scan or np.array_equal(mcl.last_scan.ranges, expected_scan.ranges)
+    assert fitted >= 10 and fitted < len(sequence) - 50  # scans with a wall ahead and many without

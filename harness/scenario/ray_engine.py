@@ -107,7 +107,7 @@ def referenced_files(value) -> set[Path]:
             out |= referenced_files(item)
     elif hasattr(value, "__dataclass_fields__"):
         for name in value.__dataclass_fields__:
-            if name not in ("path", "lines", "source"):
+            if name not in ("path", "lines", "source", "loaded"):  # (RobotRef.loaded: what its own fields name, read)
                 out |= referenced_files(getattr(value, name))
     return out
 

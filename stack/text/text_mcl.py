@@ -31,7 +31,7 @@ from stack.localizer import LocalizerBase, PoseEstimate, StackConfigError
 from stack.maps import OccupancyGrid
 from stack.msgs import LaserScan, Odometry, Pose, PoseWithCovariance
 from stack.text.doorplate_reader import DoorplateReader, OcrUnavailable, ReaderParams, check_ocr, shared_reader, vote
-from stack.text.landmark_map import LandmarkMapError, TextLandmarkMap, front_wall
+from stack.text.landmark_map import LandmarkMapError, TextLandmarkMap, front_range, front_wall
 from stack.text.room_numbers import decode
 from stack.text.plate_confirmation import (CONFIRMATION_TOLERANCE, CONFIRMATIONS, CONTRADICTION_DISTANCE,
                                            DEFAULT_CONFIRMATION, PlateConfirmation, Sighting)
@@ -40,6 +40,9 @@ from stack.text.seeding import SeedingParams, observation_point, seed_particles
 VISIT_GAP = 2.0  # s: captures further apart than this belong to different door visits
 CAPTURES_PER_VISIT = 3
 UNKNOWN_VARIANCE = 1e4  # m^2 reported before the first plate
+# scans with a range straight ahead kept until the front wall is read (at a plate); past this
+# many, the newest of them with a wall is measured and the rest dropped
+FRONT_WALL_CANDIDATES = 32
 
 
 def _fractions(across: str, ends: str):
@@ -122,9 +125,10 @@ class TextMcl(LocalizerBase):
         self.localized = False
         self.floor: int | None = None
         self.visit: list[tuple[float, str | None]] = []
-        self.last_front_wall: tuple[float, float] | None = None  # (distance, foot direction) in the laser frame
+        self._front_wall: tuple[float, float] | None = None  # see last_front_wall
         self._gate_pose = None  # odometry pose of the last 'don't know' answer
-        self.last_scan: LaserScan | None = None  # the scan that measured last_front_wall
+        self._front_wall_scan: LaserScan | None = None  # see last_scan
+        self._ahead: list[LaserScan] = []  # scans since then with a range ahead, not yet measured
         self.reseeds: list[tuple[float, str]] = []  # (time, text) of every re-seeding, for the trace
         self.ignored: list[tuple[float, str]] = []  # readings that could not be used, and why
         self._notes: list[tuple[float, str]] = []  # not yet taken by take_notes()
@@ -154,9 +158,10 @@ class TextMcl(LocalizerBase):
 
     def on_scan(self, msg: LaserScan) -> PoseEstimate | None:
         ccw = msg.counter_clockwise()  # the laser areas walk beams counter-clockwise; AMCL takes either
-        wall = front_wall(ccw)
-        if wall is not None:
-            self.last_front_wall, self.last_scan = wall, ccw
+        if front_range(ccw) is not None:  # a scan without one has no front wall
+            self._ahead.append(ccw)
+            if len(self._ahead) > FRONT_WALL_CANDIDATES:
+                self._measure_front_wall()
         if not self.localized:
             return self._unlocalized(ccw)
         est = self.amcl.on_scan(msg)
@@ -164,6 +169,29 @@ class TextMcl(LocalizerBase):
             return None
         self.track = est.pose.pose.xyyaw() if est.hypotheses == 1 else None
         return PoseEstimate(est.stamp, est.pose, est.hypotheses, est.particles, est.weights, floor=self.floor)
+
+    @property
+    def last_front_wall(self) -> tuple[float, float] | None:
+        """(distance, foot direction) in the laser frame of the surface ahead in the newest scan
+        that had one (landmark_map.front_wall), or None."""
+        self._measure_front_wall()
+        return self._front_wall
+
+    @property
+    def last_scan(self) -> LaserScan | None:
+        """The scan (counter-clockwise) that measured last_front_wall."""
+        self._measure_front_wall()
+        return self._front_wall_scan
+
+    def _measure_front_wall(self) -> None:
+        """The front wall of the newest scan since the last measurement that has one: fitted
+        only when it is read (at a plate), not at every scan."""
+        for scan in reversed(self._ahead):
+            wall = front_wall(scan)
+            if wall is not None:
+                self._front_wall, self._front_wall_scan = wall, scan
+                break
+        self._ahead.clear()
 
     def take_notes(self) -> list[tuple[float, str]]:
         """Re-seedings and ignored readings since the last call (stack/localizer.py)."""
