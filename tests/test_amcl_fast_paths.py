@@ -10,8 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from stack.amcl.clusters import OFFSETS, _linear, _moments, _one_box, bin_components, cluster
-from stack.amcl.kld import YAW_BINS
+from stack.amcl.clusters import _moments, _one_box, bin_components, cluster
 from stack.amcl.kld import _limits_up_to, first_and_inverse, kld_limit, stop_count, stop_count_labels
 from stack.core.odometry_buffer import _unwrap
 
@@ -132,56 +131,3 @@ def test_moments_are_the_bincount_ones(n, c, seed, dtype, zeros):
     for got, want in zip(_moments(particles, weights, label, c), _bincount_moments(particles, weights, label, c),
                          strict=True):
         assert got.dtype == want.dtype and got.shape == want.shape and got.tobytes() == want.tobytes()
-
-
-def _hooked_components(keys):
-    """clusters.bin_components before it was compiled: hooking and pointer jumping in numpy."""
-    m = len(keys)
-    if m <= 1:
-        return np.zeros(m, dtype=np.int64)
-    lo = keys.min(axis=0) - 1
-    lo[2] = 0
-    span = keys.max(axis=0) - lo + 2
-    ids = _linear(keys, lo, span)
-    order = np.argsort(ids)
-    sorted_ids = ids[order]
-    nb = keys[:, None, :] + OFFSETS[None, :, :]
-    nb[:, :, 2] %= YAW_BINS
-    nid = _linear(nb.reshape(-1, 3), lo, span)
-    pos = np.minimum(np.searchsorted(sorted_ids, nid), m - 1)
-    hit = sorted_ids[pos] == nid
-    a = np.repeat(np.arange(m), len(OFFSETS))[hit]
-    b = order[pos[hit]]
-    parent = np.arange(m)
-    while len(a):
-        while True:
-            grand = parent[parent]
-            if np.array_equal(grand, parent):
-                break
-            parent = grand
-        pa, pb = parent[a], parent[b]
-        differ = pa != pb
-        if not differ.any():
-            break
-        a, b, pa, pb = a[differ], b[differ], pa[differ], pb[differ]
-        np.minimum.at(parent, np.maximum(pa, pb), np.minimum(pa, pb))
-    while True:
-        grand = parent[parent]
-        if np.array_equal(grand, parent):
-            break
-        parent = grand
-    root = np.zeros(m, dtype=bool)
-    root[parent] = True
-    return (np.cumsum(root) - 1)[parent]
-
-
-@given(st.integers(1, 3000), st.integers(1, 40), st.integers(0, 2 ** 32 - 1))
-@settings(max_examples=150, deadline=None)
-def test_components_are_the_hooked_ones(n, spread, seed):
-    """Clouds of bins (sparse and dense, across the heading wrap) get the labels the numpy
-    hooking gave, bin for bin."""
-    rng = np.random.default_rng(seed)
-    keys = np.column_stack([rng.integers(-spread, spread + 1, n), rng.integers(-3, 4, n), rng.integers(0, 36, n)])
-    keys = np.unique(keys, axis=0)  # distinct bins, sorted by id as kld.binned gives them
-    labels = bin_components(keys)
-    assert labels.dtype == np.int64 and np.array_equal(labels, _hooked_components(keys))

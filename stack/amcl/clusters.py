@@ -60,48 +60,36 @@ def bin_components(keys: np.ndarray) -> np.ndarray:
     span = keys.max(axis=0) - lo + 2
     ids = _linear(keys, lo, span)
     order = np.argsort(ids)
-    return _join_neighbours(np.ascontiguousarray(keys, dtype=np.int64), ids[order], order, lo, span, OFFSETS, YAW_BINS)
-
-
-@numba.njit(cache=True, nogil=True)
-def _join_neighbours(keys, sorted_ids, order, lo, span, offsets, yaw_bins):
-    """The components of the bins: each bin joined with each of its forward neighbours that is
-    a bin (looked up among the sorted ids), the larger root hooked under the smaller, so a
-    component's root is its least index; labels are the roots ranked in index order (the
-    numpy hooking and pointer jumping this replaced gave the same: tests/test_amcl_fast_paths.py)."""
-    m = keys.shape[0]
+    sorted_ids = ids[order]
+    # every bin's 13 forward neighbours at once, the heading wrapping around
+    nb = keys[:, None, :] + OFFSETS[None, :, :]
+    nb[:, :, 2] %= YAW_BINS
+    nid = _linear(nb.reshape(-1, 3), lo, span)
+    pos = np.minimum(np.searchsorted(sorted_ids, nid), m - 1)
+    hit = sorted_ids[pos] == nid
+    a = np.repeat(np.arange(m), len(OFFSETS))[hit]
+    b = order[pos[hit]]
     parent = np.arange(m)
-    for i in range(m):
-        for o in range(offsets.shape[0]):
-            kx = keys[i, 0] + offsets[o, 0] - lo[0]
-            ky = keys[i, 1] + offsets[o, 1] - lo[1]
-            kyaw = (keys[i, 2] + offsets[o, 2]) % yaw_bins - lo[2]
-            nid = (kx * span[1] + ky) * yaw_bins + kyaw
-            pos = np.searchsorted(sorted_ids, nid)
-            if pos < m and sorted_ids[pos] == nid:
-                a, b = i, order[pos]
-                while parent[a] != a:  # path halving: the roots stay the same
-                    parent[a] = parent[parent[a]]
-                    a = parent[a]
-                while parent[b] != b:
-                    parent[b] = parent[parent[b]]
-                    b = parent[b]
-                if a < b:
-                    parent[b] = a
-                elif b < a:
-                    parent[a] = b
-    rank = np.empty(m, np.int64)
-    labels = np.empty(m, np.int64)
-    roots = 0
-    for i in range(m):  # a bin's root is at or before it: ranked before it is reached
-        r = i
-        while parent[r] != r:
-            r = parent[r]
-        if r == i:
-            rank[i] = roots
-            roots += 1
-        labels[i] = rank[r]
-    return labels
+    while len(a):
+        while True:  # pointer jumping: every bin points at its root
+            grand = parent[parent]
+            if np.array_equal(grand, parent):
+                break
+            parent = grand
+        pa, pb = parent[a], parent[b]
+        differ = pa != pb
+        if not differ.any():
+            break
+        a, b, pa, pb = a[differ], b[differ], pa[differ], pb[differ]
+        np.minimum.at(parent, np.maximum(pa, pb), np.minimum(pa, pb))  # hook the larger root under the smaller
+    while True:
+        grand = parent[parent]
+        if np.array_equal(grand, parent):
+            break
+        parent = grand
+    root = np.zeros(m, dtype=bool)  # np.unique(parent, return_inverse=True)[1], the roots ranked in id order
+    root[parent] = True
+    return (np.cumsum(root) - 1)[parent]
 
 
 def _one_box(keys: np.ndarray) -> bool:
