@@ -1,7 +1,6 @@
 """The per-update shortcuts of AMCL (docs/amcl_speed.md) compute what the numpy calls they
 replace compute, bit for bit: np.unique's first indices and inverse, the components'
-labels ranked by root, np.unwrap for the deskew's headings, the KLD limits, the clusters'
-moments (np.bincount's sums, compiled)."""
+labels ranked by root, np.unwrap for the deskew's headings, the KLD limits."""
 
 from __future__ import annotations
 
@@ -10,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from stack.amcl.clusters import _moments, _one_box, bin_components, cluster
+from stack.amcl.clusters import _one_box, bin_components, cluster
 from stack.amcl.kld import _limits_up_to, first_and_inverse, kld_limit, stop_count, stop_count_labels
 from stack.core.odometry_buffer import _unwrap
 
@@ -94,40 +93,3 @@ def test_scalar_wrap_angle_mod_is_numpys(a):
     assert type(got) is float
     assert np.array_equal(np.float64(got), np.float64(expected), equal_nan=True)
     assert np.signbit(got) == np.signbit(expected)
-
-
-def _bincount_moments(particles, weights, label, c):
-    """clusters._moments before its sums were compiled: np.bincount's."""
-    w = weights.astype(np.float64)
-    weight = np.bincount(label, weights=w, minlength=c)
-    safe = np.where(weight > 0, weight, 1.0)
-    x, y, yaw = particles[:, 0], particles[:, 1], particles[:, 2]
-    mx = np.bincount(label, w * x, c) / safe
-    my = np.bincount(label, w * y, c) / safe
-    mc = np.bincount(label, w * np.cos(yaw), c) / safe
-    ms = np.bincount(label, w * np.sin(yaw), c) / safe
-    cov = np.zeros((c, 3, 3))
-    dx, dy = (x - mx[0], y - my[0]) if c == 1 else (x - mx[label], y - my[label])
-    wdx = w * dx
-    cov[:, 0, 0] = np.bincount(label, wdx * dx, c) / safe
-    cov[:, 1, 1] = np.bincount(label, w * dy * dy, c) / safe
-    cov[:, 0, 1] = cov[:, 1, 0] = np.bincount(label, wdx * dy, c) / safe
-    r = np.clip(np.hypot(mc, ms), 1e-300, 1.0)
-    cov[:, 2, 2] = -2.0 * np.log(r)
-    mean = np.column_stack([mx, my, np.arctan2(ms, mc)])
-    return weight, mean, cov
-
-
-@given(st.integers(1, 400), st.integers(1, 6), st.integers(0, 2 ** 32 - 1), st.sampled_from([np.float64, np.float32]),
-       st.booleans())
-@settings(max_examples=200, deadline=None)
-def test_moments_are_the_bincount_ones(n, c, seed, dtype, zeros):
-    rng = np.random.default_rng(seed)
-    particles = np.column_stack([rng.uniform(-50, 50, n), rng.uniform(-5, 5, n), rng.uniform(-np.pi, np.pi, n)])
-    weights = rng.random(n).astype(dtype)
-    if zeros:  # labels of no weight (their sums over 1), and whole clusters of it
-        weights[rng.random(n) < 0.5] = 0
-    label = rng.integers(0, c, n)
-    for got, want in zip(_moments(particles, weights, label, c), _bincount_moments(particles, weights, label, c),
-                         strict=True):
-        assert got.dtype == want.dtype and got.shape == want.shape and got.tobytes() == want.tobytes()

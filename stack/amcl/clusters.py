@@ -17,7 +17,6 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from stack.amcl.kld import YAW_BINS, Bins, binned
@@ -138,46 +137,23 @@ def set_covariance(particles: np.ndarray, weights: np.ndarray) -> np.ndarray:
 
 def _moments(particles: np.ndarray, weights: np.ndarray, label: np.ndarray, c: int):
     """Per label 0 .. c-1: total weight (C,), mean (C, 3) and covariance (C, 3, 3), nav2's
-    pf_cluster_stats. The per-label sums are np.bincount's (in particle order), taken in one
-    compiled pass for the means and one for the centred sums (`_label_sums`: the same
-    products and additions in the same order, so the same bits; tests/test_amcl_fast_paths.py
-    keeps the bincount code as the oracle)."""
+    pf_cluster_stats."""
     w = weights.astype(np.float64)
-    yaw = particles[:, 2]
-    weight, mx, my, mc, ms, c00, c11, c01 = _label_sums(particles[:, 0], particles[:, 1], np.cos(yaw), np.sin(yaw),
-                                                        w, label, c)
+    weight = np.bincount(label, weights=w, minlength=c)
+    safe = np.where(weight > 0, weight, 1.0)
+    x, y, yaw = particles[:, 0], particles[:, 1], particles[:, 2]
+    mx = np.bincount(label, w * x, c) / safe
+    my = np.bincount(label, w * y, c) / safe
+    mc = np.bincount(label, w * np.cos(yaw), c) / safe
+    ms = np.bincount(label, w * np.sin(yaw), c) / safe
     cov = np.zeros((c, 3, 3))
     # centred sums (nav2 uses E[xx] - E[x]^2; the same value without the cancellation)
-    cov[:, 0, 0] = c00
-    cov[:, 1, 1] = c11
-    cov[:, 0, 1] = cov[:, 1, 0] = c01
+    dx, dy = (x - mx[0], y - my[0]) if c == 1 else (x - mx[label], y - my[label])
+    wdx = w * dx
+    cov[:, 0, 0] = np.bincount(label, wdx * dx, c) / safe
+    cov[:, 1, 1] = np.bincount(label, w * dy * dy, c) / safe
+    cov[:, 0, 1] = cov[:, 1, 0] = np.bincount(label, wdx * dy, c) / safe
     r = np.clip(np.hypot(mc, ms), 1e-300, 1.0)
     cov[:, 2, 2] = -2.0 * np.log(r)
     mean = np.column_stack([mx, my, np.arctan2(ms, mc)])
     return weight, mean, cov
-
-
-@numba.njit(cache=True, nogil=True)
-def _label_sums(x, y, cos_yaw, sin_yaw, w, label, c):
-    """The weight of each label; its weighted means of x, y, cos and sin of the heading; and
-    its weighted centred sums of dx dx, dy dy and dx dy, each over the weight (a label of no
-    weight: over 1)."""
-    weight, sx, sy, sc, ss = np.zeros(c), np.zeros(c), np.zeros(c), np.zeros(c), np.zeros(c)
-    for i in range(x.shape[0]):
-        k, wi = label[i], w[i]
-        weight[k] += wi
-        sx[k] += wi * x[i]
-        sy[k] += wi * y[i]
-        sc[k] += wi * cos_yaw[i]
-        ss[k] += wi * sin_yaw[i]
-    safe = np.where(weight > 0, weight, 1.0)
-    mx, my, mc, ms = sx / safe, sy / safe, sc / safe, ss / safe
-    s00, s11, s01 = np.zeros(c), np.zeros(c), np.zeros(c)
-    for i in range(x.shape[0]):
-        k, wi = label[i], w[i]
-        dx, dy = x[i] - mx[k], y[i] - my[k]
-        wdx = wi * dx
-        s00[k] += wdx * dx
-        s11[k] += wi * dy * dy
-        s01[k] += wdx * dy
-    return weight, mx, my, mc, ms, s00 / safe, s11 / safe, s01 / safe
