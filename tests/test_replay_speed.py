@@ -131,8 +131,9 @@ def test_a_twin_bag_replays_without_scipy_pybullet_or_the_scenario_loader(record
     """`twin replay` on a twin bag (an odometry topic, the laser on one /tf_static transform)
     imports neither scipy (0.3 s of CPU), PyBullet, nor the scenario loader and the twin's
     robot modules behind it, nor rosbags and ruamel.yaml (the trace writer's, imported with a
-    TraceWriter; a bag directory of one MCAP file is read without them, tests/test_mcap_bag.py)
-    (docs/amcl_speed.md)."""
+    TraceWriter; a bag directory of one MCAP file is read without them, tests/test_mcap_bag.py),
+    nor numba (its import and JIT start, ~1.2 s, would be a third of the replay: issue 14
+    part 9 compares the whole process with MRPT's) (docs/amcl_speed.md)."""
     import subprocess
     import sys
 
@@ -141,7 +142,7 @@ import sys
 from harness.replay import replay
 r = replay({str(recorded_drive.trace)!r}, method="amcl")
 assert r.scans > 0 and r.scored
-print(sorted(m for m in sys.modules if m.split(".")[0] in ("scipy", "pybullet", "rosbags", "ruamel")
+print(sorted(m for m in sys.modules if m.split(".")[0] in ("scipy", "pybullet", "rosbags", "ruamel", "numba")
              or m in ("harness.scenario.loader", "twin.robots", "twin.presets", "twin.bullet")))
 """
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
