@@ -162,16 +162,12 @@ class LikelihoodField:
         self.subdivision = int(subdivision)
         self.distance = _cached_field(grid, self.max_dist, self.subdivision)
         self._key = _field_key(grid, self.max_dist, self.subdivision)
-        self._tables: dict[tuple, tuple[np.ndarray, float]] = {}
         self._scratch: tuple[np.ndarray, np.ndarray] | None = None
 
     def table(self, key, fn, dtype=np.float32) -> tuple[np.ndarray, float]:
         """A per-cell table fn(distance) (cached under `key`, which names fn and its parameters:
         also on disk for a large field) and its value off the map."""
-        if key not in self._tables:
-            self._tables[key] = _cached_table((self._key, key, np.dtype(dtype).str), self.distance, self.max_dist,
-                                              fn, dtype)
-        return self._tables[key]
+        return _cached_table((self._key, key, np.dtype(dtype).str), self.distance, self.max_dist, fn, dtype)
 
     def lookup(self, table: np.ndarray, outside: float, particles: np.ndarray, ex: np.ndarray, ey: np.ndarray,
                row_sums: bool = False) -> np.ndarray:
