@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from stack.localizer import PoseEstimate
-from stack.msgs import Pose
+from stack.msgs import Pose, positional
 
 ODOM = "/odom"
 SCAN = "/scan"
@@ -66,7 +66,7 @@ class TruePose:
 
     @staticmethod
     def at(stamp: float, x: float, y: float, yaw: float, floor: int | None = None) -> TruePose:
-        return TruePose(stamp, Pose.from_xyyaw(x, y, yaw), floor)
+        return _true_pose(stamp, Pose.from_xyyaw(x, y, yaw), floor)
 
     @property
     def x(self) -> float:
@@ -79,6 +79,9 @@ class TruePose:
     @property
     def yaw(self) -> float:
         return self.pose.orientation.yaw()
+
+
+_true_pose = positional(TruePose)  # the truth is made at every physics step
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from twin.bullet import pybullet as p
 
+from stack.msgs import positional
 from twin.collision import ROBOT_GROUP, ROBOT_MASK
 from twin.quiet import quiet_stdout
 from twin.urdf_frames import ContactSettings, UrdfModel
@@ -22,6 +23,9 @@ class TruePose:
     y: float
     yaw: float
     floor: int
+
+
+true_pose = positional(TruePose)  # made once a physics step
 
 
 class SimRobot:

@@ -21,7 +21,7 @@ from twin.odometry import Calibration, DiffDriveOdometry, YawGyro
 from twin.door_bodies import SwingingDoors
 from twin.people_bodies import People
 from twin.random_streams import stream
-from twin.robot import SimRobot, TruePose
+from twin.robot import SimRobot, TruePose, true_pose
 from twin.robots import NominalGeometry, RobotProfile, nominal_geometry
 from twin.world_builder import BuiltWorld, build_world
 from twin.world_spec import WorldSpec
@@ -59,6 +59,7 @@ class Simulation:
         and leave it there on close(), instead of building one and disconnecting."""
         self.world_spec = world
         self.profile = robot
+        self._true_pose: TruePose | None = None  # this step's, once read
         self.seed = seed
         self.dt = 1.0 / physics_hz
         self.physics_hz = physics_hz
@@ -167,6 +168,7 @@ class Simulation:
         t0, poses0 = self.step_count * dt, self._laser_poses  # self.time
         p.stepSimulation(self.client)
         robot.moved()
+        self._true_pose = None
         self.step_count = count = self.step_count + 1
         t1 = count * dt
         out = StepOutput(t1)
@@ -209,8 +211,12 @@ class Simulation:
         return camera.capture(self.robot.link_pose(camera.spec.frame_id), self.time)
 
     def true_pose(self) -> TruePose:
-        x, y, yaw, _ = self.robot.planar_pose()
-        return TruePose(x, y, yaw, self.floor)
+        # read once per step: the operator's command and the ground truth both ask for it
+        pose = self._true_pose
+        if pose is None:
+            x, y, yaw, _ = self.robot.planar_pose()
+            pose = self._true_pose = true_pose(x, y, yaw, self.floor)
+        return pose
 
     def swing_door(self, floor: int, index: int, open_deg: float, seconds: float) -> None:
         """Turn corridor door `index` on `floor` (one given in swinging_doors) to open_deg over `seconds`."""
@@ -224,6 +230,7 @@ class Simulation:
             self.world_spec.floor_z(floor)
             self.floor = floor
         self.robot.teleport(x, y, yaw, self.world_spec.floor_z(self.floor))
+        self._true_pose = None
         self.controller.stop()
         self._laser_poses = self._lidar_poses()
         for lidar, pose in zip(self.lidars, self._laser_poses, strict=True):

@@ -17,6 +17,7 @@ every body on every step (measured in the corridor: 73 us per step with a body p
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 import warnings
@@ -42,6 +43,12 @@ HIDDEN_VISUAL_RADIUS = 1e-4  # rubber wheels on a hard floor; walls share it (on
 _BOX_FACES = ((0, 2, 1), (0, 3, 2), (4, 5, 6), (4, 6, 7), (0, 1, 5), (0, 5, 4),
               (1, 2, 6), (1, 6, 5), (2, 3, 7), (2, 7, 6), (3, 0, 4), (3, 4, 7))
 _HORIZONTAL = np.array([True] * 4 + [False] * 8)  # of _BOX_FACES: the bottom's and the top's triangles
+_BOX_QUADS = ((0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7))  # _BOX_FACES in pairs
+# The camera's meshes are cut into tiles at most this long: TinyRenderer clips a triangle that
+# crosses the near plane and then tests every pixel of the clipped triangle's bounding box on
+# screen, so a slab's floor-long face behind the door a robot faces cost a fifth of a capture
+# (tiles give the same pixels: docs/sweeps.md).
+VISUAL_TILE_EDGE = 4.0  # m
 
 
 def default_asset_cache() -> Path:
@@ -170,6 +177,19 @@ def _box_triangles(boxes: list[Box], z0: float) -> tuple[list, list]:
     return vertices, indices
 
 
+def _tiles(quad: np.ndarray, edge: float) -> np.ndarray:
+    """The planar quad (a, b, c, d) (4, 3) as triangles (n, 3, 3) of a grid of tiles whose
+    sides are at most `edge`, each wound as (a, b, c), (a, c, d); the quad's corners exact."""
+    a, b, c, d = quad
+    nu = max(1, math.ceil(float(np.linalg.norm(b - a)) / edge))
+    nv = max(1, math.ceil(float(np.linalg.norm(d - a)) / edge))
+    u = np.linspace(0.0, 1.0, nu + 1)[:, None, None]
+    v = np.linspace(0.0, 1.0, nv + 1)[None, :, None]
+    grid = a * ((1 - u) * (1 - v)) + b * (u * (1 - v)) + c * (u * v) + d * ((1 - u) * v)  # (nu + 1, nv + 1, 3)
+    p00, p10, p11, p01 = grid[:-1, :-1], grid[1:, :-1], grid[1:, 1:], grid[:-1, 1:]
+    return np.stack([np.stack([p00, p10, p11], axis=2), np.stack([p00, p11, p01], axis=2)], axis=2).reshape(-1, 3, 3)
+
+
 def _hidden_visual(client: int) -> int:
     """A 0.1 mm sphere as the visual of a collision-only body: without a visual shape the
     TinyRenderer draws the collision shapes, which then z-fight with the coloured meshes."""
@@ -205,14 +225,17 @@ def _add_ray_mesh(client: int, boxes: list[Box], z0: float) -> int:
 
 def _add_visual_mesh(client: int, boxes: list[Box], z0: float, rgba) -> int:
     """Boxes of one colour as one visual mesh, each face with its own vertices and normal
-    so the renderer shades faces flat."""
+    so the renderer shades faces flat, in tiles no longer than VISUAL_TILE_EDGE."""
     corners, _ = _box_triangles(boxes, z0)
     corners = np.asarray(corners).reshape(len(boxes), 8, 3)
-    tris = corners[:, np.asarray(_BOX_FACES)]  # (boxes, 12, 3 vertices, xyz)
-    normals = np.cross(tris[:, :, 1] - tris[:, :, 0], tris[:, :, 2] - tris[:, :, 0])
-    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
-    vertices = tris.reshape(-1, 3)
-    vertex_normals = np.repeat(normals.reshape(-1, 3), 3, axis=0)
+    tris, normals = [], []
+    for quad in corners[:, np.asarray(_BOX_QUADS)].reshape(-1, 4, 3):
+        tiles = _tiles(quad, VISUAL_TILE_EDGE)
+        normal = np.cross(quad[1] - quad[0], quad[2] - quad[0])
+        tris.append(tiles)
+        normals.append(np.broadcast_to(normal / np.linalg.norm(normal), (3 * len(tiles), 3)))
+    vertices = np.concatenate(tris).reshape(-1, 3)
+    vertex_normals = np.concatenate(normals)
     vis = p.createVisualShape(p.GEOM_MESH, vertices=vertices.tolist(), indices=list(range(len(vertices))),
                               normals=vertex_normals.tolist(), uvs=[(0.0, 0.0)] * len(vertices),
                               rgbaColor=rgba, physicsClientId=client)
