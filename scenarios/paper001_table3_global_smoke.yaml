@@ -18,12 +18,13 @@ robot:
   # the twin renders only the window Text-MCL's doorplate reader searches (its reader_rows and
   # reader_columns below): the moving strategy stops facing the door at the corridor's middle, so
   # the plate lands mid-image, its text in rows 91-331 and columns 539-744 of 1280 x 960 in all
-  # 1200 captures of seeds 0-9, every start (docs/sweeps.md). The rows 48-384 are pixel for pixel
-  # the full frame's; the centred 30 % of the columns (448-832) all but a pixel or two on an edge;
-  # the rest of the image is flat. What the reader reads from the window is what the default
-  # reader (the upper half, full width) reads from the full render: 1200 of 1200 captures.
-  camera_band: [0.05, 0.4]
-  camera_columns: [0.35, 0.65]
+  # 1200 captures of seeds 0-9, every start (docs/sweeps.md). The window (rows 67-356, columns
+  # 512-768: the text and ~25 px around it) is the full frame's render but for a pixel or two on a
+  # triangle's edge (48 of 1200 captures); the rest of the image is flat. What the reader reads
+  # from the window is what the default reader (the upper half, full width) reads from the full
+  # render: 1200 of 1200 captures.
+  camera_band: [0.07, 0.37]
+  camera_columns: [0.4, 0.6]
 compare:
   - label: AMCL 500
     stack:
@@ -50,8 +51,8 @@ compare:
       params:
         landmarks: maps/paper001_text_landmarks.yaml
         particles: 100                    # paper 001
-        reader_rows: [0.05, 0.4]          # the plate lands mid-image (robot.camera_band above)
-        reader_columns: [0.35, 0.65]      # (robot.camera_columns above)
+        reader_rows: [0.07, 0.37]         # the plate lands mid-image (robot.camera_band above)
+        reader_columns: [0.4, 0.6]        # (robot.camera_columns above)
         amcl:                             # AMCL between plates: the Kobuki's tuned nav2 file
           params_file: params/nav2_amcl_kobuki.yaml
           likelihood_field_subdivision: 5

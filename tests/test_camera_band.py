@@ -81,12 +81,12 @@ def test_bad_band_refused(band):
 
 
 @pytest.mark.parametrize("field, shipped, value, message", [
-    ("camera_band", "[0.05, 0.4]", "[0.0, 0.5, 0.7]", "two fractions"),
-    ("camera_band", "[0.05, 0.4]", "[0.6, 0.5]", "render_band"),
-    ("camera_band", "[0.05, 0.4]", "0.5", "a list"),
-    ("camera_columns", "[0.35, 0.65]", "[0.25]", "two fractions"),
-    ("camera_columns", "[0.35, 0.65]", "[0.75, 0.25]", "render_columns"),
-    ("camera_columns", "[0.35, 0.65]", "[0.0, 1.5]", "render_columns"),
+    ("camera_band", "[0.07, 0.37]", "[0.0, 0.5, 0.7]", "two fractions"),
+    ("camera_band", "[0.07, 0.37]", "[0.6, 0.5]", "render_band"),
+    ("camera_band", "[0.07, 0.37]", "0.5", "a list"),
+    ("camera_columns", "[0.4, 0.6]", "[0.25]", "two fractions"),
+    ("camera_columns", "[0.4, 0.6]", "[0.75, 0.25]", "render_columns"),
+    ("camera_columns", "[0.4, 0.6]", "[0.0, 1.5]", "render_columns"),
 ])
 def test_scenario_field_checked(tmp_path, field, shipped, value, message):
     text = open(SCENARIO).read()
@@ -97,13 +97,13 @@ def test_scenario_field_checked(tmp_path, field, shipped, value, message):
         load_scenario(path)
 
 
-COLUMNS = (0.35, 0.65)  # Table 3's robot.camera_columns and Text-MCL's reader_columns
-ROWS = (0.05, 0.4)  # ... and its robot.camera_band and Text-MCL's reader_rows
+COLUMNS = (0.4, 0.6)  # Table 3's robot.camera_columns and Text-MCL's reader_columns
+ROWS = (0.07, 0.37)  # ... and its robot.camera_band and Text-MCL's reader_rows
 
 
 @pytest.fixture(scope="module")
 def full_and_window():
-    """Full frames and (Table 3's rows, the centred 30 % of the columns) windows of two doors, off
+    """Full frames and (Table 3's rows, the centred 20 % of the columns) windows of two doors, off
     centre and turned by a capture offset (3 deg) as the moving strategy's captures are."""
     full = robot_profile("kobuki")
     window = with_camera_band(full, *ROWS, columns=COLUMNS)
@@ -115,12 +115,12 @@ def full_and_window():
 def test_column_window_is_the_full_render_but_for_edge_pixels(full_and_window):
     fulls, windows, spec = full_and_window
     (first, end), (left, right) = spec.rendered_rows, spec.rendered_columns
-    assert (first, end, left, right) == (48, 384, 448, 832)
+    assert (first, end, left, right) == (67, 356, 512, 768)
     for full, window in zip(fulls, windows, strict=True):
         assert window.data.shape == full.data.shape
         inside = window.data[first:end, left:right]
         differ = np.count_nonzero(np.any(inside != full.data[first:end, left:right], axis=2))
-        assert differ <= 8, differ  # of 129 024 pixels: TinyRenderer's edge rounding, noise aligned
+        assert differ <= 8, differ  # of 73 984 pixels: TinyRenderer's edge rounding, noise aligned
         assert np.ptp(inside) > 100  # the plate is in the window
         outside = window.data.copy()
         outside[first:end, left:right] = RENDER_FILL
