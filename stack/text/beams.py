@@ -7,6 +7,7 @@ same angles and wrapped offsets (elementwise), of the same beams, in the same or
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -19,9 +20,14 @@ MARGIN_BEAMS = 2  # beams either side of a window's ends checked too: the index 
 
 def near(scan: LaserScan, direction: float, half_width: float) -> tuple[np.ndarray, np.ndarray]:
     """(indices, offsets): the beams whose angle lies within half_width of `direction`
-    (|wrap_angle(angle - direction)| <= half_width), ascending, and those offsets (rad)."""
-    n = len(scan.ranges)
-    inc, first = scan.angle_increment, scan.angle_min
+    (|wrap_angle(angle - direction)| <= half_width), ascending, and those offsets (rad).
+    Read-only: a scan geometry's window is computed once (Text-MCL asks for the one straight
+    ahead on every scan)."""
+    return _window(len(scan.ranges), scan.angle_increment, scan.angle_min, direction, half_width)
+
+
+@functools.lru_cache(maxsize=64)
+def _window(n: int, inc: float, first: float, direction: float, half_width: float) -> tuple[np.ndarray, np.ndarray]:
     if n == 0 or not (inc > 0 and math.isfinite(inc) and math.isfinite(first) and math.isfinite(direction)) \
             or half_width * 2 >= math.pi:
         index = np.arange(n)
@@ -39,7 +45,9 @@ def near(scan: LaserScan, direction: float, half_width: float) -> tuple[np.ndarr
         index = spans[0] if len(spans) == 1 else np.unique(np.concatenate(spans)) if spans else np.arange(0)
     offsets = wrap_angle(first + inc * index - direction) if len(index) else np.zeros(0)
     keep = np.abs(offsets) <= half_width
-    return index[keep], offsets[keep]
+    index, offsets = index[keep], offsets[keep]
+    index.flags.writeable = offsets.flags.writeable = False
+    return index, offsets
 
 
 def median(values: np.ndarray) -> float:
