@@ -30,6 +30,7 @@ factor on the nominal machine (`twin_speed`; docs/timing.md says why CPU time th
 from __future__ import annotations
 
 import collections
+import hashlib
 import math
 import time as wallclock
 
@@ -87,14 +88,33 @@ class ReferenceWork:
         return wallclock.perf_counter() - t0
 
 
+def reference_work(grid: OccupancyGrid) -> ReferenceWork:
+    """The ReferenceWork of `grid`'s content, made (and run once untimed: its first call warms
+    what a first call does) once per process for the last REFERENCE_WORKS_KEPT maps: a sweep
+    worker's runs of one map share it rather than paying a run of it per run and stack."""
+    data = np.ascontiguousarray(grid.data)
+    key = (hashlib.blake2b(data.tobytes(), digest_size=16).digest(), data.shape, grid.resolution, grid.origin)
+    work = _WORKS.get(key)
+    if work is None:
+        work = _WORKS[key] = ReferenceWork(grid)
+        work.seconds()
+        while len(_WORKS) > REFERENCE_WORKS_KEPT:
+            _WORKS.popitem(last=False)
+    _WORKS.move_to_end(key)
+    return work
+
+
+REFERENCE_WORKS_KEPT = 8
+_WORKS: collections.OrderedDict[tuple, ReferenceWork] = collections.OrderedDict()
+
+
 class InterleavedReference:
     """The reference work, timed between updates: `tick(update_seconds)` after each update
     (its CPU seconds; the reference run skipped while over REFERENCE_BUDGET), `seconds()` the
     median CPU time of the last REFERENCE_WINDOW reference runs (nan before the first)."""
 
     def __init__(self, grid: OccupancyGrid) -> None:
-        self.work = ReferenceWork(grid)
-        self.work.seconds()  # first call: caches warm, not timed
+        self.work = reference_work(grid)
         self.recent: collections.deque[float] = collections.deque(maxlen=REFERENCE_WINDOW)
         self.reference_total = self.update_total = 0.0
         self._median = float("nan")  # of `recent`, kept rather than recomputed at every tick
@@ -160,8 +180,7 @@ class TwinStepTimer:
     from fewer than TWIN_REFERENCE_RUNS_MIN runs."""
 
     def __init__(self) -> None:
-        self.work = ReferenceWork(twin_reference_grid())
-        self.work.seconds()  # first call: caches warm, not timed
+        self.work = reference_work(twin_reference_grid())
         self.runs: list[float] = []  # CPU s of each reference run, in order
         self.stretches: list[float] = []  # the twin's CPU s after each reference run (until the next)
         self.wall_seconds = self.cpu_seconds = 0.0  # of the twin's calls
