@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import operator
 
+import numba
 import numpy as np
 from twin.bullet import pybullet as p
 
@@ -26,7 +27,6 @@ from twin.robots import LidarSpec
 _UID, _FRACTION = operator.itemgetter(0), operator.itemgetter(2)  # of a rayTestBatch result
 _laser_scan, _header = positional(LaserScan), positional(Header)
 _SCAN_SCALARS = ("angle_min", "angle_max", "angle_increment", "time_increment", "scan_time", "range_min", "range_max")
-_FLOAT32_ZERO = np.float32(0.0)
 RAY_EXTRA = 0.05  # cast a little past range_max so noise can push a return past it
 
 
@@ -91,6 +91,7 @@ class SimulatedLidar:
         # sensor_msgs/LaserScan's scalars are float32: what a recorded scan carries (the same every scan)
         self._scalars = tuple(_float32(getattr(spec, name)) for name in _SCAN_SCALARS)  # in LaserScan's order
         self._intensity = np.float32(spec.intensity)
+        self._none_dropped = np.zeros(n, dtype=bool)  # no dropout
         self.on_true_ranges = None  # called (scan start, true ranges) before each scan's noise (twin/tape.py)
 
     def beam_time(self, i) -> np.ndarray:
@@ -178,23 +179,42 @@ class SimulatedLidar:
 
     def _finish_scan(self, true: np.ndarray) -> LaserScan:
         s = self.spec
-        finite = np.isfinite(true)
-        sigma = s.noise_sigma(np.where(finite, true, 0.0))
-        if self.noise_scale != 1.0:  # x * 1.0 is x
-            sigma *= self.noise_scale
         noise = self.rng.normal(0.0, 1.0, s.beam_count)
-        noise *= sigma
-        ranges = true + self.bias
-        ranges += noise
-        np.copyto(ranges, np.inf, where=~finite)
-        if s.dropout_prob > 0:
-            np.copyto(ranges, np.inf, where=self.rng.random(s.beam_count) < s.dropout_prob)
-        np.copyto(ranges, np.inf, where=ranges > s.range_max)
-        np.copyto(ranges, -np.inf, where=ranges < s.range_min)
-        ranges = ranges.astype(np.float32)  # a float64 within range_max, or +-inf, keeps finite or not
-        intensities = np.where(np.isfinite(ranges), self._intensity, _FLOAT32_ZERO)
+        dropped = self.rng.random(s.beam_count) < s.dropout_prob if s.dropout_prob > 0 else self._none_dropped
+        ranges = np.empty(s.beam_count, dtype=np.float32)
+        intensities = np.empty(s.beam_count, dtype=np.float32)
+        _noisy_ranges(true, noise, dropped, self.bias, s.noise_near_limit, s.noise_sigma_near, s.noise_sigma_rel,
+                      self.noise_scale, s.range_min, s.range_max, self._intensity, ranges, intensities)
         return _laser_scan(_header(Time.from_seconds(self._scan_start), s.frame_id), *self._scalars,
                            ranges, intensities)
+
+
+@numba.njit(cache=True)
+def _noisy_ranges(true, noise, dropped, bias, near_limit, sigma_near, sigma_rel, scale, range_min, range_max,
+                  intensity, ranges, intensities):  # pragma: no cover (compiled)
+    """The published ranges (float32) and intensities of a scan's true ranges: plus the bias and
+    each beam's standard normal draw `noise` times the profile's sigma (LidarSpec.noise_sigma:
+    sigma_near below near_limit, else sigma_rel x the range; the true range 0 where there is
+    none) times `scale`; +inf where no return or `dropped`, +inf past range_max, -inf below
+    range_min; intensity where finite, else 0. Elementwise, in numpy's order of operations, so
+    bit for bit what the array code gave (tests/test_twin_step_speed.py)."""
+    for i in range(len(true)):
+        t = true[i]
+        finite = np.isfinite(t)
+        r = t if finite else 0.0
+        sigma = sigma_near if r < near_limit else sigma_rel * r
+        if scale != 1.0:  # x * 1.0 is x
+            sigma = sigma * scale
+        v = (t + bias) + noise[i] * sigma
+        if not finite or dropped[i]:
+            v = np.inf
+        if v > range_max:
+            v = np.inf
+        if v < range_min:
+            v = -np.inf
+        f = np.float32(v)
+        ranges[i] = f
+        intensities[i] = intensity if np.isfinite(f) else np.float32(0.0)
 
 
 def ranges_from_hits(hits: list, length: float) -> np.ndarray:

@@ -83,6 +83,8 @@ class LidarSpec:
         return self.sweep_fraction * self.scan_time / self.beam_count
 
     def noise_sigma(self, ranges):
+        """The range noise's sigma at `ranges` (a scan's is computed beam by beam in
+        twin.lidar._noisy_ranges, the same values: tests/test_twin_step_speed.py)."""
         r = np.asarray(ranges)
         return np.where(r < self.noise_near_limit, self.noise_sigma_near, self.noise_sigma_rel * r)
 
