@@ -429,7 +429,7 @@ def test_wheel_speeds_are_the_min_max_clamps():
 
 
 def test_trimmed_array_helpers_are_numpy_s_bit_for_bit():
-    from twin.lidar import _COLUMNS_01, _rotate_planar, _rotation_matrix, _unwrap
+    from twin.lidar import _COLUMNS_01, _beam_poses, _rotation_matrix, _unwrap
 
     rng = np.random.default_rng(8)
     q = rng.normal(size=(5000, 4))
@@ -446,8 +446,25 @@ def test_trimmed_array_helpers_are_numpy_s_bit_for_bit():
     columns = np.array([_COLUMNS_01(_rotation_matrix(tuple(row))) for row in q.tolist()]).T
     assert columns.tobytes() == _old_rotation_matrices(q)[:, :, :2].transpose(2, 1, 0).reshape(6, -1).tobytes()
     v[:, 2] = 0.0  # a beam's local direction (x, y, 0)
-    assert _rotate_planar(columns, which, v[:3000, :2].T.copy()).T.tobytes() == \
-        np.einsum("bij,bj->bi", r[which], v[:3000]).tobytes()
+    # the compiled beam poses: rotations of the steps at the beams' moments (here each beam at a
+    # step's own time, so the step is that one), against einsum; origins and back against np.interp
+    times = np.arange(len(r), dtype=float) * 0.01
+    positions = rng.normal(size=(3, len(r)))
+    yaws = np.cumsum(rng.normal(0, 0.05, len(r)))
+    beam_t = times[which]
+    origins, dirs, back = np.empty((len(which), 3)), np.empty((3, len(which))), np.empty(len(which))
+    _beam_poses(beam_t, times, positions, yaws, columns, v[:3000, :2].T.copy(), origins, dirs, back)
+    assert dirs.T.tobytes() == np.einsum("bij,bj->bi", r[which], v[:3000]).tobytes()
+    assert back.tobytes() == (np.interp(beam_t, times, yaws) - yaws[which]).tobytes()
+    k = 12  # a scan's track, and beam moments between, on and past its steps, unsorted
+    t = np.sort(rng.uniform(0.0, 0.1, k))
+    x = np.concatenate([rng.uniform(-0.01, 0.11, 500), t, [t[0], t[-1], np.nextafter(t[-1], 1.0)]])
+    rng.shuffle(x)
+    near = np.minimum(np.searchsorted(t, x), k - 1)
+    origins, dirs, back = np.empty((len(x), 3)), np.empty((3, len(x))), np.empty(len(x))
+    _beam_poses(x, t, positions[:, :k], yaws[:k], columns[:, :k], v[:len(x), :2].T.copy(), origins, dirs, back)
+    assert origins.tobytes() == np.stack([np.interp(x, t, positions[i, :k]) for i in range(3)], axis=1).tobytes()
+    assert back.tobytes() == (np.interp(x, t, yaws[:k]) - yaws[:k][near]).tobytes()
     for spread in (0.01, 1.0, 4.0):  # 4.0: steps past pi, np.unwrap's own path
         a = np.concatenate([[-0.0], np.cumsum(rng.normal(0, spread, 30))])
         a[5] = -0.0

@@ -51,17 +51,65 @@ def _unwrap(angles: np.ndarray) -> np.ndarray:
 _COLUMNS_01 = operator.itemgetter(0, 3, 6, 1, 4, 7)  # of a row-by-row 3 x 3 matrix: its first two columns
 
 
-def _rotate_planar(columns: np.ndarray, which: np.ndarray, local: np.ndarray) -> np.ndarray:
-    """np.einsum("bij,bj->bi", rotations[which], vectors.T).T for vectors (x, y, 0) given as
-    their x and y rows `local` (2, n), the rotations as their first two columns (6, k): R00, R10,
-    R20, R01, R11, R21 (rows). Out as rows x, y, z: each sum as einsum takes it, 0 + r0 x + r1 y
-    + r2 0 from left to right, whose last term is +-0 (r2 finite) and so leaves 0 + r0 x + r1 y
-    as it is (that sum is never -0: 0 + (-0) is +0)."""
-    chosen = columns.take(which, axis=1)  # (6, beam)
-    out = np.multiply(chosen[:3], local[0])
-    out += 0.0
-    out += np.multiply(chosen[3:], local[1], out=chosen[3:])
+@numba.njit(cache=True)
+def _interp(x, xp, fp, slopes):  # pragma: no cover (compiled)
+    """np.interp(x, xp, fp) of one x for increasing xp, with numpy's slopes and arithmetic
+    (numpy/_core/src/multiarray/compiled_base.c arr_interp: slopes precomputed, the sample's own
+    value at a sample point, the other end's formula if the first gives NaN)."""
+    n = len(xp)
+    if np.isnan(x):
+        return x
+    if x < xp[0]:
+        return fp[0]
+    if x > xp[n - 1]:
+        return fp[n - 1]
+    j = np.searchsorted(xp, x, side="right") - 1  # xp[j] <= x < xp[j + 1]
+    if j == n - 1 or xp[j] == x:
+        return fp[j]
+    out = slopes[j] * (x - xp[j]) + fp[j]
+    if np.isnan(out):
+        out = slopes[j] * (x - xp[j + 1]) + fp[j + 1]
+        if np.isnan(out) and fp[j] == fp[j + 1]:
+            out = fp[j]
     return out
+
+
+@numba.njit(cache=True)
+def _beam_poses(beam_t, times, positions, yaws, columns, local, origins, dirs, back):  # pragma: no cover (compiled)
+    """Each beam's origin (np.interp of the track's positions at its moment), its direction
+    (x, y, 0) in the laser frame rotated by the first step at or after that moment, and `back`,
+    the yaw interpolated to its moment less that step's: what the array code gave, bit for bit
+    (tests/test_twin_step_speed.py). The rotation's columns are R00, R10, R20, R01, R11, R21
+    (rows); each sum is einsum's, 0 + r0 x + r1 y + r2 0 from left to right, whose last term is
+    +-0 and so leaves 0 + r0 x + r1 y as it is."""
+    k = len(times)
+    slopes = np.empty((4, k - 1))
+    for i in range(k - 1):
+        dt = times[i + 1] - times[i]
+        for row in range(3):
+            slopes[row, i] = (positions[row, i + 1] - positions[row, i]) / dt
+        slopes[3, i] = (yaws[i + 1] - yaws[i]) / dt
+    for b in range(len(beam_t)):
+        t = beam_t[b]
+        for row in range(3):
+            origins[b, row] = _interp(t, times, positions[row], slopes[row])
+        near = min(np.searchsorted(times, t), k - 1)  # side "left", clamped to the track's end
+        lx, ly = local[0, b], local[1, b]
+        for row in range(3):
+            dirs[row, b] = (columns[row, near] * lx + 0.0) + columns[3 + row, near] * ly
+        back[b] = _interp(t, times, yaws, slopes[3]) - yaws[near]
+
+
+@numba.njit(cache=True)
+def _turned_ends(origins, dirs, cos_back, sin_back, length, ends):  # pragma: no cover (compiled)
+    """The rays' ends: each direction turned by its `back` angle (c x - s y, s x + c y), scaled
+    to `length` and added to the origin, in the array code's order of operations."""
+    for b in range(len(cos_back)):
+        c, s = cos_back[b], sin_back[b]
+        dx, dy = dirs[0, b], dirs[1, b]
+        ends[b, 0] = origins[b, 0] + (c * dx - s * dy) * length
+        ends[b, 1] = origins[b, 1] + (s * dx + c * dy) * length
+        ends[b, 2] = origins[b, 2] + dirs[2, b] * length
 
 
 class SimulatedLidar:
@@ -77,7 +125,7 @@ class SimulatedLidar:
         n = spec.beam_count
         self.angles = spec.angle_min + spec.angle_increment * np.arange(n)
         self._local_dirs = np.stack([np.cos(self.angles), np.sin(self.angles), np.zeros(n)])  # rows x, y, z
-        self._local_xy = self._local_dirs[:2].copy()  # z = 0: see _rotate_planar
+        self._local_xy = self._local_dirs[:2].copy()  # z = 0: see _beam_poses
         self.bias = rng.uniform(-spec.systematic_error, spec.systematic_error) if spec.systematic_error > 0 else 0.0
         self.enabled = True
         self.noise_scale = 1.0  # >1 during a scripted noise burst
@@ -150,26 +198,16 @@ class SimulatedLidar:
             beam_t, local = self._scan_start + self._beam_offsets, self._local_xy
         else:
             beam_t, local = self.beam_time(beams), self._local_xy[:, beams]
-        n = len(beam_t)
-        rays = np.empty((2, n, 3))  # origins, ends: each C-contiguous (n, 3) as the ray cast takes them
-        origins, ends = rays.transpose(0, 2, 1)  # rows x, y, z of each
-        for k in range(3):
-            origins[k] = np.interp(beam_t, times, positions[k])
-        # Roll and pitch (the robot rocking on its casters) from the first step at or after each
-        # beam's moment (within one physics step of it), the yaw interpolated to that moment.
-        nearest = times.searchsorted(beam_t)
-        if beams is not None or nearest[-1] == len(times):  # beams past the track's end (a whole scan's: rising)
-            nearest = np.minimum(nearest, len(times) - 1)
-        dirs = _rotate_planar(columns, nearest, local)  # rows x, y, z
-        back = np.interp(beam_t, times, yaws)
-        back -= yaws.take(nearest)
-        cos_dirs, sin_dirs = np.cos(back) * dirs[:2], np.sin(back) * dirs[:2]  # c x, c y; s x, s y
-        np.subtract(cos_dirs[0], sin_dirs[1], out=dirs[0])
-        np.add(sin_dirs[0], cos_dirs[1], out=dirs[1])
-        length = self.spec.range_max + RAY_EXTRA
-        dirs *= length
-        np.add(origins, dirs, out=ends)
+        rays = np.empty((2, len(beam_t), 3))  # origins, ends: each C-contiguous (n, 3) as the ray cast takes them
         origins, ends = rays
+        dirs = np.empty((3, len(beam_t)))  # rows x, y, z
+        back = np.empty(len(beam_t))
+        # Roll and pitch (the robot rocking on its casters) come from the first step at or after
+        # each beam's moment (within one physics step of it), the yaw interpolated to that moment:
+        # `back` turns each beam from that step's yaw to its own (numpy's cos and sin).
+        _beam_poses(beam_t, times, positions, yaws, columns, local, origins, dirs, back)
+        length = self.spec.range_max + RAY_EXTRA
+        _turned_ends(origins, dirs, np.cos(back), np.sin(back), length, ends)
         if self.static_rays is not None and not self.moving_world:  # what moves is only in the world's client
             ranges = self.static_rays.ranges(origins, ends, length)
             if ranges is not None:  # None: a ray spans a box's top or bottom (the world's mesh has them)
