@@ -30,7 +30,6 @@ factor on the nominal machine (`twin_speed`; docs/timing.md says why CPU time th
 from __future__ import annotations
 
 import collections
-import hashlib
 import math
 import time as wallclock
 
@@ -92,8 +91,7 @@ def reference_work(grid: OccupancyGrid) -> ReferenceWork:
     """The ReferenceWork of `grid`'s content, made (and run once untimed: its first call warms
     what a first call does) once per process for the last REFERENCE_WORKS_KEPT maps: a sweep
     worker's runs of one map share it rather than paying a run of it per run and stack."""
-    data = np.ascontiguousarray(grid.data)
-    key = (hashlib.blake2b(data.tobytes(), digest_size=16).digest(), data.shape, grid.resolution, grid.origin)
+    key = grid.digest()
     work = _WORKS.get(key)
     if work is None:
         work = _WORKS[key] = ReferenceWork(grid)
@@ -105,7 +103,7 @@ def reference_work(grid: OccupancyGrid) -> ReferenceWork:
 
 
 REFERENCE_WORKS_KEPT = 8
-_WORKS: collections.OrderedDict[tuple, ReferenceWork] = collections.OrderedDict()
+_WORKS: collections.OrderedDict[str, ReferenceWork] = collections.OrderedDict()
 
 
 class InterleavedReference:

@@ -362,3 +362,18 @@ def test_cast_rays_input_validation():
     with pytest.raises(ValueError, match="max_range"):
         cast_rays(grid, [[0.0, 0.0, 0.0]], [0.0], np.inf)
     assert cast_rays(grid, np.zeros((0, 3)), [0.0, 1.0], 1.0).shape == (0, 2)
+
+
+def test_digest_names_the_content():
+    """The key of every table made from a map: the same cells, resolution and origin give the
+    same digest whatever the array's layout; any of them changed gives another."""
+    data = np.zeros((30, 40), dtype=np.int8)
+    data[5, 7] = 100
+    grid = OccupancyGrid(data, 0.05, (1.0, -2.0, 0.0))
+    same = OccupancyGrid(np.asfortranarray(data.copy()), 0.05, (1.0, -2.0, 0.0))
+    assert grid.digest() == same.digest()
+    moved = data.copy()
+    moved[5, 8] = 100
+    others = [OccupancyGrid(moved, 0.05, (1.0, -2.0, 0.0)), OccupancyGrid(data, 0.1, (1.0, -2.0, 0.0)),
+              OccupancyGrid(data, 0.05, (1.0, -2.05, 0.0)), OccupancyGrid(data.reshape(40, 30), 0.05, (1.0, -2.0, 0.0))]
+    assert len({grid.digest()} | {g.digest() for g in others}) == 5

@@ -59,3 +59,15 @@ def test_tiled_meshes_render_the_untiled_pixels(monkeypatch):
     for a, b in zip(tiled, untiled, strict=True):
         assert np.ptp(a) > 100  # a scene, not a blank frame that any mesh would match
         assert np.array_equal(a, b)
+
+
+def test_box_quads_are_the_box_faces_in_pairs():
+    """The camera's quads and the ray mesh's triangles name the same faces, wound the same."""
+    from twin.world_builder import _BOX_FACES, _BOX_QUADS
+
+    def turned(tri):  # a triangle up to where its winding starts
+        i = tri.index(min(tri))
+        return tri[i:] + tri[:i]
+
+    from_quads = {turned(t) for a, b, c, d in _BOX_QUADS for t in ((a, b, c), (a, c, d))}
+    assert len(from_quads) == 12 and from_quads == {turned(tuple(t)) for t in _BOX_FACES}

@@ -108,16 +108,13 @@ def edge_distance_field(grid: OccupancyGrid, max_dist: float, subdivision: int) 
 
 
 def _field_key(grid: OccupancyGrid, max_dist: float, subdivision: int) -> tuple:
-    data = np.ascontiguousarray(grid.data)
-    return (hashlib.blake2b(data.tobytes(), digest_size=16).digest(), data.shape, grid.resolution, grid.origin,
-            max_dist, subdivision)
+    return grid.digest(), max_dist, subdivision
 
 
-def _cached_field(grid: OccupancyGrid, max_dist: float, subdivision: int) -> np.ndarray:
+def _cached_field(grid: OccupancyGrid, max_dist: float, subdivision: int, key: tuple) -> np.ndarray:
     """The (read-only) distance field of `grid`, computed once per map content and parameters
-    in this process (the last FIELD_CACHE_SIZE), and kept on disk when large (module
-    docstring): a pure function of them."""
-    key = _field_key(grid, max_dist, subdivision)
+    (`key`, their _field_key) in this process (the last FIELD_CACHE_SIZE), and kept on disk when
+    large (module docstring): a pure function of them."""
     field = _FIELDS.get(key)
     if field is None:
         def build():
@@ -160,8 +157,8 @@ class LikelihoodField:
         self.grid = grid
         self.max_dist = float(max_dist)
         self.subdivision = int(subdivision)
-        self.distance = _cached_field(grid, self.max_dist, self.subdivision)
         self._key = _field_key(grid, self.max_dist, self.subdivision)
+        self.distance = _cached_field(grid, self.max_dist, self.subdivision, self._key)
         self._scratch: tuple[np.ndarray, np.ndarray] | None = None
 
     def table(self, key, fn, dtype=np.float32) -> tuple[np.ndarray, float]:

@@ -27,13 +27,6 @@ _MEMORY: OrderedDict[str, object] = OrderedDict()
 _ARRAYS = {"sfml": ("features", "alpha", "seconds"), "basic": ("bins", "lengths", "alpha", "seconds")}
 
 
-def grid_digest(grid: OccupancyGrid) -> str:
-    h = hashlib.sha1()
-    h.update(np.ascontiguousarray(grid.data).tobytes())
-    h.update(repr((grid.data.shape, round(grid.resolution, 12), tuple(round(v, 12) for v in grid.origin))).encode())
-    return h.hexdigest()
-
-
 @functools.lru_cache(maxsize=1)
 def _code_digest() -> str:
     """Digest of the modules whose code makes (and stores) the tables: a change invalidates
@@ -47,7 +40,7 @@ def _code_digest() -> str:
 
 
 def table_key(kind: str, grid: OccupancyGrid, sg: StateGrid, geo: ScanGeometry, params: tuple) -> str:
-    text = repr((TABLE_VERSION, _code_digest(), kind, grid_digest(grid), sg.key(), geo.key(), params))
+    text = repr((TABLE_VERSION, _code_digest(), kind, grid.digest(), sg.key(), geo.key(), params))
     return hashlib.sha1(text.encode()).hexdigest()
 
 

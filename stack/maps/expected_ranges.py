@@ -207,10 +207,9 @@ def table_key(grid: OccupancyGrid, cell_size: float, n_directions: int, range_ma
               range_resolution: float) -> str:
     """Hash of the map's content (cells, resolution, origin) and the table's parameters."""
     h = hashlib.sha256()
-    h.update(f"expected_ranges/{TABLE_FORMAT}/{_builder_version()}/{grid.data.shape}/{grid.resolution!r}/{grid.origin!r}/"
+    h.update(f"expected_ranges/{TABLE_FORMAT}/{_builder_version()}/{grid.digest()}/"
              f"{float(cell_size)!r}/{int(n_directions)}/{float(range_max)!r}/{float(range_resolution)!r}"
              .encode())
-    h.update(np.ascontiguousarray(grid.data).tobytes())
     return h.hexdigest()[:32]
 
 

@@ -24,6 +24,7 @@ YAML bounds.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import math
 import re
@@ -187,6 +188,14 @@ class OccupancyGrid:
     def unknown_mask(self) -> np.ndarray:
         """(height, width) bool array of unknown cells, indexed like ``data``."""
         return self.data < FREE
+
+    def digest(self) -> str:
+        """A digest of the map's content: its cells, shape, resolution and origin. Maps with the
+        same content have the same digest; the key of every table made from a map."""
+        h = hashlib.sha1()
+        h.update(np.ascontiguousarray(self.data).tobytes())
+        h.update(repr((self.data.shape, round(self.resolution, 12), tuple(round(v, 12) for v in self.origin))).encode())
+        return h.hexdigest()
 
     # ------------------------------------------------------------------ files
     def save(self, yaml_path: YamlPath) -> Path:
